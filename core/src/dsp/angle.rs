@@ -65,7 +65,33 @@ struct Term {
     slot: u8,
     /// Both channels in the same principal row (all the azimuth heatmap needs).
     principal: bool,
+    /// Both channels in the same column, one with ≥ 2 elements (the range-elevation heatmap).
+    vertical: bool,
 }
+
+/// Which channel pairs a range bin's accumulation needs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Terms {
+    /// The principal rows' own lags and the vertical pairs: azimuth and the column elevation.
+    AzimuthElevation,
+    /// The vertical pairs only.
+    Vertical,
+    /// Every pair: the full azimuth × elevation form.
+    All,
+}
+
+impl Terms {
+    fn wants(self, t: &Term) -> bool {
+        match self {
+            Terms::AzimuthElevation => t.principal || t.vertical,
+            Terms::Vertical => t.vertical,
+            Terms::All => true,
+        }
+    }
+}
+
+/// Loops gathered at a time from the range cube (in L3 on the R4F) into contiguous local rows.
+const LOOP_CHUNK: usize = 32;
 
 /// Angle processing of one array.
 #[derive(Clone, Debug)]
@@ -75,12 +101,8 @@ pub struct AngleProcessor<S: Sample> {
     rows: usize,
     cols: usize,
     channels: usize,
-    /// Channel at (row, col).
-    grid: [[Option<u8>; MAX_COLS]; MAX_ROWS],
     /// Rows with the most elements: the range-azimuth heatmap uses them.
     principal: [bool; MAX_ROWS],
-    /// Columns with elements in ≥ 2 rows: the range-elevation heatmap uses them.
-    vertical: [bool; MAX_COLS],
     lambda_over_2d: f32,
     terms: [Term; MAX_CHANNEL_PAIRS],
     n_terms: usize,
@@ -90,6 +112,27 @@ pub struct AngleProcessor<S: Sample> {
     el_twiddle: [[S; MAX_ANGLE_FFT]; MAX_ROWS],
     /// Lag correlations of the current range bin, per row pair.
     lags: [[(S::Acc, S::Acc); MAX_LAGS]; MAX_PAIRS],
+    /// Correlation of each term's channel pair at the current range bin.
+    corr: [(S::Acc, S::Acc); MAX_CHANNEL_PAIRS],
+    /// The current bin's samples, `LOOP_CHUNK` loops per channel (a field, not a local, so it
+    /// is not cleared for every bin).
+    gathered: [[S; LOOP_CHUNK]; MAX_VIRTUAL],
+    /// `lags` in the block format the DFTs are evaluated in, and its exponent.
+    blk: [[(S::Lag, S::Lag); MAX_LAGS]; MAX_PAIRS],
+    blk_exp: u32,
+}
+
+/// `lags` into the block format (one exponent for all): returns the exponent.
+fn block<S: Sample>(lags: &[(S::Acc, S::Acc)], out: &mut [(S::Lag, S::Lag)]) -> u32 {
+    let mut bound = S::ACC_ZERO;
+    for c in lags {
+        bound = S::max_bound(bound, S::max_bound(S::acc_bound(c.0), S::acc_bound(c.1)));
+    }
+    let e = S::lag_exponent(bound);
+    for (o, c) in out.iter_mut().zip(lags) {
+        *o = (S::to_lag(c.0, e), S::to_lag(c.1, e));
+    }
+    e
 }
 
 impl<S: Sample> AngleProcessor<S> {
@@ -104,10 +147,6 @@ impl<S: Sample> AngleProcessor<S> {
         if !ok(na) || !ok(ne) || array.rows() > MAX_ROWS || array.cols() > MAX_COLS {
             return Err(AngleGridError);
         }
-        let mut grid = [[None; MAX_COLS]; MAX_ROWS];
-        for (ch, e) in array.elements().iter().enumerate() {
-            grid[e.pos.row as usize][e.pos.col as usize] = Some(ch as u8);
-        }
         let longest = (0..array.rows())
             .map(|r| array.row_len(r))
             .max()
@@ -116,6 +155,7 @@ impl<S: Sample> AngleProcessor<S> {
         for (r, p) in principal.iter_mut().enumerate().take(array.rows()) {
             *p = array.row_len(r) == longest;
         }
+        // Columns with elements in ≥ 2 rows: the range-elevation heatmap uses them.
         let mut vertical = [false; MAX_COLS];
         for (c, v) in vertical.iter_mut().enumerate().take(array.cols()) {
             *v = array.col_len(c) >= 2;
@@ -139,6 +179,8 @@ impl<S: Sample> AngleProcessor<S> {
                         pair: pair(r1, r2) as u8,
                         slot: (d + MAX_COLS as isize - 1) as u8,
                         principal: r1 == r2 && principal[r1],
+                        vertical: e1.pos.col == e2.pos.col
+                            && vertical[e1.pos.col as usize],
                     };
                     n_terms += 1;
                 }
@@ -160,15 +202,17 @@ impl<S: Sample> AngleProcessor<S> {
             rows: array.rows(),
             cols: array.cols(),
             channels: array.len(),
-            grid,
             principal,
-            vertical,
             lambda_over_2d: (cfg.wavelength_m() / (2.0 * array.kind().pitch_m())) as f32,
             terms,
             n_terms,
             az_twiddle,
             el_twiddle,
             lags: [[(S::ACC_ZERO, S::ACC_ZERO); MAX_LAGS]; MAX_PAIRS],
+            corr: [(S::ACC_ZERO, S::ACC_ZERO); MAX_CHANNEL_PAIRS],
+            blk: [[(S::LAG_ZERO, S::LAG_ZERO); MAX_LAGS]; MAX_PAIRS],
+            blk_exp: 0,
+            gathered: [[S::ZERO; LOOP_CHUNK]; MAX_VIRTUAL],
         })
     }
 
@@ -203,27 +247,74 @@ impl<S: Sample> AngleProcessor<S> {
         self.spatial_freq(e, self.ne)
     }
 
-    /// Lag correlations of every channel pair at cube bin `bin`, summed over the loops (only
-    /// the principal rows' own lags unless `full`).
-    fn accumulate(&mut self, cube: &RangeCube<'_, S>, bin: usize, full: bool) {
+    /// Correlations of the `terms` channel pairs at cube bin `bin`, summed over the loops, and
+    /// from them the row pairs' lag correlations.
+    ///
+    /// The bin's samples are gathered `LOOP_CHUNK` loops at a time into contiguous rows, one per
+    /// channel (each cube word is read once), and every pair is summed along them with
+    /// [`Sample::cross_sum`]: the accumulators stay in registers for a whole row.
+    fn accumulate(&mut self, cube: &RangeCube<'_, S>, bin: usize, terms: Terms) {
+        let (channels, bins, loops) = (self.channels, cube.bins(), cube.loops());
+        let mut corr = [(S::ACC_ZERO, S::ACC_ZERO); MAX_CHANNEL_PAIRS];
+        let rows = &mut self.gathered;
+        // The cube is [loop][channel][bin]: from `bin`, every `bins`-th word is the next
+        // channel, then the next loop.
+        let mut words = cube.as_slice().iter().skip(bin).step_by(bins.max(1));
+        let mut l0 = 0;
+        while l0 < loops {
+            let len = (loops - l0).min(LOOP_CHUNK);
+            for i in 0..len {
+                for row in rows.iter_mut().take(channels) {
+                    row[i] = words.next().copied().unwrap_or(S::ZERO);
+                }
+            }
+            for (t, c) in self.terms[..self.n_terms].iter().zip(corr.iter_mut()) {
+                if terms.wants(t) {
+                    let (x, y) = (&rows[t.ch1 as usize], &rows[t.ch2 as usize]);
+                    S::cross_sum(&x[..len], &y[..len], c);
+                }
+            }
+            l0 += len;
+        }
         for p in self.lags.iter_mut() {
             for c in p.iter_mut() {
                 *c = (S::ACC_ZERO, S::ACC_ZERO);
             }
         }
-        let mut x = [S::ZERO; MAX_VIRTUAL];
-        for l in 0..cube.loops() {
-            for (ch, v) in x.iter_mut().enumerate().take(self.channels) {
-                *v = cube.get(l, ch, bin);
+        for (t, c) in self.terms[..self.n_terms].iter().zip(&corr) {
+            let l = &mut self.lags[t.pair as usize][t.slot as usize];
+            *l = (l.0 + c.0, l.1 + c.1);
+        }
+        self.corr = corr;
+        self.blk_exp = block::<S>(self.lags.as_flattened(), self.blk.as_flattened_mut());
+    }
+
+    /// Elevation power of the vertical pairs accumulated last: `sink(e, power)`.
+    fn column_elevation(&self, mut sink: impl FnMut(usize, S::Acc)) {
+        let mut c = [(S::ACC_ZERO, S::ACC_ZERO); MAX_PAIRS];
+        for (t, v) in self.terms[..self.n_terms].iter().zip(&self.corr) {
+            if t.vertical {
+                let s = &mut c[t.pair as usize];
+                *s = (s.0 + v.0, s.1 + v.1);
             }
-            for t in &self.terms[..self.n_terms] {
-                if !full && !t.principal {
-                    continue;
+        }
+        let mut lag = [(S::LAG_ZERO, S::LAG_ZERO); MAX_PAIRS];
+        let exp = block::<S>(&c, &mut lag);
+        for e in 0..self.ne {
+            sink(e, S::lag_to_acc(self.elevation_form(e, |i| lag[i]), exp));
+        }
+    }
+
+    /// Range-azimuth power of the principal rows accumulated last: `sink(k, power)`.
+    fn principal_azimuth(&self, mut sink: impl FnMut(usize, S::Acc)) {
+        for k in 0..self.na {
+            let mut p = S::LAG_ZERO;
+            for r in 0..self.rows {
+                if self.principal[r] {
+                    p = p + self.row_power(r, k);
                 }
-                let p = x[t.ch1 as usize].cross(x[t.ch2 as usize]);
-                let c = &mut self.lags[t.pair as usize][t.slot as usize];
-                *c = (c.0 + p.0, c.1 + p.1);
             }
+            sink(k, S::lag_to_acc(p, self.blk_exp));
         }
     }
 
@@ -235,25 +326,26 @@ impl<S: Sample> AngleProcessor<S> {
         self.az_twiddle[i]
     }
 
-    /// Power of row `r` at azimuth bin `k`: `c_0 + 2 Σ_{d>0} Re(c_d W^{dk})`.
-    fn row_power(&self, r: usize, k: usize) -> S::Acc {
-        let lags = &self.lags[pair(r, r)];
+    /// Power of row `r` at azimuth bin `k`: `c_0 + 2 Σ_{d>0} Re(c_d W^{dk})`, in the block
+    /// format of the current bin.
+    fn row_power(&self, r: usize, k: usize) -> S::Lag {
+        let lags = &self.blk[pair(r, r)];
         let zero = MAX_COLS - 1;
         let mut p = lags[zero].0;
         for d in 1..self.cols {
-            p = p + S::acc_double(S::acc_re_mul(lags[zero + d], self.w_lag(d as isize, k)));
+            p = p + S::lag_double(S::lag_re_mul(lags[zero + d], self.w_lag(d as isize, k)));
         }
         p
     }
 
     /// Cross-power of rows r1 > r2 at azimuth bin `k`: `Σ_d c_d W^{dk}`.
-    fn row_cross(&self, r1: usize, r2: usize, k: usize) -> (S::Acc, S::Acc) {
-        let lags = &self.lags[pair(r1, r2)];
-        let mut c = (S::ACC_ZERO, S::ACC_ZERO);
+    fn row_cross(&self, r1: usize, r2: usize, k: usize) -> (S::Lag, S::Lag) {
+        let lags = &self.blk[pair(r1, r2)];
+        let mut c = (S::LAG_ZERO, S::LAG_ZERO);
         let span = self.cols as isize - 1;
         for d in -span..=span {
             let v = lags[(d + MAX_COLS as isize - 1) as usize];
-            let t = S::acc_mul(v, self.w_lag(d, k));
+            let t = S::lag_mul(v, self.w_lag(d, k));
             c = (c.0 + t.0, c.1 + t.1);
         }
         c
@@ -262,13 +354,13 @@ impl<S: Sample> AngleProcessor<S> {
     /// Elevation power `Σ_{r1,r2} C_{r1r2} e^{jπ(r1−r2)w_e}` from a triangular cross-power
     /// store `c(pair)`.
     #[inline]
-    fn elevation_form(&self, e: usize, c: impl Fn(usize) -> (S::Acc, S::Acc)) -> S::Acc {
-        let mut p = S::ACC_ZERO;
+    fn elevation_form(&self, e: usize, c: impl Fn(usize) -> (S::Lag, S::Lag)) -> S::Lag {
+        let mut p = S::LAG_ZERO;
         for r1 in 0..self.rows {
             p = p + c(pair(r1, r1)).0;
             for r2 in 0..r1 {
                 let w = self.el_twiddle[r1 - r2][e];
-                p = p + S::acc_double(S::acc_re_mul(c(pair(r1, r2)), w));
+                p = p + S::lag_double(S::lag_re_mul(c(pair(r1, r2)), w));
             }
         }
         p
@@ -280,18 +372,24 @@ impl<S: Sample> AngleProcessor<S> {
         &mut self,
         cube: &RangeCube<'_, S>,
         bin: usize,
-        mut sink: impl FnMut(usize, S::Acc),
+        sink: impl FnMut(usize, S::Acc),
     ) {
-        self.accumulate(cube, bin, false);
-        for k in 0..self.na {
-            let mut p = S::ACC_ZERO;
-            for r in 0..self.rows {
-                if self.principal[r] {
-                    p = p + self.row_power(r, k);
-                }
-            }
-            sink(k, p);
-        }
+        self.accumulate(cube, bin, Terms::AzimuthElevation);
+        self.principal_azimuth(sink);
+    }
+
+    /// [`Self::azimuth_at`] and [`Self::elevation_at`] of one bin from one pass over its
+    /// samples (the 2D FFT estimator's per-bin work).
+    pub fn azimuth_elevation_at(
+        &mut self,
+        cube: &RangeCube<'_, S>,
+        bin: usize,
+        az_sink: impl FnMut(usize, S::Acc),
+        el_sink: impl FnMut(usize, S::Acc),
+    ) {
+        self.accumulate(cube, bin, Terms::AzimuthElevation);
+        self.principal_azimuth(az_sink);
+        self.column_elevation(el_sink);
     }
 
     /// Range × azimuth × elevation power at cube bin `bin`: `sink(k, e, power)`.
@@ -301,17 +399,17 @@ impl<S: Sample> AngleProcessor<S> {
         bin: usize,
         mut sink: impl FnMut(usize, usize, S::Acc),
     ) {
-        self.accumulate(cube, bin, true);
-        let mut c = [(S::ACC_ZERO, S::ACC_ZERO); MAX_PAIRS];
+        self.accumulate(cube, bin, Terms::All);
+        let mut c = [(S::LAG_ZERO, S::LAG_ZERO); MAX_PAIRS];
         for k in 0..self.na {
             for r1 in 0..self.rows {
-                c[pair(r1, r1)] = (self.row_power(r1, k), S::ACC_ZERO);
+                c[pair(r1, r1)] = (self.row_power(r1, k), S::LAG_ZERO);
                 for r2 in 0..r1 {
                     c[pair(r1, r2)] = self.row_cross(r1, r2, k);
                 }
             }
             for e in 0..self.ne {
-                sink(k, e, self.elevation_form(e, |i| c[i]));
+                sink(k, e, S::lag_to_acc(self.elevation_form(e, |i| c[i]), self.blk_exp));
             }
         }
     }
@@ -331,31 +429,26 @@ impl<S: Sample> AngleProcessor<S> {
         cube: &RangeCube<'_, S>,
         bin: usize,
     ) -> (usize, usize, S::Acc, f32) {
-        self.accumulate(cube, bin, true);
-        let mut c = [(S::ACC_ZERO, S::ACC_ZERO); MAX_PAIRS];
-        let mut best: Option<(usize, usize, S::Acc)> = None;
-        let mut diag_sum = 0.0f32;
-        let mut offer = |k: usize, e: usize, p: S::Acc| {
+        self.accumulate(cube, bin, Terms::All);
+        let mut c = [(S::LAG_ZERO, S::LAG_ZERO); MAX_PAIRS];
+        let mut best: Option<(usize, usize, S::Lag)> = None;
+        let mut offer = |k: usize, e: usize, p: S::Lag| {
             if best.is_none_or(|(_, _, b)| p.partial_cmp(&b) == Some(core::cmp::Ordering::Greater))
             {
                 best = Some((k, e, p));
             }
         };
         for k in 0..self.na {
-            let mut diag = S::ACC_ZERO;
             for r1 in 0..self.rows {
-                let p = self.row_power(r1, k);
-                diag = diag + p;
-                c[pair(r1, r1)] = (p, S::ACC_ZERO);
+                c[pair(r1, r1)] = (self.row_power(r1, k), S::LAG_ZERO);
                 for r2 in 0..r1 {
                     c[pair(r1, r2)] = self.row_cross(r1, r2, k);
                 }
             }
-            diag_sum += S::acc_to_f32(diag);
             if self.rows == 2 {
                 let x = c[pair(1, 0)];
                 // w_e = e^{-j2πe/ne}: Re(C·w_e) peaks at e = arg(C)·ne/2π.
-                let turn = libm::atan2f(S::acc_to_f32(x.1), S::acc_to_f32(x.0))
+                let turn = libm::atan2f(S::lag_to_f32(x.1), S::lag_to_f32(x.0))
                     / (2.0 * core::f32::consts::PI);
                 let pos = (turn - libm::floorf(turn)) * self.ne as f32;
                 // `as usize` saturates (NaN → 0), so any input gives an in-range index.
@@ -371,8 +464,14 @@ impl<S: Sample> AngleProcessor<S> {
                 }
             }
         }
-        let (k, e, p) = best.unwrap_or((0, 0, S::ACC_ZERO));
-        (k, e, p, diag_sum / self.na.max(1) as f32)
+        let (k, e, p) = best.unwrap_or((0, 0, S::LAG_ZERO));
+        // The slab's mean is Σ_r c_0(r): over whole periods of k and e every lag d ≠ 0 and
+        // every cross term averages to zero.
+        let mut mean = S::ACC_ZERO;
+        for r in 0..self.rows {
+            mean = mean + self.lags[pair(r, r)][MAX_COLS - 1].0;
+        }
+        (k, e, S::lag_to_acc(p, self.blk_exp), S::acc_to_f32(mean))
     }
 
     /// Range-elevation power at cube bin `bin`: elevation DFT across the rows of every column
@@ -382,33 +481,10 @@ impl<S: Sample> AngleProcessor<S> {
         &mut self,
         cube: &RangeCube<'_, S>,
         bin: usize,
-        mut sink: impl FnMut(usize, S::Acc),
+        sink: impl FnMut(usize, S::Acc),
     ) {
-        let mut c = [(S::ACC_ZERO, S::ACC_ZERO); MAX_PAIRS];
-        for l in 0..cube.loops() {
-            for col in 0..self.cols {
-                if !self.vertical[col] {
-                    continue;
-                }
-                for r1 in 0..self.rows {
-                    let Some(ch1) = self.grid[r1][col] else {
-                        continue;
-                    };
-                    let a = cube.get(l, ch1 as usize, bin);
-                    for r2 in 0..=r1 {
-                        let Some(ch2) = self.grid[r2][col] else {
-                            continue;
-                        };
-                        let x = a.cross(cube.get(l, ch2 as usize, bin));
-                        let t = &mut c[pair(r1, r2)];
-                        *t = (t.0 + x.0, t.1 + x.1);
-                    }
-                }
-            }
-        }
-        for e in 0..self.ne {
-            sink(e, self.elevation_form(e, |i| c[i]));
-        }
+        self.accumulate(cube, bin, Terms::Vertical);
+        self.column_elevation(sink);
     }
 }
 

@@ -3,14 +3,14 @@
 //! # Scaling
 //! A fixed-point FFT must scale to avoid overflow: each radix-2 stage can double the largest
 //! value. [`Scaling`] says after which stages the butterfly outputs are halved (rounded
-//! half-up, at most ¾ LSB per output, see [`Sample::butterfly`]); [`FftReport::shift`] tells how
+//! towards −∞, at most ¾ LSB per output, see [`Sample::butterfly`]); [`FftReport::shift`] tells how
 //! many halvings were applied, so the output is `DFT(x) / 2^shift`. The same schedule is applied
 //! to the `f32` reference (there halving is exact), so both paths give the same scale.
 //!
 //! Measured accuracy of the Q15 path (`core/tests/fft.rs`): ≥ 55 dB SNR at 256 points against an f64
 //! DFT on random full-scale inputs with halving at every stage.
 
-use crate::num::Sample;
+use crate::num::{Overflow, Sample};
 
 /// Largest supported FFT.
 pub const MAX_FFT: usize = crate::num::trig::MAX_FFT;
@@ -91,6 +91,7 @@ impl core::fmt::Display for FftSizeError {
 
 /// Forward FFT of `buf` in place (natural order in and out), `X[k] = Σ x[n] e^{-j2πkn/N}`
 /// scaled by `scaling`.
+#[inline(never)]
 pub fn fft<S: Sample>(buf: &mut [S], scaling: Scaling) -> Result<FftReport, FftSizeError> {
     let n = buf.len();
     if !(2..=MAX_FFT).contains(&n) || !n.is_power_of_two() {
@@ -108,18 +109,7 @@ pub fn fft<S: Sample>(buf: &mut [S], scaling: Scaling) -> Result<FftReport, FftS
     let mut half = 1;
     let mut stage = 0;
     while half < n {
-        let halve = scaling.0 & (1 << stage) != 0;
-        // exp(-j2πj/(2·half)) = entry j·stride of the 1024-point half-turn table (j < half).
-        let stride = MAX_FFT / (2 * half);
-        for group in buf.chunks_exact_mut(2 * half) {
-            let (lo, hi) = group.split_at_mut(half);
-            for (j, (a, b)) in lo.iter_mut().zip(hi.iter_mut()).enumerate() {
-                let w = S::twiddle_half_turn(j * stride);
-                let (x, y) = S::butterfly(*a, *b, w, halve, &mut ov);
-                *a = x;
-                *b = y;
-            }
-        }
+        S::radix2_stage(buf, half, scaling.0 & (1 << stage) != 0, &mut ov);
         half *= 2;
         stage += 1;
     }
@@ -127,4 +117,24 @@ pub fn fft<S: Sample>(buf: &mut [S], scaling: Scaling) -> Result<FftReport, FftS
         shift: scaling.shift(n) as u8,
         saturated: ov.any(),
     })
+}
+
+/// One radix-2 DIT stage, portable: the reference of every [`Sample::radix2_stage`].
+/// `buf.len()` a multiple of `2·half`, `half` a power of two ≤ 512 (else a safe no-op on the
+/// leftover elements).
+pub fn radix2_stage_portable<S: Sample>(buf: &mut [S], half: usize, halve: bool, ov: &mut Overflow) {
+    if half == 0 {
+        return;
+    }
+    // exp(-j2πj/(2·half)) = entry j·stride of the 1024-point half-turn table (j < half).
+    let stride = MAX_FFT / (2 * half).min(MAX_FFT);
+    for group in buf.chunks_exact_mut(2 * half) {
+        let (lo, hi) = group.split_at_mut(half);
+        for (j, (a, b)) in lo.iter_mut().zip(hi.iter_mut()).enumerate() {
+            let w = S::twiddle_half_turn(j * stride);
+            let (x, y) = S::butterfly(*a, *b, w, halve, ov);
+            *a = x;
+            *b = y;
+        }
+    }
 }

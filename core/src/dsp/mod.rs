@@ -6,6 +6,8 @@
 
 pub mod angle;
 pub mod fft;
+#[cfg(target_arch = "arm")]
+pub(crate) mod r4f;
 pub mod range;
 pub mod window;
 

@@ -245,6 +245,7 @@ impl<S: Sample> RangeProcessor<S> {
     }
 
     /// The frame's range-FFT schedule from bounds on its windowed chirps.
+    #[inline(never)]
     fn scaling(&self, frame: &AdcFrame<'_>) -> Scaling {
         let w = self.window.coefficients();
         let (mut max_l1, mut max_sum) = (0u32, 0u64);
@@ -266,6 +267,7 @@ impl<S: Sample> RangeProcessor<S> {
 /// mean over the frame's loops. Everything that does not move within the ~3 ms of chirps
 /// (walls, furniture, the TX→RX leakage, a hovering body's mean) cancels; the propellers'
 /// micro-Doppler survives. Returns whether a value saturated.
+#[inline(never)]
 pub fn remove_static_clutter<S: Sample>(cube: &mut RangeCube<'_, S>) -> bool {
     let mut sat = false;
     let loops = cube.loops;

@@ -38,12 +38,18 @@ impl<S: Sample, B: AsMut<[S]>> Estimator for Fft2d<S, B> {
         let mut az = PeakTracker::new(S::ACC_ZERO);
         let mut el = PeakTracker::new(S::ACC_ZERO);
         for b in 0..cube.bins() {
-            angle.azimuth_at(&cube, b, |k, p| az.offer(p, (b, k)));
-            az.end_bin(S::ACC_ZERO, S::acc_to_f32);
             if angle.has_elevation() {
-                angle.elevation_at(&cube, b, |e, p| el.offer(p, e));
+                angle.azimuth_elevation_at(
+                    &cube,
+                    b,
+                    |k, p| az.offer(p, (b, k)),
+                    |e, p| el.offer(p, e),
+                );
                 el.end_bin(S::ACC_ZERO, S::acc_to_f32);
+            } else {
+                angle.azimuth_at(&cube, b, |k, p| az.offer(p, (b, k)));
             }
+            az.end_bin(S::ACC_ZERO, S::acc_to_f32);
         }
         let Some((snr_db, (b, k))) = az.result(S::acc_to_f32) else {
             return Estimate::invalid(Validity::NoTarget);

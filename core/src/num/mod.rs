@@ -12,9 +12,10 @@ use core::fmt::Debug;
 use core::ops::{Add, Sub};
 
 /// Complex Q1.15: `re / 32768 + j im / 32768`. Also the layout of a raw ADC sample
-/// (int16 I, int16 Q), so a capture is processed without conversion.
+/// (int16 I, int16 Q), so a capture is processed without conversion. Word-aligned, so the
+/// R4F kernels load a sample as one 32-bit word (I in the low half on the little-endian core).
 #[derive(Clone, Copy, Default, PartialEq, Eq, Debug)]
-#[repr(C)]
+#[repr(C, align(4))]
 pub struct Cq15 {
     /// Real part (I), Q1.15.
     pub re: i16,
@@ -62,6 +63,11 @@ impl Overflow {
     pub fn note(&mut self, x: i32) {
         self.0 |= x.wrapping_add(32768) as u32;
     }
+    /// Note a saturation found elsewhere (the R4F kernel's Q flag).
+    #[inline]
+    pub fn set(&mut self, saturated: bool) {
+        self.0 |= (saturated as u32) << 16;
+    }
     /// Whether any noted value was outside the i16 range.
     #[inline]
     pub fn any(self) -> bool {
@@ -77,14 +83,10 @@ pub(crate) fn sat_i16_32(x: i32, sat: &mut bool) -> i16 {
     c as i16
 }
 
-/// Round-half-up arithmetic right shift (`shift` ≤ 62).
+/// `(c·w) >> 16`, the R4F's SMULWB (32 × 16 bits, the top 32 of the 48-bit product).
 #[inline]
-pub(crate) fn rshift_round(x: i64, shift: u32) -> i64 {
-    if shift == 0 {
-        x
-    } else {
-        (x + (1i64 << (shift - 1))) >> shift
-    }
+fn mulw(c: i32, w: i16) -> i32 {
+    ((c as i64 * w as i64) >> 16) as i32
 }
 
 /// A complex sample type the signal chain is generic over.
@@ -127,6 +129,14 @@ pub trait Sample: Copy + Default + PartialEq + Debug + Send + Sync + 'static {
     /// Saturation is noted in `ov` ([`Overflow`]), a register-friendly flag for the FFT's
     /// inner loop.
     fn butterfly(a: Self, b: Self, w: Self, halve: bool, ov: &mut Overflow) -> (Self, Self);
+    /// One radix-2 DIT stage over `buf` (blocks of `2·half`, bit-reversed input order), with
+    /// the twiddles of [`Sample::twiddle_half_turn`]: [`crate::dsp::fft`]'s inner loop. The
+    /// default is the portable loop over [`Sample::butterfly`]; [`Cq15`] replaces it on the R4F
+    /// with an assembly kernel that computes exactly the same words.
+    #[inline]
+    fn radix2_stage(buf: &mut [Self], half: usize, halve: bool, ov: &mut Overflow) {
+        crate::dsp::fft::radix2_stage_portable(buf, half, halve, ov);
+    }
     /// `self · g` with `g` a real Q15 gain (a window coefficient).
     fn scale_q15(self, g: i16) -> Self;
     /// `self − m`.
@@ -134,12 +144,49 @@ pub trait Sample: Copy + Default + PartialEq + Debug + Send + Sync + 'static {
 
     /// `self · conj(other)` as (re, im) accumulators.
     fn cross(self, other: Self) -> (Self::Acc, Self::Acc);
-    /// `Re(c · w)` for an accumulated complex `c` and a unit twiddle `w`.
-    fn acc_re_mul(c: (Self::Acc, Self::Acc), w: Self) -> Self::Acc;
-    /// `c · w` for an accumulated complex `c` and a unit twiddle `w`.
-    fn acc_mul(c: (Self::Acc, Self::Acc), w: Self) -> (Self::Acc, Self::Acc);
+    /// `acc += Σ_i x[i]·conj(y[i])` over the common length of `x` and `y`: the angle stage's
+    /// inner loop. [`Cq15`]'s sums are exact integers, so its R4F kernel gives the same words.
+    #[inline]
+    fn cross_sum(x: &[Self], y: &[Self], acc: &mut (Self::Acc, Self::Acc)) {
+        for (a, b) in x.iter().zip(y) {
+            let p = a.cross(*b);
+            *acc = (acc.0 + p.0, acc.1 + p.1);
+        }
+    }
+    /// The format the angle stage evaluates its short DFTs of lag correlations in. For
+    /// [`Cq15`] an `i32` mantissa of a block (one exponent per range bin, block floating point),
+    /// so a twiddle product is one 32×16 multiply (SMULWB) rather than a 64-bit one; for
+    /// [`Cf32`] the `f32` itself.
+    type Lag: Copy
+        + Default
+        + Debug
+        + Send
+        + Sync
+        + PartialOrd
+        + Add<Output = Self::Lag>
+        + Sub<Output = Self::Lag>;
+    /// Zero lag.
+    const LAG_ZERO: Self::Lag;
+    /// The block exponent for accumulators `c` whose components are all within `±bound`:
+    /// `to_lag(x, e)` then leaves headroom for every sum the angle stage forms (0 for `f32`).
+    fn lag_exponent(bound: Self::Acc) -> u32;
+    /// `|re|` or `|im|` bound of an accumulator, for [`Sample::lag_exponent`] (the largest of
+    /// several by `max_bound`).
+    fn acc_bound(a: Self::Acc) -> Self::Acc;
+    /// The larger of two bounds.
+    fn max_bound(a: Self::Acc, b: Self::Acc) -> Self::Acc;
+    /// An accumulator as a lag of exponent `e`.
+    fn to_lag(a: Self::Acc, e: u32) -> Self::Lag;
+    /// A lag of exponent `e` back as an accumulator.
+    fn lag_to_acc(v: Self::Lag, e: u32) -> Self::Acc;
+    /// A lag's mantissa as `f32` (for directions, where the exponent cancels).
+    fn lag_to_f32(v: Self::Lag) -> f32;
+    /// `Re(c · w)` for a lag `c` and a unit twiddle `w`.
+    fn lag_re_mul(c: (Self::Lag, Self::Lag), w: Self) -> Self::Lag;
+    /// `c · w` for a lag `c` and a unit twiddle `w`.
+    fn lag_mul(c: (Self::Lag, Self::Lag), w: Self) -> (Self::Lag, Self::Lag);
     /// `a · 2` (used by quadratic forms: the two off-diagonal terms of a Hermitian form).
-    fn acc_double(a: Self::Acc) -> Self::Acc;
+    fn lag_double(a: Self::Lag) -> Self::Lag;
 
     /// Mean of `n` accumulated samples (used by static clutter removal): `sum / n`.
     fn mean(sum: (Self::Acc, Self::Acc), n: u32) -> Self;
@@ -152,6 +199,7 @@ pub trait Sample: Copy + Default + PartialEq + Debug + Send + Sync + 'static {
 
 impl Sample for Cq15 {
     type Acc = i64;
+    type Lag = i32;
     const ZERO: Self = Cq15 { re: 0, im: 0 };
     const ACC_ZERO: i64 = 0;
 
@@ -175,29 +223,59 @@ impl Sample for Cq15 {
     }
     #[inline]
     fn butterfly(a: Self, b: Self, w: Self, halve: bool, ov: &mut Overflow) -> (Self, Self) {
-        // All in i32 (the R4F's native width): w·b is exact in Q30 (twiddles never hold
-        // -32768, so each sum fits), rounded once to Q16; a is exact in Q16; the outputs are
-        // rounded once more to Q15, or Q15/2 when halving. Error ≤ 0.5 + 1/4 LSB per output.
+        // The integer semantics of the R4F's DSP instructions, so that the assembly kernel
+        // (dsp/r4f.rs) and this reference give the same words:
+        //   t = sat16((w·b + 2^14) >> 15)   SMLSD/SMLADX with a rounding accumulator, SSAT #16
+        //   halving:  (a ± t) >> 1          SHADD16/SHSUB16 (floor; cannot overflow)
+        //   otherwise sat16(a ± t)          QADD16/QSUB16
+        // Error ≤ ½ LSB for t, so ≤ ¾ LSB per halved output (biased by −¼ on average: a
+        // constant offset per chirp, which clutter removal cancels) and ≤ ½ LSB otherwise.
+        // Twiddles never hold −32768, so the i32 sums cannot wrap; wrapping ops keep any other
+        // `w` panic-free, as the instruction does.
         let (wr, wi, br, bi) = (w.re as i32, w.im as i32, b.re as i32, b.im as i32);
-        let pr = (wr * br - wi * bi + (1 << 13)) >> 14;
-        let pi = (wr * bi + wi * br + (1 << 13)) >> 14;
-        let (ar, ai) = ((a.re as i32) << 1, (a.im as i32) << 1);
-        let sh = 1 + halve as u32;
-        let mut r = |x: i32| {
-            let v = (x + (1 << (sh - 1))) >> sh;
-            ov.note(v);
-            v.clamp(i16::MIN as i32, i16::MAX as i32) as i16
+        let pr = (wr * br).wrapping_sub(wi * bi).wrapping_add(1 << 14) >> 15;
+        let pi = (wr * bi).wrapping_add(wi * br).wrapping_add(1 << 14) >> 15;
+        ov.note(pr);
+        ov.note(pi);
+        let sat = |x: i32| x.clamp(i16::MIN as i32, i16::MAX as i32);
+        let (tr, ti) = (sat(pr), sat(pi));
+        let (ar, ai) = (a.re as i32, a.im as i32);
+        let mut out = |x: i32| {
+            if halve {
+                (x >> 1) as i16
+            } else {
+                ov.note(x);
+                sat(x) as i16
+            }
         };
         (
             Cq15 {
-                re: r(ar + pr),
-                im: r(ai + pi),
+                re: out(ar + tr),
+                im: out(ai + ti),
             },
             Cq15 {
-                re: r(ar - pr),
-                im: r(ai - pi),
+                re: out(ar - tr),
+                im: out(ai - ti),
             },
         )
+    }
+    #[inline]
+    fn radix2_stage(buf: &mut [Self], half: usize, halve: bool, ov: &mut Overflow) {
+        #[cfg(target_arch = "arm")]
+        crate::dsp::r4f::radix2_stage(buf, half, halve, ov);
+        #[cfg(not(target_arch = "arm"))]
+        crate::dsp::fft::radix2_stage_portable(buf, half, halve, ov);
+    }
+    #[inline]
+    fn cross_sum(x: &[Self], y: &[Self], acc: &mut (i64, i64)) {
+        #[cfg(target_arch = "arm")]
+        crate::dsp::r4f::cross_sum(x, y, acc);
+        #[cfg(not(target_arch = "arm"))]
+        for (a, b) in x.iter().zip(y) {
+            // Wrapping, as the instructions: sums of ≤ 255 loops of Q30 products cannot wrap.
+            let p = a.cross(*b);
+            *acc = (acc.0.wrapping_add(p.0), acc.1.wrapping_add(p.1));
+        }
     }
     #[inline]
     fn scale_q15(self, g: i16) -> Self {
@@ -226,25 +304,49 @@ impl Sample for Cq15 {
             (ai * br) as i64 - (ar * bi) as i64,
         )
     }
-    #[inline]
-    fn acc_re_mul(c: (i64, i64), w: Self) -> i64 {
-        // Accumulators are sums of at most 255 loops × 78 channel pairs of Q30 products, so
-        // |c| < 2^46 and |c·w| < 2^61: the products cannot overflow, and wrapping arithmetic
-        // (never a panic) is exact. A 32-bit core then needs no 64×64 overflow checks.
-        let a = c.0.wrapping_mul(w.re as i64);
-        let b = c.1.wrapping_mul(w.im as i64);
-        rshift_round(a.wrapping_sub(b), 15)
+    const LAG_ZERO: i32 = 0;
+    fn lag_exponent(bound: i64) -> u32 {
+        // Mantissas within ±2^LAG_BITS: the largest form (the AOP's 4-row elevation power,
+        // 4 row powers of ≤ 7 lags plus 2·6 cross terms of ≤ 7 lags ≈ 120·2^23) stays below 2^31.
+        const LAG_BITS: u32 = 23;
+        (64 - bound.unsigned_abs().leading_zeros()).saturating_sub(LAG_BITS)
     }
     #[inline]
-    fn acc_mul(c: (i64, i64), w: Self) -> (i64, i64) {
-        // Same bound as `acc_re_mul`.
-        let (wr, wi) = (w.re as i64, w.im as i64);
-        let re = c.0.wrapping_mul(wr).wrapping_sub(c.1.wrapping_mul(wi));
-        let im = c.0.wrapping_mul(wi).wrapping_add(c.1.wrapping_mul(wr));
-        (rshift_round(re, 15), rshift_round(im, 15))
+    fn acc_bound(a: i64) -> i64 {
+        // |i64::MIN| saturates; such a bound only picks the largest exponent.
+        a.saturating_abs()
     }
     #[inline]
-    fn acc_double(a: i64) -> i64 {
+    fn max_bound(a: i64, b: i64) -> i64 {
+        a.max(b)
+    }
+    #[inline]
+    fn to_lag(a: i64, e: u32) -> i32 {
+        (a >> e.min(63)) as i32
+    }
+    #[inline]
+    fn lag_to_acc(v: i32, e: u32) -> i64 {
+        (v as i64) << e.min(63)
+    }
+    #[inline]
+    fn lag_to_f32(v: i32) -> f32 {
+        v as f32
+    }
+    #[inline]
+    fn lag_re_mul(c: (i32, i32), w: Self) -> i32 {
+        // (c·w) >> 16 per product is the R4F's SMULWB; the << 1 restores Q15's scale. Within the
+        // ±2^23 mantissas the i32 results cannot wrap; wrapping ops keep any input panic-free.
+        mulw(c.0, w.re).wrapping_sub(mulw(c.1, w.im)) << 1
+    }
+    #[inline]
+    fn lag_mul(c: (i32, i32), w: Self) -> (i32, i32) {
+        (
+            mulw(c.0, w.re).wrapping_sub(mulw(c.1, w.im)) << 1,
+            mulw(c.0, w.im).wrapping_add(mulw(c.1, w.re)) << 1,
+        )
+    }
+    #[inline]
+    fn lag_double(a: i32) -> i32 {
         a.wrapping_mul(2)
     }
     fn mean(sum: (i64, i64), n: u32) -> Self {
@@ -275,6 +377,7 @@ impl Sample for Cq15 {
 
 impl Sample for Cf32 {
     type Acc = f32;
+    type Lag = f32;
     const ZERO: Self = Cf32 { re: 0.0, im: 0.0 };
     const ACC_ZERO: f32 = 0.0;
 
@@ -322,16 +425,40 @@ impl Sample for Cf32 {
             self.im * o.re - self.re * o.im,
         )
     }
+    const LAG_ZERO: f32 = 0.0;
+    fn lag_exponent(_bound: f32) -> u32 {
+        0
+    }
     #[inline]
-    fn acc_re_mul(c: (f32, f32), w: Self) -> f32 {
+    fn acc_bound(a: f32) -> f32 {
+        libm::fabsf(a)
+    }
+    #[inline]
+    fn max_bound(a: f32, b: f32) -> f32 {
+        a.max(b)
+    }
+    #[inline]
+    fn to_lag(a: f32, _e: u32) -> f32 {
+        a
+    }
+    #[inline]
+    fn lag_to_acc(v: f32, _e: u32) -> f32 {
+        v
+    }
+    #[inline]
+    fn lag_to_f32(v: f32) -> f32 {
+        v
+    }
+    #[inline]
+    fn lag_re_mul(c: (f32, f32), w: Self) -> f32 {
         c.0 * w.re - c.1 * w.im
     }
     #[inline]
-    fn acc_mul(c: (f32, f32), w: Self) -> (f32, f32) {
+    fn lag_mul(c: (f32, f32), w: Self) -> (f32, f32) {
         (c.0 * w.re - c.1 * w.im, c.0 * w.im + c.1 * w.re)
     }
     #[inline]
-    fn acc_double(a: f32) -> f32 {
+    fn lag_double(a: f32) -> f32 {
         2.0 * a
     }
     fn mean(sum: (f32, f32), n: u32) -> Self {

@@ -72,6 +72,26 @@ pub static TWIDDLE_Q15: [Cq15; MAX_FFT / 2] = make_q15();
 /// `exp(-j2πk/1024)` in f32, k < 512.
 pub static TWIDDLE_F32: [Cf32; MAX_FFT / 2] = make_f32();
 
+const fn make_stage_q15() -> [Cq15; MAX_FFT - 1] {
+    let half_turn = make_q15();
+    let mut t = [Cq15 { re: 0, im: 0 }; MAX_FFT - 1];
+    let mut half = 1;
+    while half < MAX_FFT {
+        let mut j = 0;
+        while j < half {
+            t[half - 1 + j] = half_turn[j * (MAX_FFT / 2 / half)];
+            j += 1;
+        }
+        half *= 2;
+    }
+    t
+}
+
+/// The radix-2 stage twiddles in stage order: entries `half − 1 .. 2·half − 1` are
+/// `exp(-j2πj/(2·half))` for `j < half`, the same words as [`TWIDDLE_Q15`] at stride
+/// `512/half`. The R4F kernel walks them with a post-incremented pointer (4 KB in TCMA).
+pub static STAGE_TWIDDLE_Q15: [Cq15; MAX_FFT - 1] = make_stage_q15();
+
 /// Index into the 1024-point half table for `exp(-j2πk/n)`; the second value says the result
 /// is negated (k in the second half-turn). `n` must be a power of two in 2..=1024; other values
 /// give a wrong but safe (in-bounds) answer.
@@ -124,6 +144,17 @@ mod tests {
             let q = twiddle_q15(k, MAX_FFT);
             assert!((q.re as f64 / 32768.0 - libm::cos(t)).abs() <= 1.0 / 32768.0 + 1e-9);
             assert!((q.im as f64 / 32768.0 - libm::sin(t)).abs() <= 1.0 / 32768.0 + 1e-9);
+        }
+        // The stage table holds the same words as the half-turn table.
+        let mut half = 1;
+        while half < MAX_FFT {
+            for j in 0..half {
+                assert_eq!(
+                    STAGE_TWIDDLE_Q15[half - 1 + j],
+                    TWIDDLE_Q15[j * (MAX_FFT / 2 / half)]
+                );
+            }
+            half *= 2;
         }
         // Sub-sizes use a stride into the same table.
         let w = twiddle_f32(1, 8);
