@@ -133,9 +133,15 @@ proptest! {
 #[test]
 fn safe_schedule_halves_late_and_only_when_needed() {
     // Small inputs: no halving at all.
-    assert_eq!(Scaling::safe(256, 256, 100, 256 * 100), Scaling(0));
+    let safe = Scaling::PROVEN_SAFE;
+    assert_eq!(Scaling::safe(256, 256, 100, 256 * 100), Scaling(safe));
+    assert!(Scaling::safe(256, 256, 100, 256 * 100).proven_safe());
+    assert!(!Scaling::every_stage(256).proven_safe());
     // Full-scale inputs at every sample: every stage halves.
-    assert_eq!(Scaling::safe(256, 256, 65534, 256 * 65534), Scaling(0xff));
+    assert_eq!(
+        Scaling::safe(256, 256, 65534, 256 * 65534),
+        Scaling(safe | 0xff)
+    );
     // Eight non-zero inputs in 64 points: the first three stages cannot grow.
     assert_eq!(Scaling::safe(64, 8, 30000, 8 * 30000).0 & 0b111, 0);
 }

@@ -69,6 +69,9 @@ struct Term {
     vertical: bool,
 }
 
+/// Loops per channel the angle stage copies a bin's samples locally for (3 KB for Q15).
+const LOCAL_LOOPS: usize = 64;
+
 /// Which channel pairs a range bin's accumulation needs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Terms {
@@ -90,22 +93,19 @@ impl Terms {
     }
 }
 
-/// Loops gathered at a time from the range cube (in L3 on the R4F) into contiguous local rows.
-const LOOP_CHUNK: usize = 32;
-
 /// Angle processing of one array.
 #[derive(Clone, Debug)]
 pub struct AngleProcessor<S: Sample> {
     na: usize,
     ne: usize,
     rows: usize,
-    cols: usize,
-    channels: usize,
     /// Rows with the most elements: the range-azimuth heatmap uses them.
     principal: [bool; MAX_ROWS],
     lambda_over_2d: f32,
     terms: [Term; MAX_CHANNEL_PAIRS],
     n_terms: usize,
+    /// Per row pair, the first and last lag slot any channel pair fills (the rest stay zero).
+    lag_span: [(u8, u8); MAX_PAIRS],
     /// `W^k = exp(-j2πk/na)`.
     az_twiddle: [S; MAX_ANGLE_FFT],
     /// `exp(-j2π·dr·e/ne)` for row distance `dr` in 1..rows: the elevation steering terms.
@@ -114,9 +114,9 @@ pub struct AngleProcessor<S: Sample> {
     lags: [[(S::Acc, S::Acc); MAX_LAGS]; MAX_PAIRS],
     /// Correlation of each term's channel pair at the current range bin.
     corr: [(S::Acc, S::Acc); MAX_CHANNEL_PAIRS],
-    /// The current bin's samples, `LOOP_CHUNK` loops per channel (a field, not a local, so it
-    /// is not cleared for every bin).
-    gathered: [[S; LOOP_CHUNK]; MAX_VIRTUAL],
+    /// A local copy of the current bin's samples (up to `LOCAL_LOOPS` loops per channel;
+    /// longer frames read the cube directly).
+    local: [S; MAX_VIRTUAL * LOCAL_LOOPS],
     /// `lags` in the block format the DFTs are evaluated in, and its exponent.
     blk: [[(S::Lag, S::Lag); MAX_LAGS]; MAX_PAIRS],
     blk_exp: u32,
@@ -179,11 +179,21 @@ impl<S: Sample> AngleProcessor<S> {
                         pair: pair(r1, r2) as u8,
                         slot: (d + MAX_COLS as isize - 1) as u8,
                         principal: r1 == r2 && principal[r1],
-                        vertical: e1.pos.col == e2.pos.col
-                            && vertical[e1.pos.col as usize],
+                        vertical: e1.pos.col == e2.pos.col && vertical[e1.pos.col as usize],
                     };
                     n_terms += 1;
                 }
+            }
+        }
+        let mut lag_span = [(u8::MAX, 0u8); MAX_PAIRS];
+        for t in &terms[..n_terms] {
+            let s = &mut lag_span[t.pair as usize];
+            *s = (s.0.min(t.slot), s.1.max(t.slot));
+        }
+        for s in lag_span.iter_mut() {
+            if s.0 > s.1 {
+                // No channel pair: an empty span.
+                *s = (1, 0);
             }
         }
         let mut az_twiddle = [S::ZERO; MAX_ANGLE_FFT];
@@ -200,19 +210,18 @@ impl<S: Sample> AngleProcessor<S> {
             na,
             ne,
             rows: array.rows(),
-            cols: array.cols(),
-            channels: array.len(),
             principal,
             lambda_over_2d: (cfg.wavelength_m() / (2.0 * array.kind().pitch_m())) as f32,
             terms,
             n_terms,
+            lag_span,
             az_twiddle,
             el_twiddle,
             lags: [[(S::ACC_ZERO, S::ACC_ZERO); MAX_LAGS]; MAX_PAIRS],
             corr: [(S::ACC_ZERO, S::ACC_ZERO); MAX_CHANNEL_PAIRS],
             blk: [[(S::LAG_ZERO, S::LAG_ZERO); MAX_LAGS]; MAX_PAIRS],
             blk_exp: 0,
-            gathered: [[S::ZERO; LOOP_CHUNK]; MAX_VIRTUAL],
+            local: [S::ZERO; MAX_VIRTUAL * LOCAL_LOOPS],
         })
     }
 
@@ -250,49 +259,46 @@ impl<S: Sample> AngleProcessor<S> {
     /// Correlations of the `terms` channel pairs at cube bin `bin`, summed over the loops, and
     /// from them the row pairs' lag correlations.
     ///
-    /// The bin's samples are gathered `LOOP_CHUNK` loops at a time into contiguous rows, one per
-    /// channel (each cube word is read once), and every pair is summed along them with
-    /// [`Sample::cross_sum`]: the accumulators stay in registers for a whole row.
+    /// The bin-major cube holds each channel's loops contiguously, so every pair is one
+    /// [`Sample::cross_sum`] along two rows: the accumulators stay in registers for a whole row.
     fn accumulate(&mut self, cube: &RangeCube<'_, S>, bin: usize, terms: Terms) {
-        let (channels, bins, loops) = (self.channels, cube.bins(), cube.loops());
-        let mut corr = [(S::ACC_ZERO, S::ACC_ZERO); MAX_CHANNEL_PAIRS];
-        let rows = &mut self.gathered;
-        // The cube is [loop][channel][bin]: from `bin`, every `bins`-th word is the next
-        // channel, then the next loop.
-        let mut words = cube.as_slice().iter().skip(bin).step_by(bins.max(1));
-        let mut l0 = 0;
-        while l0 < loops {
-            let len = (loops - l0).min(LOOP_CHUNK);
-            for i in 0..len {
-                for row in rows.iter_mut().take(channels) {
-                    row[i] = words.next().copied().unwrap_or(S::ZERO);
-                }
+        let loops = cube.loops();
+        // The bin's [channel][loop] block, copied once into local memory (TCMB on the R4F,
+        // where the cube is in L3 with wait states): every word is then read once from the
+        // cube instead of once per pair it is in.
+        let samples = cube.bin_block(bin);
+        let local = match self.local.get_mut(..samples.len()) {
+            Some(l) => {
+                l.copy_from_slice(samples);
+                &*l
             }
-            for (t, c) in self.terms[..self.n_terms].iter().zip(corr.iter_mut()) {
-                if terms.wants(t) {
-                    let (x, y) = (&rows[t.ch1 as usize], &rows[t.ch2 as usize]);
-                    S::cross_sum(&x[..len], &y[..len], c);
-                }
+            None => samples,
+        };
+        let series = |ch: usize| local.get(ch * loops..(ch + 1) * loops).unwrap_or(&[]);
+        // Only the row pairs in use are cleared and blocked; a term not wanted leaves its
+        // `corr` entry stale, and nothing reads it.
+        let pairs = self.rows * (self.rows + 1) / 2;
+        for p in self.lags.iter_mut().take(pairs) {
+            p.fill((S::ACC_ZERO, S::ACC_ZERO));
+        }
+        for (t, c) in self.terms[..self.n_terms].iter().zip(self.corr.iter_mut()) {
+            if terms.wants(t) {
+                let mut sum = (S::ACC_ZERO, S::ACC_ZERO);
+                S::cross_sum(series(t.ch1 as usize), series(t.ch2 as usize), &mut sum);
+                *c = sum;
+                let l = &mut self.lags[t.pair as usize][t.slot as usize];
+                *l = (l.0 + sum.0, l.1 + sum.1);
             }
-            l0 += len;
         }
-        for p in self.lags.iter_mut() {
-            for c in p.iter_mut() {
-                *c = (S::ACC_ZERO, S::ACC_ZERO);
-            }
-        }
-        for (t, c) in self.terms[..self.n_terms].iter().zip(&corr) {
-            let l = &mut self.lags[t.pair as usize][t.slot as usize];
-            *l = (l.0 + c.0, l.1 + c.1);
-        }
-        self.corr = corr;
-        self.blk_exp = block::<S>(self.lags.as_flattened(), self.blk.as_flattened_mut());
+        let lags = self.lags[..pairs].as_flattened();
+        self.blk_exp = block::<S>(lags, &mut self.blk.as_flattened_mut()[..lags.len()]);
     }
 
     /// Elevation power of the vertical pairs accumulated last: `sink(e, power)`.
     fn column_elevation(&self, mut sink: impl FnMut(usize, S::Acc)) {
         let mut c = [(S::ACC_ZERO, S::ACC_ZERO); MAX_PAIRS];
         for (t, v) in self.terms[..self.n_terms].iter().zip(&self.corr) {
+            // Every accumulation wants the vertical terms, so these entries are current.
             if t.vertical {
                 let s = &mut c[t.pair as usize];
                 *s = (s.0 + v.0, s.1 + v.1);
@@ -307,48 +313,82 @@ impl<S: Sample> AngleProcessor<S> {
 
     /// Range-azimuth power of the principal rows accumulated last: `sink(k, power)`.
     fn principal_azimuth(&self, mut sink: impl FnMut(usize, S::Acc)) {
-        for k in 0..self.na {
+        self.for_each_azimuth(true, |k, c| {
             let mut p = S::LAG_ZERO;
             for r in 0..self.rows {
                 if self.principal[r] {
-                    p = p + self.row_power(r, k);
+                    p = p + c[pair(r, r)].0;
                 }
             }
             sink(k, S::lag_to_acc(p, self.blk_exp));
-        }
+        });
     }
 
-    /// `W^{d·k}` for a signed lag `d`.
-    #[inline]
-    fn w_lag(&self, d: isize, k: usize) -> S {
-        // na is a power of two, so the two's-complement product masked is (d·k) mod na.
-        let i = (d as usize).wrapping_mul(k) & (self.na - 1);
-        self.az_twiddle[i]
-    }
-
-    /// Power of row `r` at azimuth bin `k`: `c_0 + 2 Σ_{d>0} Re(c_d W^{dk})`, in the block
-    /// format of the current bin.
-    fn row_power(&self, r: usize, k: usize) -> S::Lag {
-        let lags = &self.blk[pair(r, r)];
+    /// `f(k, c)` for every azimuth bin `k` of the current range bin, with `c[pair(r1, r2)]` the
+    /// row pair's azimuth spectrum at `k`: the row power `c_0 + 2 Σ_{d>0} Re(c_d W^{dk})` (real)
+    /// for `r1 = r2`, the cross-power `Σ_d c_d W^{dk}` for `r1 > r2`, in the bin's block format.
+    ///
+    /// Computed `AZ_CHUNK` bins at a time, lag by lag: each lag is loaded once per chunk and its
+    /// twiddle index steps by `d` per bin, so the inner loop is a few multiplies and adds.
+    /// Only the lags the rows' elements form are visited; `diagonal_only` skips the cross
+    /// pairs (their entries are then zero).
+    fn for_each_azimuth(
+        &self,
+        diagonal_only: bool,
+        mut f: impl FnMut(usize, &[(S::Lag, S::Lag); MAX_PAIRS]),
+    ) {
+        const AZ_CHUNK: usize = 16;
         let zero = MAX_COLS - 1;
-        let mut p = lags[zero].0;
-        for d in 1..self.cols {
-            p = p + S::lag_double(S::lag_re_mul(lags[zero + d], self.w_lag(d as isize, k)));
+        let mask = (self.na - 1) & (MAX_ANGLE_FFT - 1);
+        let mut spec = [[(S::LAG_ZERO, S::LAG_ZERO); AZ_CHUNK]; MAX_PAIRS];
+        let mut c = [(S::LAG_ZERO, S::LAG_ZERO); MAX_PAIRS];
+        let mut k0 = 0;
+        while k0 < self.na {
+            let kc = (self.na - k0).min(AZ_CHUNK);
+            for r1 in 0..self.rows {
+                for r2 in 0..=r1 {
+                    if diagonal_only && r2 != r1 {
+                        continue;
+                    }
+                    let p = pair(r1, r2);
+                    let out = &mut spec[p][..kc];
+                    let lags = &self.blk[p];
+                    let (lo, hi) = (self.lag_span[p].0 as usize, self.lag_span[p].1 as usize);
+                    let hi = hi.min(MAX_LAGS - 1);
+                    if r1 == r2 {
+                        out.fill((lags[zero].0, S::LAG_ZERO));
+                        for (d, v) in lags[(zero + 1).min(hi + 1)..=hi].iter().enumerate() {
+                            let d = d + 1;
+                            let mut idx = d.wrapping_mul(k0);
+                            for o in out.iter_mut() {
+                                let w = self.az_twiddle[idx & mask];
+                                o.0 = o.0 + S::lag_double(S::lag_re_mul(*v, w));
+                                idx = idx.wrapping_add(d);
+                            }
+                        }
+                    } else {
+                        out.fill((S::LAG_ZERO, S::LAG_ZERO));
+                        for (slot, &v) in lags.iter().enumerate().take(hi + 1).skip(lo) {
+                            // Two's-complement wrapping keeps a negative d·k right modulo na.
+                            let d = (slot as isize - zero as isize) as usize;
+                            let mut idx = d.wrapping_mul(k0);
+                            for o in out.iter_mut() {
+                                let t = S::lag_mul(v, self.az_twiddle[idx & mask]);
+                                *o = (o.0 + t.0, o.1 + t.1);
+                                idx = idx.wrapping_add(d);
+                            }
+                        }
+                    }
+                }
+            }
+            for i in 0..kc {
+                for (cp, sp) in c.iter_mut().zip(&spec) {
+                    *cp = sp[i];
+                }
+                f(k0 + i, &c);
+            }
+            k0 += kc;
         }
-        p
-    }
-
-    /// Cross-power of rows r1 > r2 at azimuth bin `k`: `Σ_d c_d W^{dk}`.
-    fn row_cross(&self, r1: usize, r2: usize, k: usize) -> (S::Lag, S::Lag) {
-        let lags = &self.blk[pair(r1, r2)];
-        let mut c = (S::LAG_ZERO, S::LAG_ZERO);
-        let span = self.cols as isize - 1;
-        for d in -span..=span {
-            let v = lags[(d + MAX_COLS as isize - 1) as usize];
-            let t = S::lag_mul(v, self.w_lag(d, k));
-            c = (c.0 + t.0, c.1 + t.1);
-        }
-        c
     }
 
     /// Elevation power `Σ_{r1,r2} C_{r1r2} e^{jπ(r1−r2)w_e}` from a triangular cross-power
@@ -400,18 +440,15 @@ impl<S: Sample> AngleProcessor<S> {
         mut sink: impl FnMut(usize, usize, S::Acc),
     ) {
         self.accumulate(cube, bin, Terms::All);
-        let mut c = [(S::LAG_ZERO, S::LAG_ZERO); MAX_PAIRS];
-        for k in 0..self.na {
-            for r1 in 0..self.rows {
-                c[pair(r1, r1)] = (self.row_power(r1, k), S::LAG_ZERO);
-                for r2 in 0..r1 {
-                    c[pair(r1, r2)] = self.row_cross(r1, r2, k);
-                }
-            }
+        self.for_each_azimuth(false, |k, c| {
             for e in 0..self.ne {
-                sink(k, e, S::lag_to_acc(self.elevation_form(e, |i| c[i]), self.blk_exp));
+                sink(
+                    k,
+                    e,
+                    S::lag_to_acc(self.elevation_form(e, |i| c[i]), self.blk_exp),
+                );
             }
-        }
+        });
     }
 
     /// The peak of the azimuth × elevation slab at cube bin `bin` and the slab's mean cell,
@@ -430,7 +467,6 @@ impl<S: Sample> AngleProcessor<S> {
         bin: usize,
     ) -> (usize, usize, S::Acc, f32) {
         self.accumulate(cube, bin, Terms::All);
-        let mut c = [(S::LAG_ZERO, S::LAG_ZERO); MAX_PAIRS];
         let mut best: Option<(usize, usize, S::Lag)> = None;
         let mut offer = |k: usize, e: usize, p: S::Lag| {
             if best.is_none_or(|(_, _, b)| p.partial_cmp(&b) == Some(core::cmp::Ordering::Greater))
@@ -438,22 +474,10 @@ impl<S: Sample> AngleProcessor<S> {
                 best = Some((k, e, p));
             }
         };
-        for k in 0..self.na {
-            for r1 in 0..self.rows {
-                c[pair(r1, r1)] = (self.row_power(r1, k), S::LAG_ZERO);
-                for r2 in 0..r1 {
-                    c[pair(r1, r2)] = self.row_cross(r1, r2, k);
-                }
-            }
+        self.for_each_azimuth(false, |k, c| {
             if self.rows == 2 {
-                let x = c[pair(1, 0)];
-                // w_e = e^{-j2πe/ne}: Re(C·w_e) peaks at e = arg(C)·ne/2π.
-                let turn = libm::atan2f(S::lag_to_f32(x.1), S::lag_to_f32(x.0))
-                    / (2.0 * core::f32::consts::PI);
-                let pos = (turn - libm::floorf(turn)) * self.ne as f32;
-                // `as usize` saturates (NaN → 0), so any input gives an in-range index.
-                let e0 = (libm::floorf(pos) as usize) % self.ne;
-                let e1 = (e0 + 1) % self.ne;
+                let e0 = self.grid_floor(c[pair(1, 0)]);
+                let e1 = (e0 + 1) & (self.ne - 1);
                 // Lower index first, so ties resolve as in a full scan.
                 for e in if e0 < e1 { [e0, e1] } else { [e1, e0] } {
                     offer(k, e, self.elevation_form(e, |i| c[i]));
@@ -463,7 +487,7 @@ impl<S: Sample> AngleProcessor<S> {
                     offer(k, e, self.elevation_form(e, |i| c[i]));
                 }
             }
-        }
+        });
         let (k, e, p) = best.unwrap_or((0, 0, S::LAG_ZERO));
         // The slab's mean is Σ_r c_0(r): over whole periods of k and e every lag d ≠ 0 and
         // every cross term averages to zero.
@@ -472,6 +496,33 @@ impl<S: Sample> AngleProcessor<S> {
             mean = mean + self.lags[pair(r, r)][MAX_COLS - 1].0;
         }
         (k, e, S::lag_to_acc(p, self.blk_exp), S::acc_to_f32(mean))
+    }
+
+    /// The elevation grid point at or below `arg(x)`: the largest `e` with `2πe/ne ≤ arg x`
+    /// (in `[0, 2π)`), so that `Re(x·w_e)` peaks at `e` or `e + 1`. Found with sign tests of
+    /// `Im(x·w_e) ∝ sin(arg x − 2πe/ne)` in the half turn that holds `arg x`: a binary search of
+    /// log2(ne) − 1 twiddle products instead of an `atan2`. (Where a test is within rounding of
+    /// zero, `arg x` is at a grid point, which both candidates then hold.)
+    fn grid_floor(&self, x: (S::Lag, S::Lag)) -> usize {
+        let zero = S::LAG_ZERO;
+        // arg x in [0, π): search it; in [π, 2π): search −x, half a turn on.
+        let upper = x.1 > zero || (x.1 == zero && x.0 >= zero);
+        let (x, base) = if upper {
+            (x, 0)
+        } else {
+            ((zero - x.0, zero - x.1), self.ne / 2)
+        };
+        let (mut lo, mut hi) = (0, self.ne / 2);
+        while hi - lo > 1 {
+            let mid = (lo + hi) / 2;
+            let w = self.el_twiddle[1][mid & (MAX_ANGLE_FFT - 1)];
+            if S::lag_mul(x, w).1 >= zero {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        base + lo
     }
 
     /// Range-elevation power at cube bin `bin`: elevation DFT across the rows of every column

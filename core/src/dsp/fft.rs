@@ -16,10 +16,20 @@ use crate::num::{Overflow, Sample};
 pub const MAX_FFT: usize = crate::num::trig::MAX_FFT;
 
 /// Which stages halve their outputs: bit `s` set = halve after stage `s` (stage 0 first).
+/// Bit 15 ([`Scaling::PROVEN_SAFE`]) marks a schedule from [`Scaling::safe`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Scaling(pub u16);
 
 impl Scaling {
+    /// Marks a schedule that provably cannot overflow ([`Scaling::safe`]): the R4F kernels then
+    /// skip the saturation check (they still saturate), since no value can reach the rails.
+    /// The portable path checks anyway, and `core/tests/fft.rs` asserts that it never finds a
+    /// saturation under a safe schedule.
+    pub const PROVEN_SAFE: u16 = 1 << 15;
+    /// Whether this schedule is marked [`Scaling::PROVEN_SAFE`].
+    pub const fn proven_safe(self) -> bool {
+        self.0 & Self::PROVEN_SAFE != 0
+    }
     /// Halve after every stage: output = DFT/N. Never overflows for inputs with |re|,|im| ≤ ½·full
     /// scale; at most one LSB of saturation on full-scale complex inputs (reported).
     pub const fn every_stage(n: usize) -> Self {
@@ -43,7 +53,7 @@ impl Scaling {
         const LIMIT: u64 = 32767 - 16;
         let stages = log2(n);
         let m = nonzero.clamp(1, n.max(1)) as u64;
-        let mut bits = 0u16;
+        let mut bits = Self::PROVEN_SAFE;
         let mut halved = 0u32;
         for j in 1..=stages {
             let g = (1u64 << j).min((m << j).div_ceil(n.max(1) as u64));
@@ -91,27 +101,66 @@ impl core::fmt::Display for FftSizeError {
 
 /// Forward FFT of `buf` in place (natural order in and out), `X[k] = Σ x[n] e^{-j2πkn/N}`
 /// scaled by `scaling`.
-#[inline(never)]
 pub fn fft<S: Sample>(buf: &mut [S], scaling: Scaling) -> Result<FftReport, FftSizeError> {
-    let n = buf.len();
-    if !(2..=MAX_FFT).contains(&n) || !n.is_power_of_two() {
-        return Err(FftSizeError(n));
-    }
+    let n = check_size(buf.len())?;
     let bits = log2(n);
-    // Bit-reversal permutation.
     for i in 0..n {
-        let j = i.reverse_bits() >> (usize::BITS - bits);
+        let j = bit_reverse(i, bits);
         if j > i {
             buf.swap(i, j);
         }
     }
+    fft_bit_reversed(buf, scaling)
+}
+
+/// `i` with its low `bits` bits reversed: where input `i` goes in [`fft_bit_reversed`]'s
+/// input order (one RBIT on the R4F).
+#[inline]
+pub fn bit_reverse(i: usize, bits: u32) -> usize {
+    if bits == 0 {
+        0
+    } else {
+        i.reverse_bits() >> (usize::BITS - bits)
+    }
+}
+
+fn check_size(n: usize) -> Result<usize, FftSizeError> {
+    if !(2..=MAX_FFT).contains(&n) || !n.is_power_of_two() {
+        return Err(FftSizeError(n));
+    }
+    Ok(n)
+}
+
+/// [`fft`] of an input already in bit-reversed order (`buf[bit_reverse(i)] = x[i]`), so that
+/// a caller that writes its input anyway (range processing, windowing) saves the permutation
+/// pass. Output in natural order.
+// Out of line: its own row in `mdrone-fwsim profile`.
+#[inline(never)]
+pub fn fft_bit_reversed<S: Sample>(
+    buf: &mut [S],
+    scaling: Scaling,
+) -> Result<FftReport, FftSizeError> {
+    let n = check_size(buf.len())?;
     let mut ov = crate::num::Overflow::default();
-    let mut half = 1;
+    let bits = log2(n);
+    let halve = |stage: u32| scaling.0 & (1 << stage) != 0;
+    // Radix 2² (two stages per pass, half the loads and stores); an odd stage count starts
+    // with one radix-2 stage.
     let mut stage = 0;
-    while half < n {
-        S::radix2_stage(buf, half, scaling.0 & (1 << stage) != 0, &mut ov);
-        half *= 2;
-        stage += 1;
+    if bits % 2 == 1 {
+        S::radix2_stage(buf, 1, halve(0), &mut ov);
+        stage = 1;
+    }
+    while stage < bits {
+        let h = 1 << stage;
+        S::radix4_stage(
+            buf,
+            h,
+            (halve(stage), halve(stage + 1)),
+            scaling.proven_safe(),
+            &mut ov,
+        );
+        stage += 2;
     }
     Ok(FftReport {
         shift: scaling.shift(n) as u8,
@@ -122,7 +171,12 @@ pub fn fft<S: Sample>(buf: &mut [S], scaling: Scaling) -> Result<FftReport, FftS
 /// One radix-2 DIT stage, portable: the reference of every [`Sample::radix2_stage`].
 /// `buf.len()` a multiple of `2·half`, `half` a power of two ≤ 512 (else a safe no-op on the
 /// leftover elements).
-pub fn radix2_stage_portable<S: Sample>(buf: &mut [S], half: usize, halve: bool, ov: &mut Overflow) {
+pub fn radix2_stage_portable<S: Sample>(
+    buf: &mut [S],
+    half: usize,
+    halve: bool,
+    ov: &mut Overflow,
+) {
     if half == 0 {
         return;
     }
@@ -135,6 +189,48 @@ pub fn radix2_stage_portable<S: Sample>(buf: &mut [S], half: usize, halve: bool,
             let (x, y) = S::butterfly(*a, *b, w, halve, ov);
             *a = x;
             *b = y;
+        }
+    }
+}
+
+/// Two radix-2 DIT stages (half sizes `h` and `2h`) as one radix-2² pass, portable: the
+/// reference of every [`Sample::radix4_stage`]. `buf.len()` a multiple of `4h`, `4h ≤ 1024`
+/// (else a safe no-op on the leftover elements). With `h = 1` every twiddle is exactly one,
+/// so that pass (the first of an even-sized FFT) multiplies nothing.
+pub fn radix4_stage_portable<S: Sample>(
+    buf: &mut [S],
+    h: usize,
+    (halve1, halve2): (bool, bool),
+    ov: &mut Overflow,
+) {
+    if h == 0 || 4 * h > MAX_FFT {
+        return;
+    }
+    let (s1, s2) = (MAX_FFT / (2 * h), MAX_FFT / (4 * h));
+    for block in buf.chunks_exact_mut(4 * h) {
+        let (q0, rest) = block.split_at_mut(h);
+        let (q1, rest) = rest.split_at_mut(h);
+        let (q2, q3) = rest.split_at_mut(h);
+        for j in 0..h {
+            let (t1, t3) = if h == 1 {
+                (q1[j], q3[j])
+            } else {
+                // W_{2h}^j for stage h.
+                let w1 = S::twiddle_half_turn(j * s1);
+                (S::twiddle_mul(w1, q1[j], ov), S::twiddle_mul(w1, q3[j], ov))
+            };
+            let (b0, b1) = S::combine(q0[j], t1, halve1, ov);
+            let (b2, b3) = S::combine(q2[j], t3, halve1, ov);
+            let (t2, t4) = if h == 1 {
+                (b2, b3)
+            } else {
+                // W_{4h}^j for stage 2h, and −j·W_{4h}^j (= W_{4h}^{j+h}) for its second half.
+                let w2 = S::twiddle_half_turn(j * s2);
+                (S::twiddle_mul(w2, b2, ov), S::twiddle_mul(w2, b3, ov))
+            };
+            let (c0, c2) = S::combine(b0, t2, halve2, ov);
+            let (c1, c3) = S::combine_rot(b1, t4, halve2, ov);
+            (q0[j], q1[j], q2[j], q3[j]) = (c0, c1, c2, c3);
         }
     }
 }

@@ -23,7 +23,7 @@
 
 use core::arch::asm;
 
-use crate::num::trig::{MAX_FFT, STAGE_TWIDDLE_Q15};
+use crate::num::trig::{MAX_FFT, RADIX4_TWIDDLE_Q15, STAGE_TWIDDLE_Q15};
 use crate::num::{Cq15, Overflow};
 
 /// A sample as the word the kernel loads: I in bits 0..16, Q in 16..32.
@@ -311,4 +311,455 @@ pub(crate) fn cross_sum(x: &[Cq15], y: &[Cq15], acc: &mut (i64, i64)) {
         let (re, im) = crate::num::Sample::cross(x[n - 1], y[n - 1]);
         *acc = (acc.0.wrapping_add(re), acc.1.wrapping_add(im));
     }
+}
+
+/// `work[bit_reverse(i)] = x[i]·g[i]` for `i < n`, and the largest and the summed
+/// `|re| + |im|` of those words, as [`crate::num::Sample::window_bit_reversed`].
+///
+/// # Windowing
+/// Range processing's first pass over the ADC cube: SMLABB/SMLABT multiply both halves by
+/// the coefficient with the rounding constant, SSAT/PKHBT repack, and RBIT of a counter kept
+/// at `i << (32 − bits)` gives the bit-reversed index directly.
+pub(crate) fn window_bit_reversed(
+    x: &[Cq15],
+    g: &[i16],
+    work: &mut [Cq15],
+    bits: u32,
+) -> (u32, u32) {
+    let n = x.len().min(g.len());
+    // The kernel writes `work[rev(i)]`, `rev(i) < 2^bits`: `work` must hold 2^bits words.
+    if n == 0 || bits == 0 || bits > 10 || work.len() < (1usize << bits) || n > work.len() {
+        return super::range::window_bit_reversed_portable(x, g, work, bits);
+    }
+    let (max_l1, sum_l1): (u32, u32);
+    // SAFETY: reads `n` words of `x` and `n` halfwords of `g`; writes `work[rev(i)]` with
+    // `rev(i) < 2^bits ≤ work.len()`. Cq15 is a 4-byte aligned word.
+    unsafe {
+        asm!(
+            "mov {mx}, #0",
+            "mov {sm}, #0",
+            "2:",
+            "ldr {x}, [{px}], #4",
+            "ldrsh {g}, [{pg}], #2",
+            "smlabb {re}, {g}, {x}, {rnd}",
+            "smlabt {im}, {g}, {x}, {rnd}",
+            "ssat {re}, #16, {re}, asr #15",
+            "ssat {im}, #16, {im}, asr #15",
+            "pkhbt {x}, {re}, {im}, lsl #16",
+            "rbit {g}, {ri}",
+            "str {x}, [{pw}, {g}, lsl #2]",
+            "add {ri}, {ri}, {inc}",
+            "cmp {re}, #0",
+            "rsblt {re}, {re}, #0",
+            "cmp {im}, #0",
+            "rsblt {im}, {im}, #0",
+            "add {re}, {re}, {im}",
+            "cmp {re}, {mx}",
+            "movhi {mx}, {re}",
+            "add {sm}, {sm}, {re}",
+            "subs {cnt}, {cnt}, #1",
+            "bne 2b",
+            px = inout(reg) x.as_ptr() => _,
+            pg = inout(reg) g.as_ptr() => _,
+            cnt = inout(reg) n as u32 => _,
+            ri = inout(reg) 0u32 => _,
+            pw = in(reg) work.as_mut_ptr(),
+            inc = in(reg) 1u32 << (32 - bits),
+            rnd = in(reg) 1u32 << 14,
+            mx = out(reg) max_l1,
+            sm = out(reg) sum_l1,
+            x = out(reg) _,
+            g = out(reg) _,
+            re = out(reg) _,
+            im = out(reg) _,
+            options(nostack),
+        );
+    }
+    for i in n..(1usize << bits) {
+        if let Some(w) = work.get_mut(super::fft::bit_reverse(i, bits)) {
+            *w = Cq15::new(0, 0);
+        }
+    }
+    (max_l1, sum_l1)
+}
+
+/// One output pair `(T, B) = ((A + B)/2, (A − B)/2)` with the halving forms of `$add`/`$sub`
+/// (`add16`/`sub16`, or `sax`/`asx` for `A ∓ j·B`). A is free afterwards.
+macro_rules! pair_halving {
+    ($t:literal, $a:literal, $b:literal, $add:literal, $sub:literal) => {
+        concat!(
+            "sh", $add, " {", $t, "}, {", $a, "}, {", $b, "}\n", "sh", $sub, " {", $b, "}, {", $a,
+            "}, {", $b, "}\n",
+        )
+    };
+}
+
+/// As [`pair_halving`], saturating (QADD16 and kin), without the saturation check: only for
+/// schedules proven not to overflow ([`super::fft::Scaling::PROVEN_SAFE`]).
+macro_rules! pair_clipping {
+    ($t:literal, $a:literal, $b:literal, $add:literal, $sub:literal) => {
+        concat!(
+            "q", $add, " {", $t, "}, {", $a, "}, {", $b, "}\n", "q", $sub, " {", $b, "}, {", $a,
+            "}, {", $b, "}\n",
+        )
+    };
+}
+
+/// `{$d} = w·{$b}` rounded to Q15 (SSAT sets Q on saturation), with `{w}` the twiddle and two
+/// scratch registers.
+macro_rules! product {
+    ($d:literal, $b:literal, $s1:literal, $s2:literal) => {
+        concat!(
+            "smusd {",
+            $s1,
+            "}, {w}, {",
+            $b,
+            "}\n",
+            "smuadx {",
+            $s2,
+            "}, {w}, {",
+            $b,
+            "}\n",
+            "add {",
+            $s1,
+            "}, {",
+            $s1,
+            "}, #0x4000\n",
+            "add {",
+            $s2,
+            "}, {",
+            $s2,
+            "}, #0x4000\n",
+            "ssat {",
+            $s1,
+            "}, #16, {",
+            $s1,
+            "}, asr #15\n",
+            "ssat {",
+            $s2,
+            "}, #16, {",
+            $s2,
+            "}, asr #15\n",
+            "pkhbt {",
+            $d,
+            "}, {",
+            $s1,
+            "}, {",
+            $s2,
+            "}, lsl #16\n",
+        )
+    };
+}
+
+/// The radix-2² butterfly on `pa[0]`, `pa[off]`, `pa[2off]`, `pa[3off]` (bytes), twiddles
+/// loaded by `$w1`/`$w2`, the level pairs by `$l1`/`$l2`; `$adv` stores `c0` and advances.
+macro_rules! radix4_body {
+    ($w1:literal, $w2:literal, $l1:ident, $l2:ident, $adv:literal) => {
+        concat!(
+            "msr APSR_nzcvq, #0\n",
+            "2:\n",
+            $w1,
+            "ldr {a1}, [{pa}, {off}]\n",
+            "add {pr}, {off}, {off}, lsl #1\n",
+            "ldr {a3}, [{pa}, {pr}]\n",
+            product!("a1", "a1", "pr", "pi"),
+            product!("a3", "a3", "pr", "pi"),
+            "ldr {a0}, [{pa}]\n",
+            "ldr {a2}, [{pa}, {off}, lsl #1]\n",
+            $l1!("pr", "a0", "a1", "add16", "sub16"),
+            $l1!("a0", "a2", "a3", "add16", "sub16"),
+            $w2,
+            product!("a0", "a0", "pi", "a2"),
+            product!("a3", "a3", "pi", "a2"),
+            $l2!("pi", "pr", "a0", "add16", "sub16"),
+            $l2!("pr", "a1", "a3", "sax", "asx"),
+            "str {a0}, [{pa}, {off}, lsl #1]\n",
+            "str {pr}, [{pa}, {off}]\n",
+            "add {a2}, {off}, {off}, lsl #1\n",
+            "str {a3}, [{pa}, {a2}]\n",
+            $adv,
+            "subs {cnt}, {cnt}, #1\n",
+            "bne 2b\n",
+            "mrs {a0}, APSR\n",
+            "and {a0}, {a0}, #0x08000000\n",
+        )
+    };
+}
+
+/// Radix-2² kernels walking one block's `count` butterflies (`pa` += 4, twiddle pairs
+/// walked): `(pa, off, tw, count) -> Q flag`.
+macro_rules! radix4_walked {
+    ($name:ident, $l1:ident, $l2:ident) => {
+        /// # Safety
+        /// `pa[i·4 + k·off]` (bytes) for `i < count`, `k < 4`, and `2·count` twiddle words at
+        /// `tw` must be valid and aligned; `count ≥ 1`.
+        #[inline]
+        unsafe fn $name(pa: *mut u32, off: u32, tw: *const u32, count: u32) -> u32 {
+            let q: u32;
+            // SAFETY: the caller's contract; the asm touches only those words and the flags.
+            unsafe {
+                asm!(
+                    radix4_body!(
+                        "ldr {w}, [{pw}], #4\n",
+                        "ldr {w}, [{pw}], #4\n",
+                        $l1,
+                        $l2,
+                        "str {pi}, [{pa}], #4\n"
+                    ),
+                    pa = inout(reg) pa => _,
+                    pw = inout(reg) tw => _,
+                    cnt = inout(reg) count => _,
+                    off = in(reg) off,
+                    w = out(reg) _,
+                    a0 = out(reg) q,
+                    a1 = out(reg) _,
+                    a2 = out(reg) _,
+                    a3 = out(reg) _,
+                    pr = out(reg) _,
+                    pi = out(reg) _,
+                    options(nostack),
+                );
+            }
+            q
+        }
+    };
+}
+
+/// Radix-2² kernels with one twiddle pair across `count` blocks (`pa` += `step` bytes):
+/// `(pa, off, step, tw, count) -> Q flag`.
+macro_rules! radix4_fixed {
+    ($name:ident, $l1:ident, $l2:ident) => {
+        /// # Safety
+        /// `pa[i·step + k·off]` (bytes) for `i < count`, `k < 4`, and two twiddle words at `tw`
+        /// must be valid and aligned; `count ≥ 1`.
+        #[inline]
+        unsafe fn $name(pa: *mut u32, off: u32, step: u32, tw: *const u32, count: u32) -> u32 {
+            let q: u32;
+            // SAFETY: the caller's contract; the asm touches only those words and the flags.
+            unsafe {
+                asm!(
+                    radix4_body!(
+                        "ldr {w}, [{pw}]\n",
+                        "ldr {w}, [{pw}, #4]\n",
+                        $l1,
+                        $l2,
+                        "str {pi}, [{pa}], {step}\n"
+                    ),
+                    pa = inout(reg) pa => _,
+                    cnt = inout(reg) count => _,
+                    pw = in(reg) tw,
+                    off = in(reg) off,
+                    step = in(reg) step,
+                    w = out(reg) _,
+                    a0 = out(reg) q,
+                    a1 = out(reg) _,
+                    a2 = out(reg) _,
+                    a3 = out(reg) _,
+                    pr = out(reg) _,
+                    pi = out(reg) _,
+                    options(nostack),
+                );
+            }
+            q
+        }
+    };
+}
+
+/// The first radix-2² pass (`h = 1`, every twiddle exactly one): 4-point DFTs of contiguous
+/// words, no multiply. `(pa, count) -> Q flag`.
+macro_rules! radix4_unit {
+    ($name:ident, $l1:ident, $l2:ident) => {
+        /// # Safety
+        /// `4·count` words at `pa` must be valid and aligned; `count ≥ 1`.
+        #[inline]
+        unsafe fn $name(pa: *mut u32, count: u32) -> u32 {
+            let q: u32;
+            // SAFETY: the caller's contract; the asm touches only those words and the flags.
+            unsafe {
+                asm!(
+                    "msr APSR_nzcvq, #0",
+                    "2:",
+                    "ldr {a0}, [{pa}]",
+                    "ldr {a1}, [{pa}, #4]",
+                    "ldr {a2}, [{pa}, #8]",
+                    "ldr {a3}, [{pa}, #12]",
+                    $l1!("pr", "a0", "a1", "add16", "sub16"),
+                    $l1!("a0", "a2", "a3", "add16", "sub16"),
+                    $l2!("pi", "pr", "a0", "add16", "sub16"),
+                    $l2!("pr", "a1", "a3", "sax", "asx"),
+                    "str {pr}, [{pa}, #4]",
+                    "str {a0}, [{pa}, #8]",
+                    "str {a3}, [{pa}, #12]",
+                    "str {pi}, [{pa}], #16",
+                    "subs {cnt}, {cnt}, #1",
+                    "bne 2b",
+                    "mrs {a0}, APSR",
+                    "and {a0}, {a0}, #0x08000000",
+                    pa = inout(reg) pa => _,
+                    cnt = inout(reg) count => _,
+                    a0 = out(reg) q,
+                    a1 = out(reg) _,
+                    a2 = out(reg) _,
+                    a3 = out(reg) _,
+                    pr = out(reg) _,
+                    pi = out(reg) _,
+                    options(nostack),
+                );
+            }
+            q
+        }
+    };
+}
+
+radix4_unit!(unit4_hh, pair_halving, pair_halving);
+radix4_unit!(unit4_hc, pair_halving, pair_clipping);
+radix4_unit!(unit4_ch, pair_clipping, pair_halving);
+radix4_unit!(unit4_cc, pair_clipping, pair_clipping);
+radix4_walked!(walked4_hh, pair_halving, pair_halving);
+radix4_walked!(walked4_hc, pair_halving, pair_clipping);
+radix4_walked!(walked4_ch, pair_clipping, pair_halving);
+radix4_walked!(walked4_cc, pair_clipping, pair_clipping);
+radix4_fixed!(fixed4_hh, pair_halving, pair_halving);
+radix4_fixed!(fixed4_hc, pair_halving, pair_clipping);
+radix4_fixed!(fixed4_ch, pair_clipping, pair_halving);
+radix4_fixed!(fixed4_cc, pair_clipping, pair_clipping);
+
+/// Two radix-2 stages as one radix-2² pass, as [`super::fft::radix4_stage_portable`].
+///
+/// The kernels check no saturation in non-halving levels, so a schedule not proven safe with
+/// such a level takes the portable path (same words, and it reports saturation).
+pub(crate) fn radix4_stage(
+    buf: &mut [Cq15],
+    h: usize,
+    (halve1, halve2): (bool, bool),
+    proven_safe: bool,
+    ov: &mut Overflow,
+) {
+    let n = buf.len();
+    let unchecked_ok = proven_safe || (halve1 && halve2);
+    if !unchecked_ok || h == 0 || !h.is_power_of_two() || 4 * h > MAX_FFT || n % (4 * h) != 0 {
+        super::fft::radix4_stage_portable(buf, h, (halve1, halve2), ov);
+        return;
+    }
+    let blocks = n / (4 * h);
+    let off = (h * 4) as u32;
+    let base = buf.as_mut_ptr();
+    let table = RADIX4_TWIDDLE_Q15[2 * (h - 1)..2 * (h - 1) + 2 * h].as_ptr() as *const u32;
+    let mut q = 0u32;
+    if h == 1 {
+        // SAFETY: the kernel touches the `4·blocks = n` words of `buf`.
+        unsafe {
+            let (pa, c) = (base as *mut u32, blocks as u32);
+            q = match (halve1, halve2) {
+                (true, true) => unit4_hh(pa, c),
+                (true, false) => unit4_hc(pa, c),
+                (false, true) => unit4_ch(pa, c),
+                (false, false) => unit4_cc(pa, c),
+            };
+        }
+    } else if h < blocks {
+        let step = (16 * h) as u32;
+        for j in 0..h {
+            // SAFETY: for `b < blocks` the kernel touches `buf[b·4h + j + k·h]`, `k < 4`, all
+            // `< n = blocks·4h`; it reads the twiddle pair `j` of this stage (`2j + 1 < 2h`).
+            // Cq15 is a 4-byte aligned word.
+            unsafe {
+                let (pa, tw) = (base.add(j) as *mut u32, table.add(2 * j));
+                let c = blocks as u32;
+                q |= match (halve1, halve2) {
+                    (true, true) => fixed4_hh(pa, off, step, tw, c),
+                    (true, false) => fixed4_hc(pa, off, step, tw, c),
+                    (false, true) => fixed4_ch(pa, off, step, tw, c),
+                    (false, false) => fixed4_cc(pa, off, step, tw, c),
+                };
+            }
+        }
+    } else {
+        for b in 0..blocks {
+            // SAFETY: the kernel touches `buf[b·4h + j + k·h]` for `j < h`, `k < 4` (all
+            // `< n`), and reads this stage's `2h` twiddle words.
+            unsafe {
+                let pa = base.add(b * 4 * h) as *mut u32;
+                let c = h as u32;
+                q |= match (halve1, halve2) {
+                    (true, true) => walked4_hh(pa, off, table, c),
+                    (true, false) => walked4_hc(pa, off, table, c),
+                    (false, true) => walked4_ch(pa, off, table, c),
+                    (false, false) => walked4_cc(pa, off, table, c),
+                };
+            }
+        }
+    }
+    ov.set(q != 0);
+}
+
+/// Static clutter removal of one range bin and channel, as
+/// [`crate::num::Sample::remove_mean`]: `x[i] −= mean(x)`.
+///
+/// # Clutter removal
+/// The sum is two instructions a word (SXTAH for I, ADD with ASR #16 for Q; exact in i32 for
+/// any `x` shorter than 2^16), the mean is [`crate::num::Sample::mean`] itself, and the
+/// subtraction is one QSUB16 a word, with the SHSUB16/SSAT16 check for the Q flag.
+pub(crate) fn remove_mean(x: &mut [Cq15], n: u32, sat: &mut bool) {
+    let len = x.len();
+    if len == 0 || len >= 1 << 16 {
+        // Nothing to do, or a row long enough to need a 64-bit sum: the portable loop.
+        let mut sum = (0i64, 0i64);
+        for v in x.iter() {
+            sum = (sum.0 + v.re as i64, sum.1 + v.im as i64);
+        }
+        let m = <Cq15 as crate::num::Sample>::mean(sum, n);
+        for v in x.iter_mut() {
+            *v = crate::num::Sample::sub(*v, m, sat);
+        }
+        return;
+    }
+    let (sre, sim): (i32, i32);
+    // SAFETY: reads the `len` words of `x` (Cq15 is a 4-byte aligned word).
+    unsafe {
+        asm!(
+            "mov {sre}, #0",
+            "mov {sim}, #0",
+            "2:",
+            "ldr {v}, [{p}], #4",
+            "sxtah {sre}, {sre}, {v}",
+            "add {sim}, {sim}, {v}, asr #16",
+            "subs {cnt}, {cnt}, #1",
+            "bne 2b",
+            p = inout(reg) x.as_ptr() => _,
+            cnt = inout(reg) len as u32 => _,
+            v = out(reg) _,
+            sre = out(reg) sre,
+            sim = out(reg) sim,
+            options(nostack, readonly),
+        );
+    }
+    let m = word(<Cq15 as crate::num::Sample>::mean(
+        (sre as i64, sim as i64),
+        n,
+    ));
+    let q: u32;
+    // SAFETY: reads and writes the `len` words of `x`.
+    unsafe {
+        asm!(
+            "msr APSR_nzcvq, #0",
+            "2:",
+            "ldr {v}, [{p}]",
+            "qsub16 {r}, {v}, {m}",
+            "shsub16 {v}, {v}, {m}",
+            "ssat16 {v}, #15, {v}",
+            "str {r}, [{p}], #4",
+            "subs {cnt}, {cnt}, #1",
+            "bne 2b",
+            "mrs {v}, APSR",
+            "and {v}, {v}, #0x08000000",
+            p = inout(reg) x.as_mut_ptr() => _,
+            cnt = inout(reg) len as u32 => _,
+            m = in(reg) m,
+            v = out(reg) q,
+            r = out(reg) _,
+            options(nostack),
+        );
+    }
+    *sat |= q != 0;
 }

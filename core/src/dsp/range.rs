@@ -1,20 +1,30 @@
 //! Range processing: window + range FFT of every chirp on every virtual channel, keeping the
 //! bins of a range window, then static clutter removal.
 //!
-//! The output, a [`RangeCube`] `[loop][channel][bin]`, is what every estimator starts from.
+//! The output, a [`RangeCube`] `[bin][channel][loop]`, is what every estimator starts from:
+//! bin-major, because every later stage works per range bin (clutter removal per bin and
+//! channel over the loops, the angle stage per bin over channel pairs and loops), so each reads
+//! contiguous rows.
 //! Its storage is the caller's ([`RangeCube::required_len`]), so the firmware can place it in
 //! L3 next to the ADC cube and the host can use a `Vec`.
 //!
 //! # Scaling (fixed point)
-//! One schedule per frame ([`Scaling::safe`]), from the frame's largest windowed sample and its
-//! largest per-chirp L1 norm: the range FFT halves only the stages it must, so small signals
-//! keep their precision and large ones cannot overflow. The same schedule serves every chirp of
-//! the frame, so all chirps share one scale and clutter removal stays exact.
+//! Each chirp gets the latest-halving schedule that provably cannot overflow
+//! ([`Scaling::safe`]), from its largest windowed sample and its L1 norm, both measured while
+//! the window is applied: the range FFT halves only the stages it must, so small signals keep
+//! their precision and large ones cannot overflow. All chirps of a frame must share one scale
+//! (clutter removal and the angle stage combine them), so chirps that halved fewer times are
+//! then brought to the frame's largest shift by a rounded right shift; in a typical frame every
+//! chirp has the same schedule and nothing is rescaled.
 
-use super::fft::{fft, Scaling, MAX_FFT};
+use super::fft::{bit_reverse, fft_bit_reversed, log2, Scaling, MAX_FFT};
 use super::window::Window;
 use super::ProcessingConfig;
-use crate::num::Sample;
+use crate::num::{Cq15, Sample};
+use crate::radar::config::MAX_LOOPS;
+
+/// Chirps (loops × virtual channels) a frame can have.
+const MAX_CHIRPS: usize = MAX_LOOPS as usize * MAX_VIRTUAL;
 use crate::radar::{AdcFrame, RadarConfig, VirtualArray, MAX_VIRTUAL};
 
 /// A buffer that cannot hold the cube, or a cube that does not match the frame.
@@ -31,7 +41,7 @@ pub enum CubeError {
     ShapeMismatch,
 }
 
-/// Range-FFT output of one frame, `[loop][channel][bin]`, bins `first_bin..first_bin+bins`.
+/// Range-FFT output of one frame, `[bin][channel][loop]`, bins `first_bin..first_bin+bins`.
 #[derive(Debug)]
 pub struct RangeCube<'a, S> {
     data: &'a mut [S],
@@ -86,20 +96,25 @@ impl<'a, S: Sample> RangeCube<'a, S> {
     pub fn first_bin(&self) -> usize {
         self.first_bin
     }
-    /// The bins of loop `l`, channel `ch` (empty when out of range).
-    pub fn row(&self, l: usize, ch: usize) -> &[S] {
-        let start = (l * self.channels + ch) * self.bins;
-        self.data.get(start..start + self.bins).unwrap_or(&[])
+    /// The loops of channel `ch` at bin `bin` (empty when out of range).
+    pub fn series(&self, bin: usize, ch: usize) -> &[S] {
+        let start = (bin * self.channels + ch) * self.loops;
+        self.data.get(start..start + self.loops).unwrap_or(&[])
     }
-    fn row_mut(&mut self, l: usize, ch: usize) -> &mut [S] {
-        let start = (l * self.channels + ch) * self.bins;
+    fn series_mut(&mut self, bin: usize, ch: usize) -> &mut [S] {
+        let start = (bin * self.channels + ch) * self.loops;
         self.data
-            .get_mut(start..start + self.bins)
+            .get_mut(start..start + self.loops)
             .unwrap_or(&mut [])
+    }
+    /// All channels' loops at bin `bin`, `[channel][loop]` (empty when out of range).
+    pub fn bin_block(&self, bin: usize) -> &[S] {
+        let len = self.channels * self.loops;
+        self.data.get(bin * len..(bin + 1) * len).unwrap_or(&[])
     }
     /// One value; zero when out of range.
     pub fn get(&self, l: usize, ch: usize, bin: usize) -> S {
-        self.row(l, ch).get(bin).copied().unwrap_or(S::ZERO)
+        self.series(bin, ch).get(l).copied().unwrap_or(S::ZERO)
     }
     /// All values.
     pub fn as_slice(&self) -> &[S] {
@@ -131,6 +146,8 @@ pub struct RangeProcessor<S> {
     sign: [i8; MAX_VIRTUAL],
     clutter_removal: bool,
     work: [S; MAX_FFT],
+    /// The range-FFT shift of each chirp of the current frame, `[loop][channel]`.
+    chirp_shift: [u8; MAX_CHIRPS],
 }
 
 impl<S: Sample> RangeProcessor<S> {
@@ -159,6 +176,7 @@ impl<S: Sample> RangeProcessor<S> {
             sign,
             clutter_removal: p.clutter_removal,
             work: [S::ZERO; MAX_FFT],
+            chirp_shift: [0; MAX_CHIRPS],
         }
     }
     /// Range-FFT size.
@@ -197,93 +215,133 @@ impl<S: Sample> RangeProcessor<S> {
         {
             return Err(CubeError::ShapeMismatch);
         }
-        let scaling = self.scaling(frame);
         let mut report = RangeReport {
-            fft_shift: scaling.shift(self.nfft) as u8,
             clipped_adc_words: frame.clipped_words() as u32,
             ..RangeReport::default()
         };
         let (first, bins, nfft) = (self.first_bin, self.bins, self.nfft);
+        let bits = log2(nfft);
+        let (mut min_shift, mut max_shift) = (u8::MAX, 0u8);
         for l in 0..self.loops {
             for ch in 0..self.channels {
                 let Some(chirp) = frame.chirp(l, ch) else {
                     return Err(CubeError::ShapeMismatch);
                 };
                 let work = &mut self.work[..nfft];
-                for (w, (x, &g)) in work
-                    .iter_mut()
-                    .zip(chirp.iter().zip(self.window.coefficients()))
-                {
-                    *w = S::from_adc(*x).scale_q15(g);
-                }
-                for w in work.iter_mut().skip(chirp.len()) {
-                    *w = S::ZERO;
-                }
+                // Window into bit-reversed order (the FFT's input order), measuring the bounds
+                // of the safe schedule on exactly the words the FFT gets.
+                let (max_l1, sum_l1) =
+                    S::window_bit_reversed(chirp, self.window.coefficients(), work, bits);
+                let scaling = Scaling::safe(nfft, chirp.len(), max_l1, sum_l1 as u64);
                 // Sizes were validated at construction, so the FFT cannot fail here.
-                let rep = fft(work, scaling).unwrap_or_default();
+                let rep = fft_bit_reversed(work, scaling).unwrap_or_default();
                 report.saturated |= rep.saturated;
+                if let Some(s) = self.chirp_shift.get_mut(l * self.channels + ch) {
+                    *s = rep.shift;
+                }
+                min_shift = min_shift.min(rep.shift);
+                max_shift = max_shift.max(rep.shift);
                 let negate = self.sign[ch] < 0;
                 let mut sat = false;
-                for (o, v) in cube
-                    .row_mut(l, ch)
+                // Bin-major output: loop `l` of every (bin, channel) row, `channels·loops` apart.
+                let stride = self.channels * self.loops;
+                let out = cube
+                    .data
                     .iter_mut()
-                    .zip(work.iter().skip(first).take(bins))
-                {
-                    *o = if negate {
-                        S::ZERO.sub(*v, &mut sat)
-                    } else {
-                        *v
-                    };
+                    .skip(ch * self.loops + l)
+                    .step_by(stride);
+                let kept = work.iter().skip(first).take(bins);
+                if negate {
+                    for (o, v) in out.zip(kept) {
+                        *o = S::ZERO.sub(*v, &mut sat);
+                    }
+                } else {
+                    for (o, v) in out.zip(kept) {
+                        *o = *v;
+                    }
                 }
                 report.saturated |= sat;
             }
         }
+        if min_shift < max_shift {
+            self.align(cube, max_shift);
+        }
+        report.fft_shift = max_shift;
         if self.clutter_removal {
             report.saturated |= remove_static_clutter(cube);
         }
         Ok(report)
     }
 
-    /// The frame's range-FFT schedule from bounds on its windowed chirps.
-    #[inline(never)]
-    fn scaling(&self, frame: &AdcFrame<'_>) -> Scaling {
-        let w = self.window.coefficients();
-        let (mut max_l1, mut max_sum) = (0u32, 0u64);
-        for chirp in frame.as_slice().chunks_exact(self.samples.max(1)) {
-            let mut sum = 0u64;
-            for (x, &g) in chirp.iter().zip(w) {
-                // Exactly what the windowing produces (rounded), so the bound is tight and safe.
-                let l1 = S::from_adc(*x).scale_q15(g).l1_lsb();
-                max_l1 = max_l1.max(l1);
-                sum += l1 as u64;
+    /// Bring every chirp to the frame's shift `to`: `x / 2^(to − shift)`, rounded. Only the
+    /// chirps that halved less are visited (their words are `channels·loops` apart).
+    fn align(&self, cube: &mut RangeCube<'_, S>, to: u8) {
+        let stride = self.channels * self.loops;
+        for l in 0..self.loops {
+            for ch in 0..self.channels {
+                let s = self
+                    .chirp_shift
+                    .get(l * self.channels + ch)
+                    .copied()
+                    .unwrap_or(to);
+                let k = to.saturating_sub(s) as u32;
+                if k == 0 {
+                    continue;
+                }
+                // x·2^(15−k) in Q15 is x/2^k rounded; beyond 15 halvings nothing is left.
+                let g = if k <= 15 { 1i16 << (15 - k) } else { 0 };
+                for v in cube
+                    .data
+                    .iter_mut()
+                    .skip(ch * self.loops + l)
+                    .step_by(stride)
+                {
+                    *v = v.scale_q15(g);
+                }
             }
-            max_sum = max_sum.max(sum);
         }
-        Scaling::safe(self.nfft, self.samples, max_l1, max_sum)
     }
+}
+
+/// `work[bit_reverse(i)] = x[i]·g[i]` (zero beyond `x`), and the largest and the summed
+/// `|re| + |im|` of those words (≤ 1024 × 2^16, so a `u32` holds the sum).
+/// The portable reference of every [`Sample::window_bit_reversed`].
+pub(crate) fn window_bit_reversed_portable<S: Sample>(
+    x: &[Cq15],
+    g: &[i16],
+    work: &mut [S],
+    bits: u32,
+) -> (u32, u32) {
+    let (mut max_l1, mut sum_l1) = (0u32, 0u32);
+    for (i, (x, &g)) in x.iter().zip(g).enumerate() {
+        let v = S::from_adc(*x).scale_q15(g);
+        let l1 = v.l1_lsb();
+        max_l1 = max_l1.max(l1);
+        sum_l1 = sum_l1.saturating_add(l1);
+        if let Some(w) = work.get_mut(bit_reverse(i, bits)) {
+            *w = v;
+        }
+    }
+    for i in x.len().min(g.len())..work.len() {
+        if let Some(w) = work.get_mut(bit_reverse(i, bits)) {
+            *w = S::ZERO;
+        }
+    }
+    (max_l1, sum_l1)
 }
 
 /// Static clutter removal as TI's `clutterRemoval`: subtract, per channel and range bin, the
 /// mean over the frame's loops. Everything that does not move within the ~3 ms of chirps
 /// (walls, furniture, the TX→RX leakage, a hovering body's mean) cancels; the propellers'
 /// micro-Doppler survives. Returns whether a value saturated.
+// Out of line: its own row in `mdrone-fwsim profile`.
 #[inline(never)]
 pub fn remove_static_clutter<S: Sample>(cube: &mut RangeCube<'_, S>) -> bool {
     let mut sat = false;
     let loops = cube.loops;
-    for ch in 0..cube.channels {
-        for b in 0..cube.bins {
-            let mut sum = (S::ACC_ZERO, S::ACC_ZERO);
-            for l in 0..loops {
-                let v = cube.get(l, ch, b).to_acc();
-                sum = (sum.0 + v.0, sum.1 + v.1);
-            }
-            let mean = S::mean(sum, loops as u32);
-            for l in 0..loops {
-                if let Some(v) = cube.row_mut(l, ch).get_mut(b) {
-                    *v = v.sub(mean, &mut sat);
-                }
-            }
+    for b in 0..cube.bins {
+        for ch in 0..cube.channels {
+            S::remove_mean(cube.series_mut(b, ch), loops as u32, &mut sat);
         }
     }
     sat

@@ -83,6 +83,31 @@ pub(crate) fn sat_i16_32(x: i32, sat: &mut bool) -> i16 {
     c as i16
 }
 
+/// The butterfly's twiddle product `t = sat16((w·b + 2^14) >> 15)` per part (SMUSD/SMUADX
+/// plus the rounding constant, SSAT #16 on the R4F); saturation is noted in `ov`.
+#[inline]
+fn q15_product(w: Cq15, b: Cq15, ov: &mut Overflow) -> (i32, i32) {
+    let (wr, wi, br, bi) = (w.re as i32, w.im as i32, b.re as i32, b.im as i32);
+    let pr = (wr * br).wrapping_sub(wi * bi).wrapping_add(1 << 14) >> 15;
+    let pi = (wr * bi).wrapping_add(wi * br).wrapping_add(1 << 14) >> 15;
+    ov.note(pr);
+    ov.note(pi);
+    let sat = |x: i32| x.clamp(i16::MIN as i32, i16::MAX as i32);
+    (sat(pr), sat(pi))
+}
+
+/// A butterfly output from its exact i32 sum: halved towards −∞ (SHADD16 and kin, cannot
+/// overflow) or saturated to i16 (QADD16 and kin), saturation noted in `ov`.
+#[inline]
+fn q15_out(x: i32, halve: bool, ov: &mut Overflow) -> i16 {
+    if halve {
+        (x >> 1) as i16
+    } else {
+        ov.note(x);
+        x.clamp(i16::MIN as i32, i16::MAX as i32) as i16
+    }
+}
+
 /// `(c·w) >> 16`, the R4F's SMULWB (32 × 16 bits, the top 32 of the 48-bit product).
 #[inline]
 fn mulw(c: i32, w: i16) -> i32 {
@@ -125,10 +150,37 @@ pub trait Sample: Copy + Default + PartialEq + Debug + Send + Sync + 'static {
     /// inner loop, without the index arithmetic of [`Sample::twiddle`].
     fn twiddle_half_turn(i: usize) -> Self;
 
+    /// The twiddle product `w·b`, rounded to this format (saturation noted in `ov`).
+    fn twiddle_mul(w: Self, b: Self, ov: &mut Overflow) -> Self;
+    /// `((a + t) / 2^h, (a − t) / 2^h)` with `h` = 1 when `halve`: the butterfly's sums.
+    fn combine(a: Self, t: Self, halve: bool, ov: &mut Overflow) -> (Self, Self);
+    /// `((a − j·t) / 2^h, (a + j·t) / 2^h)`: the sums of a butterfly whose twiddle carries an
+    /// extra −j (the rotation is exact).
+    fn combine_rot(a: Self, t: Self, halve: bool, ov: &mut Overflow) -> (Self, Self);
     /// Radix-2 butterfly: `((a + w·b) / 2^h, (a − w·b) / 2^h)` with `h` = 1 when `halve`.
     /// Saturation is noted in `ov` ([`Overflow`]), a register-friendly flag for the FFT's
     /// inner loop.
-    fn butterfly(a: Self, b: Self, w: Self, halve: bool, ov: &mut Overflow) -> (Self, Self);
+    #[inline]
+    fn butterfly(a: Self, b: Self, w: Self, halve: bool, ov: &mut Overflow) -> (Self, Self) {
+        Self::combine(a, Self::twiddle_mul(w, b, ov), halve, ov)
+    }
+    /// Two radix-2 DIT stages at once (radix 2², half sizes `h` and `2h`, halving after each as
+    /// `halve.0`, `halve.1`): the same butterflies as two [`Sample::radix2_stage`] calls, with the
+    /// twiddle `W_{4h}^{j+h}` taken as `−j·W_{4h}^j`. Default: the portable loop; [`Cq15`]
+    /// replaces it on the R4F with an assembly kernel that computes the same words.
+    ///
+    /// `proven_safe`: the schedule cannot overflow ([`crate::dsp::fft::Scaling::PROVEN_SAFE`]).
+    #[inline]
+    fn radix4_stage(
+        buf: &mut [Self],
+        h: usize,
+        halve: (bool, bool),
+        proven_safe: bool,
+        ov: &mut Overflow,
+    ) {
+        let _ = proven_safe;
+        crate::dsp::fft::radix4_stage_portable(buf, h, halve, ov);
+    }
     /// One radix-2 DIT stage over `buf` (blocks of `2·half`, bit-reversed input order), with
     /// the twiddles of [`Sample::twiddle_half_turn`]: [`crate::dsp::fft`]'s inner loop. The
     /// default is the portable loop over [`Sample::butterfly`]; [`Cq15`] replaces it on the R4F
@@ -136,6 +188,14 @@ pub trait Sample: Copy + Default + PartialEq + Debug + Send + Sync + 'static {
     #[inline]
     fn radix2_stage(buf: &mut [Self], half: usize, halve: bool, ov: &mut Overflow) {
         crate::dsp::fft::radix2_stage_portable(buf, half, halve, ov);
+    }
+    /// Range processing's windowing: `work[bit_reverse(i)] = from_adc(x[i]).scale_q15(g[i])`
+    /// (zero for the rest of `work`, which holds `2^bits` words), returning the largest and the
+    /// summed [`Sample::l1_lsb`] of those words (the bounds of the FFT's safe schedule).
+    /// [`Cq15`] replaces it on the R4F with an assembly kernel that computes the same words.
+    #[inline]
+    fn window_bit_reversed(x: &[Cq15], g: &[i16], work: &mut [Self], bits: u32) -> (u32, u32) {
+        crate::dsp::range::window_bit_reversed_portable(x, g, work, bits)
     }
     /// `self · g` with `g` a real Q15 gain (a window coefficient).
     fn scale_q15(self, g: i16) -> Self;
@@ -188,6 +248,20 @@ pub trait Sample: Copy + Default + PartialEq + Debug + Send + Sync + 'static {
     /// `a · 2` (used by quadratic forms: the two off-diagonal terms of a Hermitian form).
     fn lag_double(a: Self::Lag) -> Self::Lag;
 
+    /// `x[i] −= mean(x)` (the mean by [`Sample::mean`] of the sum over `x`, `n = x.len()`):
+    /// static clutter removal of one range bin and channel. Saturation sets `sat`.
+    #[inline]
+    fn remove_mean(x: &mut [Self], n: u32, sat: &mut bool) {
+        let mut sum = (Self::ACC_ZERO, Self::ACC_ZERO);
+        for v in x.iter() {
+            let a = v.to_acc();
+            sum = (sum.0 + a.0, sum.1 + a.1);
+        }
+        let m = Self::mean(sum, n);
+        for v in x.iter_mut() {
+            *v = v.sub(m, sat);
+        }
+    }
     /// Mean of `n` accumulated samples (used by static clutter removal): `sum / n`.
     fn mean(sum: (Self::Acc, Self::Acc), n: u32) -> Self;
     /// The sample as an accumulator pair, for sums of samples.
@@ -221,43 +295,52 @@ impl Sample for Cq15 {
     fn twiddle_half_turn(i: usize) -> Self {
         trig::TWIDDLE_Q15[i.min(trig::MAX_FFT / 2 - 1)]
     }
+    // The integer semantics of the R4F's DSP instructions, so that the assembly kernels
+    // (dsp/r4f.rs) and these references give the same words:
+    //   t = sat16((w·b + 2^14) >> 15)   SMUSD/SMUADX, + 2^14, SSAT #16
+    //   halving:  (a ± t) >> 1          SHADD16/SHSUB16, SHSAX/SHASX (floor; cannot overflow)
+    //   otherwise sat16(a ± t)          QADD16/QSUB16, QSAX/QASX
+    // Error ≤ ½ LSB for t, so ≤ ¾ LSB per halved output (biased by −¼ on average: a constant
+    // offset per chirp, which clutter removal cancels) and ≤ ½ LSB otherwise. Twiddles never
+    // hold −32768, so the i32 sums cannot wrap; wrapping ops keep any other `w` panic-free, as
+    // the instructions are.
     #[inline]
-    fn butterfly(a: Self, b: Self, w: Self, halve: bool, ov: &mut Overflow) -> (Self, Self) {
-        // The integer semantics of the R4F's DSP instructions, so that the assembly kernel
-        // (dsp/r4f.rs) and this reference give the same words:
-        //   t = sat16((w·b + 2^14) >> 15)   SMLSD/SMLADX with a rounding accumulator, SSAT #16
-        //   halving:  (a ± t) >> 1          SHADD16/SHSUB16 (floor; cannot overflow)
-        //   otherwise sat16(a ± t)          QADD16/QSUB16
-        // Error ≤ ½ LSB for t, so ≤ ¾ LSB per halved output (biased by −¼ on average: a
-        // constant offset per chirp, which clutter removal cancels) and ≤ ½ LSB otherwise.
-        // Twiddles never hold −32768, so the i32 sums cannot wrap; wrapping ops keep any other
-        // `w` panic-free, as the instruction does.
-        let (wr, wi, br, bi) = (w.re as i32, w.im as i32, b.re as i32, b.im as i32);
-        let pr = (wr * br).wrapping_sub(wi * bi).wrapping_add(1 << 14) >> 15;
-        let pi = (wr * bi).wrapping_add(wi * br).wrapping_add(1 << 14) >> 15;
-        ov.note(pr);
-        ov.note(pi);
-        let sat = |x: i32| x.clamp(i16::MIN as i32, i16::MAX as i32);
-        let (tr, ti) = (sat(pr), sat(pi));
-        let (ar, ai) = (a.re as i32, a.im as i32);
-        let mut out = |x: i32| {
-            if halve {
-                (x >> 1) as i16
-            } else {
-                ov.note(x);
-                sat(x) as i16
-            }
-        };
+    fn twiddle_mul(w: Self, b: Self, ov: &mut Overflow) -> Self {
+        let (tr, ti) = q15_product(w, b, ov);
+        Cq15::new(tr as i16, ti as i16)
+    }
+    #[inline]
+    fn combine(a: Self, t: Self, halve: bool, ov: &mut Overflow) -> (Self, Self) {
+        let (ar, ai, tr, ti) = (a.re as i32, a.im as i32, t.re as i32, t.im as i32);
         (
-            Cq15 {
-                re: out(ar + tr),
-                im: out(ai + ti),
-            },
-            Cq15 {
-                re: out(ar - tr),
-                im: out(ai - ti),
-            },
+            Cq15::new(q15_out(ar + tr, halve, ov), q15_out(ai + ti, halve, ov)),
+            Cq15::new(q15_out(ar - tr, halve, ov), q15_out(ai - ti, halve, ov)),
         )
+    }
+    #[inline]
+    fn combine_rot(a: Self, t: Self, halve: bool, ov: &mut Overflow) -> (Self, Self) {
+        // a − j·t = (a.re + t.im, a.im − t.re): the SAX/ASX add-subtract-exchange forms.
+        let (ar, ai, tr, ti) = (a.re as i32, a.im as i32, t.re as i32, t.im as i32);
+        (
+            Cq15::new(q15_out(ar + ti, halve, ov), q15_out(ai - tr, halve, ov)),
+            Cq15::new(q15_out(ar - ti, halve, ov), q15_out(ai + tr, halve, ov)),
+        )
+    }
+    #[inline]
+    fn radix4_stage(
+        buf: &mut [Self],
+        h: usize,
+        halve: (bool, bool),
+        proven_safe: bool,
+        ov: &mut Overflow,
+    ) {
+        #[cfg(target_arch = "arm")]
+        crate::dsp::r4f::radix4_stage(buf, h, halve, proven_safe, ov);
+        #[cfg(not(target_arch = "arm"))]
+        {
+            let _ = proven_safe;
+            crate::dsp::fft::radix4_stage_portable(buf, h, halve, ov);
+        }
     }
     #[inline]
     fn radix2_stage(buf: &mut [Self], half: usize, halve: bool, ov: &mut Overflow) {
@@ -276,6 +359,29 @@ impl Sample for Cq15 {
             let p = a.cross(*b);
             *acc = (acc.0.wrapping_add(p.0), acc.1.wrapping_add(p.1));
         }
+    }
+    #[inline]
+    fn remove_mean(x: &mut [Self], n: u32, sat: &mut bool) {
+        #[cfg(target_arch = "arm")]
+        crate::dsp::r4f::remove_mean(x, n, sat);
+        #[cfg(not(target_arch = "arm"))]
+        {
+            let mut sum = (0i64, 0i64);
+            for v in x.iter() {
+                sum = (sum.0 + v.re as i64, sum.1 + v.im as i64);
+            }
+            let m = Self::mean(sum, n);
+            for v in x.iter_mut() {
+                *v = v.sub(m, sat);
+            }
+        }
+    }
+    #[inline]
+    fn window_bit_reversed(x: &[Cq15], g: &[i16], work: &mut [Self], bits: u32) -> (u32, u32) {
+        #[cfg(target_arch = "arm")]
+        return crate::dsp::r4f::window_bit_reversed(x, g, work, bits);
+        #[cfg(not(target_arch = "arm"))]
+        crate::dsp::range::window_bit_reversed_portable(x, g, work, bits)
     }
     #[inline]
     fn scale_q15(self, g: i16) -> Self {
@@ -400,13 +506,23 @@ impl Sample for Cf32 {
         trig::TWIDDLE_F32[i.min(trig::MAX_FFT / 2 - 1)]
     }
     #[inline]
-    fn butterfly(a: Self, b: Self, w: Self, halve: bool, _ov: &mut Overflow) -> (Self, Self) {
-        let pr = w.re * b.re - w.im * b.im;
-        let pi = w.re * b.im + w.im * b.re;
+    fn twiddle_mul(w: Self, b: Self, _ov: &mut Overflow) -> Self {
+        Cf32::new(w.re * b.re - w.im * b.im, w.re * b.im + w.im * b.re)
+    }
+    #[inline]
+    fn combine(a: Self, t: Self, halve: bool, _ov: &mut Overflow) -> (Self, Self) {
         let g = if halve { 0.5 } else { 1.0 };
         (
-            Cf32::new((a.re + pr) * g, (a.im + pi) * g),
-            Cf32::new((a.re - pr) * g, (a.im - pi) * g),
+            Cf32::new((a.re + t.re) * g, (a.im + t.im) * g),
+            Cf32::new((a.re - t.re) * g, (a.im - t.im) * g),
+        )
+    }
+    #[inline]
+    fn combine_rot(a: Self, t: Self, halve: bool, _ov: &mut Overflow) -> (Self, Self) {
+        let g = if halve { 0.5 } else { 1.0 };
+        (
+            Cf32::new((a.re + t.im) * g, (a.im - t.re) * g),
+            Cf32::new((a.re - t.im) * g, (a.im + t.re) * g),
         )
     }
     #[inline]

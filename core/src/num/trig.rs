@@ -92,6 +92,27 @@ const fn make_stage_q15() -> [Cq15; MAX_FFT - 1] {
 /// `512/half`. The R4F kernel walks them with a post-incremented pointer (4 KB in TCMA).
 pub static STAGE_TWIDDLE_Q15: [Cq15; MAX_FFT - 1] = make_stage_q15();
 
+const fn make_radix4_q15() -> [Cq15; MAX_FFT - 2] {
+    let stage = make_stage_q15();
+    let mut t = [Cq15 { re: 0, im: 0 }; MAX_FFT - 2];
+    let mut h = 1;
+    while 4 * h <= MAX_FFT {
+        let mut j = 0;
+        while j < h {
+            t[2 * (h - 1) + 2 * j] = stage[h - 1 + j];
+            t[2 * (h - 1) + 2 * j + 1] = stage[2 * h - 1 + j];
+            j += 1;
+        }
+        h *= 2;
+    }
+    t
+}
+
+/// The radix-2² stage twiddles: for the stage pair (h, 2h), entries `2(h−1) + 2j` and
+/// `2(h−1) + 2j + 1` are `W_{2h}^j` and `W_{4h}^j` (`j < h`, `4h ≤ 1024`), interleaved so the
+/// R4F kernel loads both with one post-incremented pointer.
+pub static RADIX4_TWIDDLE_Q15: [Cq15; MAX_FFT - 2] = make_radix4_q15();
+
 /// Index into the 1024-point half table for `exp(-j2πk/n)`; the second value says the result
 /// is negated (k in the second half-turn). `n` must be a power of two in 2..=1024; other values
 /// give a wrong but safe (in-bounds) answer.
@@ -155,6 +176,20 @@ mod tests {
                 );
             }
             half *= 2;
+        }
+        let mut h = 1;
+        while 4 * h <= MAX_FFT {
+            for j in 0..h {
+                assert_eq!(
+                    RADIX4_TWIDDLE_Q15[2 * (h - 1) + 2 * j],
+                    STAGE_TWIDDLE_Q15[h - 1 + j]
+                );
+                assert_eq!(
+                    RADIX4_TWIDDLE_Q15[2 * (h - 1) + 2 * j + 1],
+                    STAGE_TWIDDLE_Q15[2 * h - 1 + j]
+                );
+            }
+            h *= 2;
         }
         // Sub-sizes use a stride into the same table.
         let w = twiddle_f32(1, 8);
