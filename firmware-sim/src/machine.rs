@@ -57,6 +57,8 @@ pub struct CallStats {
     pub halted: bool,
     /// Wall-clock time of the emulation.
     pub wall: Duration,
+    /// r0 when the call returned (an entry's return value).
+    pub returned: u32,
 }
 
 impl CallStats {
@@ -249,6 +251,31 @@ impl Machine {
             .map_err(uc_err("write the frame"))
     }
 
+    /// Write `words` at the start of the ADC cube (the kernel checks' input).
+    pub fn write_adc_prefix(&mut self, words: &[Cq15]) -> Result<(), Error> {
+        if (words.len() * 4) as u64 > self.addrs.adc_len {
+            return Err(Error(format!("{} words overflow the ADC cube", words.len())));
+        }
+        let bytes: Vec<u8> = words
+            .iter()
+            .flat_map(|s| [s.re.to_le_bytes(), s.im.to_le_bytes()].concat())
+            .collect();
+        self.uc
+            .mem_write(self.addrs.adc, &bytes)
+            .map_err(uc_err("write the ADC cube"))
+    }
+
+    /// The first `n` words of the ADC cube (the kernel checks' output).
+    pub fn read_adc_prefix(&self, n: usize) -> Result<Vec<Cq15>, Error> {
+        let b = self
+            .uc
+            .mem_read_as_vec(self.addrs.adc, (n * 4).min(self.addrs.adc_len as usize))
+            .map_err(uc_err("read the ADC cube"))?;
+        Ok(b.chunks_exact(4)
+            .map(|w| Cq15::new(i16::from_le_bytes([w[0], w[1]]), i16::from_le_bytes([w[2], w[3]])))
+            .collect())
+    }
+
     /// Call the entry at `entry` with `op` in r0, returning to the idle loop.
     pub fn call(&mut self, entry: u64, op: u32) -> Result<CallStats, Error> {
         self.run(entry, Some(op))
@@ -305,6 +332,7 @@ impl Machine {
                 pc,
             });
         }
+        let returned = self.uc.reg_read(RegisterARM::R0).unwrap_or(0) as u32;
         let peak_stack = self.peak_stack()?;
         self.fill_stack()?;
         let (logs, log_dropped) = self.drain_log()?;
@@ -318,6 +346,7 @@ impl Machine {
             violations,
             halted,
             wall,
+            returned,
         })
     }
 

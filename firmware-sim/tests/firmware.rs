@@ -31,12 +31,6 @@ fn frames() -> &'static [TestFrame] {
     FRAMES.get_or_init(|| standard_set(&report::RADAR).expect("the standard frames simulate"))
 }
 
-/// What the cycle count may not exceed until the core is made faster: a regression guard,
-/// ~1.3× the measured 3D FFT figure (75 M cycles). The real budget, 20 M cycles, is checked by
-/// `meets_the_frame_cycle_budget` (ignored until the core meets it) and by
-/// `mdrone-fwsim report`.
-const CYCLE_CEILING: u64 = 100_000_000;
-
 fn check(method: Method) -> MethodReport {
     let r = run_method(firmware(), method, frames()).expect("the firmware runs");
     assert!(
@@ -71,11 +65,15 @@ fn check(method: Method) -> MethodReport {
             "the defmt log of frame {i} decodes: {:?}",
             f.stats.logs
         );
+        // The emulated cycle count is deterministic (a cost model over the instructions
+        // retired), so the frame budget is a check, not a timing.
         assert!(
-            f.stats.cycles() <= CYCLE_CEILING,
-            "{}: {} cycles",
+            f.stats.cycles() <= FRAME_CYCLE_BUDGET,
+            "{}: {}: {} cycles exceed the {} cycle budget",
+            method.name(),
             f.label,
-            f.stats.cycles()
+            f.stats.cycles(),
+            FRAME_CYCLE_BUDGET
         );
     }
     assert!(
@@ -83,31 +81,18 @@ fn check(method: Method) -> MethodReport {
         "the saturated frames are flagged"
     );
     assert!(r.peak_stack() < r.stack_size);
+    assert!(r.over_cycle_budget.is_empty(), "{:?}", r.over_cycle_budget);
     r
 }
 
 #[test]
-fn fft2d_is_bit_identical_to_the_host_within_the_memory_budgets() {
+fn fft2d_is_bit_identical_to_the_host_within_the_cycle_and_memory_budgets() {
     check(Method::Fft2d);
 }
 
 #[test]
-fn fft3d_is_bit_identical_to_the_host_within_the_memory_budgets() {
+fn fft3d_is_bit_identical_to_the_host_within_the_cycle_and_memory_budgets() {
     check(Method::Fft3d);
-}
-
-#[test]
-#[ignore = "the core needs ~240 M (2D) / ~455 M (3D) cycles a frame today; budget 20 M"]
-fn meets_the_frame_cycle_budget() {
-    for m in Method::ALL {
-        let r = run_method(firmware(), m, &frames()[..2]).expect("runs");
-        assert!(
-            r.max_cycles() <= FRAME_CYCLE_BUDGET,
-            "{}: {} cycles",
-            m.name(),
-            r.max_cycles()
-        );
-    }
 }
 
 #[test]

@@ -34,6 +34,7 @@ use core::panic::PanicInfo;
 use core::ptr::{addr_of, addr_of_mut};
 use core::sync::atomic::{compiler_fence, Ordering};
 
+use mdrone_core::dsp::fft::{fft, Scaling};
 use mdrone_core::dsp::{ProcessingConfig, SetupError};
 use mdrone_core::estimators::{Fft2d, Fft3d};
 use mdrone_core::{AdcFrame, Cq15, Estimate, Estimator, Method, RadarConfig, Validity};
@@ -122,8 +123,8 @@ macro_rules! estimators {
         /// them by their symbols.
         #[used]
         #[unsafe(link_section = ".mdrone.entries")]
-        static MDRONE_ENTRIES: [extern "C" fn(u32) -> u32; [$(stringify!($entry)),+].len()] =
-            [$($entry),+];
+        static MDRONE_ENTRIES: [extern "C" fn(u32) -> u32; [$(stringify!($entry)),+].len() + 1] =
+            [$($entry,)+ mdrone_check_fft];
     };
 }
 
@@ -133,6 +134,24 @@ estimators! {
 }
 
 static mut ACTIVE: Active = Active::Idle;
+
+/// Kernel check for the simulator's tests (not a product entry): the FFT of the first
+/// `op & 0xffff` words of the ADC cube, in place, with schedule `Scaling(op >> 16)`. Returns
+/// `shift | saturated << 8`, or `u32::MAX` for a size the FFT refuses. The host compares the
+/// words with its own FFT: the R4F's assembly kernels against the portable reference, for
+/// every size, schedule and saturation case, not only the range FFT's.
+#[unsafe(no_mangle)]
+pub extern "C" fn mdrone_check_fft(op: u32) -> u32 {
+    let n = (op & 0xffff) as usize;
+    let scaling = Scaling((op >> 16) as u16);
+    // SAFETY: as in `frame`: no other reference to the cube exists while an entry runs; this
+    // check is the only code that writes it, and only when the host asks for it.
+    let adc: &mut [Cq15] = unsafe { &mut *addr_of_mut!(MDRONE_ADC_CUBE) };
+    match adc.get_mut(..n).map(|b| fft(b, scaling)) {
+        Some(Ok(r)) => r.shift as u32 | (r.saturated as u32) << 8,
+        _ => u32::MAX,
+    }
+}
 
 /// What every entry does, for the estimator that `build` makes and `get` finds.
 fn run(
