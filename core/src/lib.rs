@@ -22,6 +22,14 @@
 //! frame *data* (NaN cannot occur in integers; clipping, no target, saturation) give an
 //! estimate flagged invalid.
 //!
+//! ## Unsafe code
+//!
+//! `#![deny(unsafe_code)]`, with one exception: `dsp/r4f.rs`, compiled only for ARM, holds the
+//! Cortex-R4F's assembly kernels (FFT stages, windowing, clutter mean, cross-correlation
+//! sums). Each states its memory contract in a `# Safety` section, is reached only through a
+//! safe wrapper that checks it, and gives the same words as the portable code the host runs
+//! (checked on the emulated R4F by `firmware-sim`).
+//!
 //! ## Coordinates
 //!
 //! Radar frame, right-handed: y forward (boresight), x right, z up, metres. Azimuth is the

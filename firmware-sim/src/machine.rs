@@ -254,7 +254,10 @@ impl Machine {
     /// Write `words` at the start of the ADC cube (the kernel checks' input).
     pub fn write_adc_prefix(&mut self, words: &[Cq15]) -> Result<(), Error> {
         if (words.len() * 4) as u64 > self.addrs.adc_len {
-            return Err(Error(format!("{} words overflow the ADC cube", words.len())));
+            return Err(Error(format!(
+                "{} words overflow the ADC cube",
+                words.len()
+            )));
         }
         let bytes: Vec<u8> = words
             .iter()
@@ -272,7 +275,12 @@ impl Machine {
             .mem_read_as_vec(self.addrs.adc, (n * 4).min(self.addrs.adc_len as usize))
             .map_err(uc_err("read the ADC cube"))?;
         Ok(b.chunks_exact(4)
-            .map(|w| Cq15::new(i16::from_le_bytes([w[0], w[1]]), i16::from_le_bytes([w[2], w[3]])))
+            .map(|w| {
+                Cq15::new(
+                    i16::from_le_bytes([w[0], w[1]]),
+                    i16::from_le_bytes([w[2], w[3]]),
+                )
+            })
             .collect())
     }
 

@@ -47,7 +47,10 @@ fn input(kind: usize, n: usize, rng: &mut Mix) -> Vec<Cq15> {
 }
 
 fn l1_bounds(x: &[Cq15]) -> (usize, u32, u64) {
-    let nonzero = x.iter().rposition(|s| s.re != 0 || s.im != 0).map_or(1, |p| p + 1);
+    let nonzero = x
+        .iter()
+        .rposition(|s| s.re != 0 || s.im != 0)
+        .map_or(1, |p| p + 1);
     let l1 = |s: &Cq15| (s.re as i32).unsigned_abs() + (s.im as i32).unsigned_abs();
     let max = x.iter().map(l1).max().unwrap_or(0);
     let sum = x.iter().map(|s| l1(s) as u64).sum();

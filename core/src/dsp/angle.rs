@@ -23,6 +23,12 @@
 //! an FFT per loop and row would give, for a fraction of the work, and in the wide accumulator
 //! format (no Q15 angle-FFT rounding).
 //!
+//! # Fixed point
+//! The lag correlations are exact 64-bit sums. Before the short DFTs they are brought to one
+//! block format per range bin ([`Sample::Lag`]: 23-bit `i32` mantissas and a shared exponent),
+//! so each twiddle product is one 32×16-bit multiply (SMULWB on the R4F); powers leave in the
+//! accumulator scale again, comparable across bins.
+//!
 //! # Why elevation is a quadratic form
 //! The power of an elevation DFT across rows, summed over loops, is
 //! `Σ_l |Σ_r A_r,l e^{jπ r w}|² = Σ_{r1,r2} C_{r1 r2} e^{jπ (r1−r2) w}` with the row

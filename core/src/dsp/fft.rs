@@ -1,11 +1,23 @@
-//! Radix-2 decimation-in-time FFT, in place, for sizes 2..=1024, generic over [`Sample`].
+//! Decimation-in-time FFT, in place, for sizes 2..=1024, generic over [`Sample`].
+//!
+//! # Structure
+//! Radix 2²: the radix-2 stages are done two at a time ([`Sample::radix4_stage`]; an odd
+//! stage count starts with one [`Sample::radix2_stage`]). A pass computes exactly the
+//! butterflies of its two radix-2 stages, taking the second stage's twiddle `W_{4h}^{j+h}` as
+//! `−j·W_{4h}^j` (an exact rotation), so it loads and stores each value once for two stages;
+//! the first pass of an even-sized FFT has only unit twiddles and multiplies nothing. On the
+//! R4F both stage functions are assembly kernels ([`crate::dsp`]'s `r4f` module, with the
+//! ARMv7-R DSP instructions) with the same integer semantics as the portable code here;
+//! `firmware-sim/tests/kernels.rs` checks them word for word.
 //!
 //! # Scaling
 //! A fixed-point FFT must scale to avoid overflow: each radix-2 stage can double the largest
 //! value. [`Scaling`] says after which stages the butterfly outputs are halved (rounded
 //! towards −∞, at most ¾ LSB per output, see [`Sample::butterfly`]); [`FftReport::shift`] tells how
 //! many halvings were applied, so the output is `DFT(x) / 2^shift`. The same schedule is applied
-//! to the `f32` reference (there halving is exact), so both paths give the same scale.
+//! to the `f32` reference (there halving is exact), so both paths give the same scale. A
+//! schedule from [`Scaling::safe`] is marked [`Scaling::PROVEN_SAFE`]; the R4F kernels then
+//! skip the saturation check.
 //!
 //! Measured accuracy of the Q15 path (`core/tests/fft.rs`): ≥ 55 dB SNR at 256 points against an f64
 //! DFT on random full-scale inputs with halving at every stage.
@@ -55,8 +67,16 @@ impl Scaling {
         let m = nonzero.clamp(1, n.max(1)) as u64;
         let mut bits = Self::PROVEN_SAFE;
         let mut halved = 0u32;
+        let n = n.max(1) as u64;
         for j in 1..=stages {
-            let g = (1u64 << j).min((m << j).div_ceil(n.max(1) as u64));
+            // ⌈m·2^j / n⌉; a shift for the power-of-two sizes the FFT takes (no 64-bit division
+            // per stage and chirp on the R4F).
+            let g_sub = if n.is_power_of_two() {
+                ((m << j) + n - 1) >> n.trailing_zeros()
+            } else {
+                (m << j).div_ceil(n)
+            };
+            let g = (1u64 << j).min(g_sub);
             let bound = (g * max_l1 as u64).min(sum_l1);
             if bound >> halved > LIMIT {
                 bits |= 1 << (j - 1);
@@ -211,16 +231,20 @@ pub fn radix4_stage_portable<S: Sample>(
         let (q0, rest) = block.split_at_mut(h);
         let (q1, rest) = rest.split_at_mut(h);
         let (q2, q3) = rest.split_at_mut(h);
-        for j in 0..h {
+        let quads = q0
+            .iter_mut()
+            .zip(q1.iter_mut())
+            .zip(q2.iter_mut().zip(q3.iter_mut()));
+        for (j, ((a0, a1), (a2, a3))) in quads.enumerate() {
             let (t1, t3) = if h == 1 {
-                (q1[j], q3[j])
+                (*a1, *a3)
             } else {
                 // W_{2h}^j for stage h.
                 let w1 = S::twiddle_half_turn(j * s1);
-                (S::twiddle_mul(w1, q1[j], ov), S::twiddle_mul(w1, q3[j], ov))
+                (S::twiddle_mul(w1, *a1, ov), S::twiddle_mul(w1, *a3, ov))
             };
-            let (b0, b1) = S::combine(q0[j], t1, halve1, ov);
-            let (b2, b3) = S::combine(q2[j], t3, halve1, ov);
+            let (b0, b1) = S::combine(*a0, t1, halve1, ov);
+            let (b2, b3) = S::combine(*a2, t3, halve1, ov);
             let (t2, t4) = if h == 1 {
                 (b2, b3)
             } else {
@@ -228,9 +252,8 @@ pub fn radix4_stage_portable<S: Sample>(
                 let w2 = S::twiddle_half_turn(j * s2);
                 (S::twiddle_mul(w2, b2, ov), S::twiddle_mul(w2, b3, ov))
             };
-            let (c0, c2) = S::combine(b0, t2, halve2, ov);
-            let (c1, c3) = S::combine_rot(b1, t4, halve2, ov);
-            (q0[j], q1[j], q2[j], q3[j]) = (c0, c1, c2, c3);
+            (*a0, *a2) = S::combine(b0, t2, halve2, ov);
+            (*a1, *a3) = S::combine_rot(b1, t4, halve2, ov);
         }
     }
 }

@@ -3,6 +3,12 @@
 //!
 //! [`Frontend`] bundles the range and angle stages for one configuration; every estimator
 //! starts from it.
+//!
+//! On the R4F (`target_arch = "arm"`) five inner loops run as A32 assembly with the DSP
+//! instructions, in `r4f.rs`: the radix-2 and radix-2² FFT stages, the windowing, the
+//! clutter-removal mean and the angle stage's cross-correlation sums. Each replaces a
+//! [`Sample`] method of [`crate::num::Cq15`] whose portable body is the reference, with the
+//! same integer results; that module is the crate's only `unsafe` code.
 
 pub mod angle;
 pub mod fft;
@@ -93,7 +99,7 @@ impl From<ConfigError> for SetupError {
 /// Range and angle processing for one radar configuration, with the range cube's storage.
 ///
 /// The storage `B` is anything that lends a slice: `&mut [S]` (a static buffer on the MCU,
-/// e.g. in L3), or a `Vec<S>` on the host. It needs [`Frontend::storage_len`] elements.
+/// e.g. in L3), or a `Vec<S>` on the host. It needs [`storage_len`] elements.
 #[derive(Clone, Debug)]
 pub struct Frontend<S: Sample, B> {
     /// The radar configuration.

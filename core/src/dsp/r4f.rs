@@ -268,8 +268,9 @@ unsafe fn walked_twiddle_saturating(pa: *mut u32, off: u32, tw: *const u32, coun
 /// `acc += Σ_i x[i]·conj(y[i])` over the common length, as [`crate::num::Sample::cross_sum`].
 ///
 /// # Cross-correlation sum
-/// The angle stage's inner loop: two words loaded, SMLALD adds `xr·yr + xi·yi` to the 64-bit
-/// real sum and SMLSLDX adds `xi·yr − xr·yi` to the imaginary one, two loops per iteration.
+/// The angle stage's inner loop: two loops per iteration, each operand's two words in one
+/// LDRD; SMLALD adds `xr·yr + xi·yi` to the 64-bit real sum and SMLSLDX adds `xi·yr − xr·yi`
+/// to the imaginary one.
 /// Integer sums are exact, so the order and the instructions cannot change the result.
 pub(crate) fn cross_sum(x: &[Cq15], y: &[Cq15], acc: &mut (i64, i64)) {
     let n = x.len().min(y.len());
@@ -278,18 +279,17 @@ pub(crate) fn cross_sum(x: &[Cq15], y: &[Cq15], acc: &mut (i64, i64)) {
         let (mut rl, mut rh) = (acc.0 as u32, (acc.0 >> 32) as u32);
         let (mut il, mut ih) = (acc.1 as u32, (acc.1 >> 32) as u32);
         // SAFETY: the asm reads `2·pairs ≤ n` words from each of `x` and `y` (Cq15 is a
-        // 4-byte aligned word) and writes only registers and the flags.
+        // 4-byte aligned word; LDRD wants 4-byte alignment on ARMv7) and writes only registers
+        // and the flags. LDRD needs an even/odd register pair, hence the fixed registers.
         unsafe {
             asm!(
                 "2:",
-                "ldr {a}, [{px}], #4",
-                "ldr {b}, [{py}], #4",
-                "smlald {rl}, {rh}, {a}, {b}",
-                "smlsldx {il}, {ih}, {b}, {a}",
-                "ldr {a}, [{px}], #4",
-                "ldr {b}, [{py}], #4",
-                "smlald {rl}, {rh}, {a}, {b}",
-                "smlsldx {il}, {ih}, {b}, {a}",
+                "ldrd r0, r1, [{px}], #8",
+                "ldrd r2, r3, [{py}], #8",
+                "smlald {rl}, {rh}, r0, r2",
+                "smlsldx {il}, {ih}, r2, r0",
+                "smlald {rl}, {rh}, r1, r3",
+                "smlsldx {il}, {ih}, r3, r1",
                 "subs {cnt}, {cnt}, #1",
                 "bne 2b",
                 px = inout(reg) x.as_ptr() => _,
@@ -299,8 +299,10 @@ pub(crate) fn cross_sum(x: &[Cq15], y: &[Cq15], acc: &mut (i64, i64)) {
                 rh = inout(reg) rh,
                 il = inout(reg) il,
                 ih = inout(reg) ih,
-                a = out(reg) _,
-                b = out(reg) _,
+                out("r0") _,
+                out("r1") _,
+                out("r2") _,
+                out("r3") _,
                 options(nostack, readonly),
             );
         }

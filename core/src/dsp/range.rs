@@ -245,20 +245,18 @@ impl<S: Sample> RangeProcessor<S> {
                 let mut sat = false;
                 // Bin-major output: loop `l` of every (bin, channel) row, `channels·loops` apart.
                 let stride = self.channels * self.loops;
-                let out = cube
-                    .data
-                    .iter_mut()
-                    .skip(ch * self.loops + l)
-                    .step_by(stride);
-                let kept = work.iter().skip(first).take(bins);
-                if negate {
-                    for (o, v) in out.zip(kept) {
-                        *o = S::ZERO.sub(*v, &mut sat);
+                let out = &mut cube.data[..];
+                let kept = work.get(first..first + bins).unwrap_or(&[]);
+                let mut at = ch * self.loops + l;
+                for v in kept {
+                    if let Some(o) = out.get_mut(at) {
+                        *o = if negate {
+                            S::ZERO.sub(*v, &mut sat)
+                        } else {
+                            *v
+                        };
                     }
-                } else {
-                    for (o, v) in out.zip(kept) {
-                        *o = *v;
-                    }
+                    at += stride;
                 }
                 report.saturated |= sat;
             }

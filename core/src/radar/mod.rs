@@ -1,4 +1,4 @@
-//! The radar model: chirp profile ([`config`]), virtual antenna array ([`array`]) and the raw
+//! The radar model: chirp profile ([`config`]), virtual antenna array ([`array`](mod@array)) and the raw
 //! ADC cube as the DCA1000 delivers it ([`cube`]).
 
 pub mod array;
