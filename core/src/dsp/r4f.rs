@@ -1,24 +1,31 @@
-//! The Cortex-R4F kernels, in A32 assembly with the ARMv7-R DSP instructions: the Q15 radix-2
-//! FFT stage and the Q15 cross-correlation sum of the angle stage.
+//! The Cortex-R4F kernels, in A32 assembly with the ARMv7-R DSP instructions: the Q15 FFT
+//! stages, the windowing, the clutter-removal mean and the angle stage's cross-correlation
+//! sums. They are most of a frame's cycles; each replaces a [`crate::num::Cq15`] method whose
+//! portable body (what the host runs) defines the integer semantics as these instructions',
+//! so both give the same words. `firmware-sim` checks that on the emulated R4F: the estimator
+//! parity tests, and `tests/kernels.rs` word for word for the FFT at every size and schedule.
 //!
-//! # FFT stage
+//! Every kernel is an `unsafe fn` with its memory contract under `# Safety`, called only from
+//! a safe wrapper here that checks the shapes first (and falls back to the portable code for
+//! anything else).
 //!
-//! Why assembly: the portable stage ([`super::fft::radix2_stage_portable`]) compiles to about
-//! 50 instructions a butterfly (halfword loads, four multiplies, rounding, clamps, halfword
-//! stores). The R4F's DSP instructions do a complex Q15 butterfly in 13 (17 without halving):
-//! one word load per sample, SMLSD/SMLADX for `w·b` with the rounding constant as accumulator,
-//! SSAT to Q15, PKHBT to repack, SHADD16/SHSUB16 (halving) or QADD16/QSUB16 (saturating) for
-//! both outputs at once. The range FFT is most of a frame's cycles, so this is the product's
-//! hot loop.
+//! # FFT
+//! The portable butterfly compiles to about 50 instructions (halfword loads, four multiplies,
+//! rounding, clamps). Here a sample is one word: SMUSD/SMUADX form `w·b`, the rounding constant
+//! is added, SSAT brings both parts to Q15 (setting the sticky Q flag on saturation) and PKHBT
+//! repacks them; SHADD16/SHSUB16 (halving) or QADD16/QSUB16 (saturating) form both outputs of
+//! a pair at once, and the SAX/ASX forms add or subtract `j·t` for the radix-2² pass's −j
+//! rotation. A radix-2² pass loads and stores each value once for two stages.
 //!
-//! Bit-exact with [`crate::num::Cq15`]'s `butterfly`, whose integer semantics are defined as
-//! these instructions' (the firmware-sim checks the words on the emulated R4F). Saturation is
-//! read from the sticky Q flag: SSAT sets it for `t`; for a non-halving output `a ± t` the
-//! kernel also saturates the halved sum to 15 bits with SSAT16, which clips (and sets Q)
-//! exactly when `a ± t` leaves the i16 range.
+//! Saturation: a schedule from [`super::fft::Scaling::safe`] cannot overflow, so its passes
+//! use the unchecked saturating forms. Otherwise a non-halving sum is also checked: SSAT16 of
+//! the halved sum to 15 bits clips (and sets Q) exactly when the full sum leaves i16; the
+//! radix-2² kernels take the portable path for such schedules and only the radix-2 stage (the
+//! first stage of an odd-sized FFT) has a checked kernel.
 //!
-//! Two loop orders: early stages (many short blocks) run one twiddle across all blocks; late
-//! stages (few long blocks) walk the stage's contiguous twiddles ([`STAGE_TWIDDLE_Q15`]).
+//! Loop orders: stages with many short blocks run one twiddle (pair) across all blocks; stages
+//! with few long blocks walk the stage's twiddles, laid out contiguously in
+//! [`RADIX4_TWIDDLE_Q15`] (and [`STAGE_TWIDDLE_Q15`]) for a post-incremented pointer.
 #![allow(unsafe_code)]
 
 use core::arch::asm;
@@ -30,239 +37,6 @@ use crate::num::{Cq15, Overflow};
 #[inline]
 fn word(c: Cq15) -> u32 {
     (c.re as u16 as u32) | ((c.im as u16 as u32) << 16)
-}
-
-/// One radix-2 DIT stage over `buf`, as [`super::fft::radix2_stage_portable`].
-pub(crate) fn radix2_stage(buf: &mut [Cq15], half: usize, halve: bool, ov: &mut Overflow) {
-    let n = buf.len();
-    // The kernel's preconditions; anything else takes the portable path (same result).
-    if half == 0 || !half.is_power_of_two() || half > MAX_FFT / 2 || n % (2 * half) != 0 {
-        super::fft::radix2_stage_portable(buf, half, halve, ov);
-        return;
-    }
-    let groups = n / (2 * half);
-    let off = (half * 4) as u32;
-    let base = buf.as_mut_ptr();
-    let mut q = 0u32;
-    if half < groups {
-        let step = (2 * half * 4) as u32;
-        for j in 0..half {
-            let w = word(STAGE_TWIDDLE_Q15[half - 1 + j]);
-            // SAFETY: `j < half`, and the kernel touches `buf[j + g·2·half]` and
-            // `buf[j + g·2·half + half]` for `g < groups`, all `< n` since
-            // `n = groups·2·half`. Cq15 is 4-byte aligned and 4 bytes long.
-            unsafe {
-                let pa = base.add(j) as *mut u32;
-                q |= if halve {
-                    fixed_twiddle_halving(pa, off, step, groups as u32, w)
-                } else {
-                    fixed_twiddle_saturating(pa, off, step, groups as u32, w)
-                };
-            }
-        }
-    } else {
-        let tw = STAGE_TWIDDLE_Q15[half - 1..2 * half - 1].as_ptr() as *const u32;
-        for g in 0..groups {
-            // SAFETY: the kernel touches `buf[g·2·half + j]` and `buf[g·2·half + half + j]`
-            // for `j < half` (all `< n`), and reads `half` twiddles from `tw`, which points to
-            // the `half` entries of this stage (`2·half − 1 ≤ MAX_FFT − 1`).
-            unsafe {
-                let pa = base.add(g * 2 * half) as *mut u32;
-                q |= if halve {
-                    walked_twiddle_halving(pa, off, tw, half as u32)
-                } else {
-                    walked_twiddle_saturating(pa, off, tw, half as u32)
-                };
-            }
-        }
-    }
-    ov.set(q != 0);
-}
-
-/// The butterflies at `pa + i·step` (bytes) with partners `off` bytes on, all with twiddle
-/// word `w`, halving. Returns the Q flag (bit 27 of the APSR, non-zero = saturated).
-///
-/// # Safety
-/// `pa + i·step` and `pa + i·step + off` for `i < count` must be valid, aligned words;
-/// `count ≥ 1`.
-#[inline]
-unsafe fn fixed_twiddle_halving(pa: *mut u32, off: u32, step: u32, count: u32, w: u32) -> u32 {
-    let q: u32;
-    // SAFETY: the caller's contract; the asm touches only those words and the flags.
-    unsafe {
-        asm!(
-            "msr APSR_nzcvq, #0",
-            "2:",
-            "ldr {a}, [{pa}]",
-            "ldr {b}, [{pa}, {off}]",
-            "smlsd {pr}, {w}, {b}, {rnd}",
-            "smladx {pi}, {w}, {b}, {rnd}",
-            "ssat {pr}, #16, {pr}, asr #15",
-            "ssat {pi}, #16, {pi}, asr #15",
-            "pkhbt {pr}, {pr}, {pi}, lsl #16",
-            "shadd16 {pi}, {a}, {pr}",
-            "shsub16 {b}, {a}, {pr}",
-            "str {b}, [{pa}, {off}]",
-            "str {pi}, [{pa}], {step}",
-            "subs {cnt}, {cnt}, #1",
-            "bne 2b",
-            "mrs {a}, APSR",
-            "and {a}, {a}, #0x08000000",
-            pa = inout(reg) pa => _,
-            cnt = inout(reg) count => _,
-            off = in(reg) off,
-            step = in(reg) step,
-            w = in(reg) w,
-            rnd = in(reg) 1u32 << 14,
-            a = out(reg) q,
-            b = out(reg) _,
-            pr = out(reg) _,
-            pi = out(reg) _,
-            options(nostack),
-        );
-    }
-    q
-}
-
-/// As [`fixed_twiddle_halving`], with saturating outputs.
-///
-/// # Safety
-/// As [`fixed_twiddle_halving`].
-#[inline]
-unsafe fn fixed_twiddle_saturating(pa: *mut u32, off: u32, step: u32, count: u32, w: u32) -> u32 {
-    let q: u32;
-    // SAFETY: the caller's contract; the asm touches only those words and the flags.
-    unsafe {
-        asm!(
-            "msr APSR_nzcvq, #0",
-            "2:",
-            "ldr {a}, [{pa}]",
-            "ldr {b}, [{pa}, {off}]",
-            "smlsd {pr}, {w}, {b}, {rnd}",
-            "smladx {pi}, {w}, {b}, {rnd}",
-            "ssat {pr}, #16, {pr}, asr #15",
-            "ssat {pi}, #16, {pi}, asr #15",
-            "pkhbt {pr}, {pr}, {pi}, lsl #16",
-            "qsub16 {b}, {a}, {pr}",
-            "str {b}, [{pa}, {off}]",
-            "shsub16 {b}, {a}, {pr}",
-            "ssat16 {b}, #15, {b}",
-            "qadd16 {pi}, {a}, {pr}",
-            "shadd16 {a}, {a}, {pr}",
-            "ssat16 {a}, #15, {a}",
-            "str {pi}, [{pa}], {step}",
-            "subs {cnt}, {cnt}, #1",
-            "bne 2b",
-            "mrs {a}, APSR",
-            "and {a}, {a}, #0x08000000",
-            pa = inout(reg) pa => _,
-            cnt = inout(reg) count => _,
-            off = in(reg) off,
-            step = in(reg) step,
-            w = in(reg) w,
-            rnd = in(reg) 1u32 << 14,
-            a = out(reg) q,
-            b = out(reg) _,
-            pr = out(reg) _,
-            pi = out(reg) _,
-            options(nostack),
-        );
-    }
-    q
-}
-
-/// The `count` butterflies of one block: `pa[j]` with `pa[j + off/4]` and twiddle `tw[j]`,
-/// halving. Returns the Q flag.
-///
-/// # Safety
-/// `pa[..count]`, the words `off` bytes on, and `tw[..count]` must be valid, aligned words;
-/// `count ≥ 1`.
-#[inline]
-unsafe fn walked_twiddle_halving(pa: *mut u32, off: u32, tw: *const u32, count: u32) -> u32 {
-    let q: u32;
-    // SAFETY: the caller's contract; the asm touches only those words and the flags.
-    unsafe {
-        asm!(
-            "msr APSR_nzcvq, #0",
-            "2:",
-            "ldr {w}, [{tw}], #4",
-            "ldr {a}, [{pa}]",
-            "ldr {b}, [{pa}, {off}]",
-            "smlsd {pr}, {w}, {b}, {rnd}",
-            "smladx {pi}, {w}, {b}, {rnd}",
-            "ssat {pr}, #16, {pr}, asr #15",
-            "ssat {pi}, #16, {pi}, asr #15",
-            "pkhbt {pr}, {pr}, {pi}, lsl #16",
-            "shadd16 {pi}, {a}, {pr}",
-            "shsub16 {b}, {a}, {pr}",
-            "str {b}, [{pa}, {off}]",
-            "str {pi}, [{pa}], #4",
-            "subs {cnt}, {cnt}, #1",
-            "bne 2b",
-            "mrs {a}, APSR",
-            "and {a}, {a}, #0x08000000",
-            pa = inout(reg) pa => _,
-            tw = inout(reg) tw => _,
-            cnt = inout(reg) count => _,
-            off = in(reg) off,
-            rnd = in(reg) 1u32 << 14,
-            a = out(reg) q,
-            b = out(reg) _,
-            w = out(reg) _,
-            pr = out(reg) _,
-            pi = out(reg) _,
-            options(nostack),
-        );
-    }
-    q
-}
-
-/// As [`walked_twiddle_halving`], with saturating outputs.
-///
-/// # Safety
-/// As [`walked_twiddle_halving`].
-#[inline]
-unsafe fn walked_twiddle_saturating(pa: *mut u32, off: u32, tw: *const u32, count: u32) -> u32 {
-    let q: u32;
-    // SAFETY: the caller's contract; the asm touches only those words and the flags.
-    unsafe {
-        asm!(
-            "msr APSR_nzcvq, #0",
-            "2:",
-            "ldr {w}, [{tw}], #4",
-            "ldr {a}, [{pa}]",
-            "ldr {b}, [{pa}, {off}]",
-            "smlsd {pr}, {w}, {b}, {rnd}",
-            "smladx {pi}, {w}, {b}, {rnd}",
-            "ssat {pr}, #16, {pr}, asr #15",
-            "ssat {pi}, #16, {pi}, asr #15",
-            "pkhbt {pr}, {pr}, {pi}, lsl #16",
-            "qsub16 {b}, {a}, {pr}",
-            "str {b}, [{pa}, {off}]",
-            "shsub16 {b}, {a}, {pr}",
-            "ssat16 {b}, #15, {b}",
-            "qadd16 {w}, {a}, {pr}",
-            "shadd16 {a}, {a}, {pr}",
-            "ssat16 {a}, #15, {a}",
-            "str {w}, [{pa}], #4",
-            "subs {cnt}, {cnt}, #1",
-            "bne 2b",
-            "mrs {a}, APSR",
-            "and {a}, {a}, #0x08000000",
-            pa = inout(reg) pa => _,
-            tw = inout(reg) tw => _,
-            cnt = inout(reg) count => _,
-            off = in(reg) off,
-            rnd = in(reg) 1u32 << 14,
-            a = out(reg) q,
-            b = out(reg) _,
-            w = out(reg) _,
-            pr = out(reg) _,
-            pi = out(reg) _,
-            options(nostack),
-        );
-    }
-    q
 }
 
 /// `acc += Σ_i x[i]·conj(y[i])` over the common length, as [`crate::num::Sample::cross_sum`].
@@ -403,6 +177,61 @@ macro_rules! pair_clipping {
         concat!(
             "q", $add, " {", $t, "}, {", $a, "}, {", $b, "}\n", "q", $sub, " {", $b, "}, {", $a,
             "}, {", $b, "}\n",
+        )
+    };
+}
+
+/// As [`pair_clipping`], checked: each halved sum is first clipped to 15 bits by SSAT16, which
+/// sets the Q flag exactly when the full sum leaves i16 (for schedules not proven safe).
+macro_rules! pair_checked {
+    ($t:literal, $a:literal, $b:literal, $add:literal, $sub:literal) => {
+        concat!(
+            "sh",
+            $add,
+            " {",
+            $t,
+            "}, {",
+            $a,
+            "}, {",
+            $b,
+            "}\n",
+            "ssat16 {",
+            $t,
+            "}, #15, {",
+            $t,
+            "}\n",
+            "sh",
+            $sub,
+            " {",
+            $t,
+            "}, {",
+            $a,
+            "}, {",
+            $b,
+            "}\n",
+            "ssat16 {",
+            $t,
+            "}, #15, {",
+            $t,
+            "}\n",
+            "q",
+            $add,
+            " {",
+            $t,
+            "}, {",
+            $a,
+            "}, {",
+            $b,
+            "}\n",
+            "q",
+            $sub,
+            " {",
+            $b,
+            "}, {",
+            $a,
+            "}, {",
+            $b,
+            "}\n",
         )
     };
 }
@@ -764,4 +593,80 @@ pub(crate) fn remove_mean(x: &mut [Cq15], n: u32, sat: &mut bool) {
         );
     }
     *sat |= q != 0;
+}
+
+/// Radix-2 kernels with one twiddle across `count` butterflies `pa[i·step]` (bytes) with
+/// partners `off` bytes on: `(pa, off, step, count, w) -> Q flag`.
+macro_rules! radix2_fixed {
+    ($name:ident, $pair:ident) => {
+        /// # Safety
+        /// `pa + i·step` and `pa + i·step + off` for `i < count` must be valid, aligned
+        /// words; `count ≥ 1`.
+        #[inline]
+        unsafe fn $name(pa: *mut u32, off: u32, step: u32, count: u32, w: u32) -> u32 {
+            let q: u32;
+            // SAFETY: the caller's contract; the asm touches only those words and the flags.
+            unsafe {
+                asm!(
+                    "msr APSR_nzcvq, #0",
+                    "2:",
+                    "ldr {b}, [{pa}, {off}]",
+                    product!("b", "b", "pr", "pi"),
+                    "ldr {a}, [{pa}]",
+                    $pair!("pi", "a", "b", "add16", "sub16"),
+                    "str {b}, [{pa}, {off}]",
+                    "str {pi}, [{pa}], {step}",
+                    "subs {cnt}, {cnt}, #1",
+                    "bne 2b",
+                    "mrs {a}, APSR",
+                    "and {a}, {a}, #0x08000000",
+                    pa = inout(reg) pa => _,
+                    cnt = inout(reg) count => _,
+                    off = in(reg) off,
+                    step = in(reg) step,
+                    w = in(reg) w,
+                    a = out(reg) q,
+                    b = out(reg) _,
+                    pr = out(reg) _,
+                    pi = out(reg) _,
+                    options(nostack),
+                );
+            }
+            q
+        }
+    };
+}
+
+radix2_fixed!(fixed2_halving, pair_halving);
+radix2_fixed!(fixed2_checked, pair_checked);
+
+/// One radix-2 DIT stage over `buf`, as [`super::fft::radix2_stage_portable`]. The FFT uses
+/// it for the first stage of odd-sized transforms (`half = 1`: many blocks, one twiddle), so
+/// the kernel walks the blocks for each twiddle; other shapes take the portable loop.
+pub(crate) fn radix2_stage(buf: &mut [Cq15], half: usize, halve: bool, ov: &mut Overflow) {
+    let n = buf.len();
+    let ok = half > 0 && half.is_power_of_two() && half <= MAX_FFT / 2 && n % (2 * half) == 0;
+    let groups = if ok { n / (2 * half) } else { 0 };
+    if half >= groups {
+        super::fft::radix2_stage_portable(buf, half, halve, ov);
+        return;
+    }
+    let (off, step) = ((half * 4) as u32, (2 * half * 4) as u32);
+    let base = buf.as_mut_ptr();
+    let mut q = 0u32;
+    for j in 0..half {
+        let w = word(STAGE_TWIDDLE_Q15[half - 1 + j]);
+        // SAFETY: `j < half`, and the kernel touches `buf[j + g·2·half]` and
+        // `buf[j + g·2·half + half]` for `g < groups`, all `< n = groups·2·half`. Cq15 is
+        // 4-byte aligned and 4 bytes long.
+        unsafe {
+            let pa = base.add(j) as *mut u32;
+            q |= if halve {
+                fixed2_halving(pa, off, step, groups as u32, w)
+            } else {
+                fixed2_checked(pa, off, step, groups as u32, w)
+            };
+        }
+    }
+    ov.set(q != 0);
 }
