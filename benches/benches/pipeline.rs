@@ -6,7 +6,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use mdrone::sim::{Scenario, Simulator};
 use mdrone_core::dsp::fft::{fft, Scaling};
 use mdrone_core::dsp::ProcessingConfig;
-use mdrone_core::estimators::{Fft2d, Fft3d};
+use mdrone_core::estimators::{Fft2d, Fft3d, PointCloud};
 use mdrone_core::{AdcFrame, Cf32, Cq15, Estimator, RadarConfig, Sample};
 use std::hint::black_box;
 
@@ -73,6 +73,12 @@ fn estimator<S: Sample>(c: &mut Criterion, name: &str) {
     {
         let mut e = Fft3d::<S, _>::new(&radar, &p, &mut storage[..]).expect("setup");
         g.bench_function(BenchmarkId::new("fft3d", name), |b| {
+            b.iter(|| e.estimate(black_box(&view)))
+        });
+    }
+    {
+        let mut e = PointCloud::<S, _>::new(&radar, &p, &mut storage[..]).expect("setup");
+        g.bench_function(BenchmarkId::new("pointcloud", name), |b| {
             b.iter(|| e.estimate(black_box(&view)))
         });
     }

@@ -16,9 +16,10 @@ MEMORY
 ENTRY(mdrone_reset)
 
 /* Main (SVC-mode) stack; the simulator's fill pattern measures how much of it is used.
- * Setting an estimator up moves its ~30 KB struct through the stack (about 62 KB at peak);
- * a frame needs far less. The result block sits right above it, at 0x0800_0000 + _stack_size. */
-_stack_size = 80K;
+ * Setting an estimator up moves its ~22 KB struct through the stack (about 71 KB at peak for
+ * the point cloud); a frame needs far less (14 KB). The result block sits right above it, at
+ * 0x0800_0000 + _stack_size. */
+_stack_size = 128K;
 
 SECTIONS
 {

@@ -4,9 +4,9 @@
 use std::fmt::Write as _;
 use std::time::Duration;
 
+use mdrone::eval::{make_estimator, Arith, Variant};
 use mdrone_core::dsp::{storage_len, ProcessingConfig};
-use mdrone_core::estimators::{Fft2d, Fft3d};
-use mdrone_core::{AdcFrame, Cq15, Estimate, Estimator, Method, RadarConfig, Sample, Validity};
+use mdrone_core::{AdcFrame, Cq15, Estimate, Estimator, Method, RadarConfig, Validity};
 
 use crate::abi::{self, bit_identical, entry_symbol, sym, Status, CLOCK_HZ, FRAME_CYCLE_BUDGET};
 use crate::cost::{Class, Counts};
@@ -18,18 +18,17 @@ use crate::Error;
 /// The radar profile the firmware is built for.
 pub const RADAR: RadarConfig = RadarConfig::ISK_3D;
 
-/// The host build of an estimator, as the firmware builds it (same configuration).
-///
-/// A new estimator adds one arm here and one line in the firmware's `estimators!` list.
+/// The host build of an estimator, as the firmware builds it (same configuration): the
+/// evaluation's Q15 build, so a new estimator needs nothing here (only its line in the
+/// firmware's `estimators!` list).
 pub fn host_estimator(method: Method) -> Result<Box<dyn Estimator>, Error> {
-    let p = ProcessingConfig::default();
-    let n = storage_len::<Cq15>(&RADAR, &p).map_err(|e| Error(e.to_string()))?;
-    let storage = vec![Cq15::ZERO; n];
-    let e = |e: mdrone_core::dsp::SetupError| Error(e.to_string());
-    Ok(match method {
-        Method::Fft2d => Box::new(Fft2d::new(&RADAR, &p, storage).map_err(e)?),
-        Method::Fft3d => Box::new(Fft3d::new(&RADAR, &p, storage).map_err(e)?),
-    })
+    let variant = Variant {
+        method,
+        arith: Arith::Q15,
+    };
+    let e = make_estimator(variant, &RADAR, &ProcessingConfig::default())
+        .map_err(|e| Error(e.to_string()))?;
+    Ok(e)
 }
 
 /// One frame's outcome.

@@ -96,6 +96,11 @@ fn fft3d_is_bit_identical_to_the_host_within_the_cycle_and_memory_budgets() {
 }
 
 #[test]
+fn pointcloud_is_bit_identical_to_the_host_within_the_cycle_and_memory_budgets() {
+    check(Method::PointCloud);
+}
+
+#[test]
 fn every_method_has_an_entry_and_the_map_is_the_iwr6843s() {
     let fw = firmware();
     for m in Method::ALL {

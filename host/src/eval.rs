@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use anyhow::Result;
 use mdrone_core::dsp::ProcessingConfig;
-use mdrone_core::estimators::{Fft2d, Fft3d};
+use mdrone_core::estimators::{Fft2d, Fft3d, PointCloud};
 use mdrone_core::{AdcFrame, Cf32, Cq15, Estimate, Estimator, Method, RadarConfig, Sample};
 use rayon::prelude::*;
 
@@ -190,6 +190,7 @@ pub fn make_estimator(
         Ok(match m {
             Method::Fft2d => Box::new(Fft2d::new(r, p, storage)?),
             Method::Fft3d => Box::new(Fft3d::new(r, p, storage)?),
+            Method::PointCloud => Box::new(PointCloud::new(r, p, storage)?),
         })
     }
     let (m, r, p) = (variant.method, radar, processing);
@@ -388,6 +389,7 @@ pub fn paper_mean_cm(m: Method) -> Option<f64> {
     match m {
         Method::Fft2d => Some(76.19),
         Method::Fft3d => Some(33.73),
+        Method::PointCloud => Some(31.85),
     }
 }
 
@@ -535,4 +537,67 @@ pub fn parse_frames_csv(text: &str, variants: &[Variant]) -> Result<Vec<FrameRes
         };
     }
     Ok(by_frame.into_values().collect())
+}
+
+/// One device frame's drone position from its point cloud (TI's out-of-box demo output):
+/// DBSCAN on the device's points, the largest cluster's centroid.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OobEstimate {
+    /// The device's frame number.
+    pub frame_number: u32,
+    /// Points the device sent.
+    pub points: usize,
+    /// Points in the largest cluster (0: none, the frame gives no position).
+    pub cluster_points: usize,
+    /// The largest cluster's centroid, m (radar frame: x right, y forward, z up).
+    pub position_m: Option<[f32; 3]>,
+}
+
+/// Locate the drone in every frame of a device's point-cloud stream with mdrone's DBSCAN.
+/// Frames with more than [`mdrone_core::estimators::dbscan::MAX_POINTS`] points are
+/// clustered on their first `MAX_POINTS` (as the firmware would).
+pub fn locate_in_oob_frames(
+    frames: &[crate::io::tlv::OobFrame],
+    params: &mdrone_core::estimators::dbscan::DbscanParams,
+) -> Vec<OobEstimate> {
+    use mdrone_core::estimators::dbscan::{Dbscan, Point, MAX_POINTS};
+    let mut db = Box::new(Dbscan::<MAX_POINTS>::new());
+    frames
+        .iter()
+        .map(|f| {
+            let pts: Vec<Point> = f
+                .points
+                .iter()
+                .map(|p| Point {
+                    position_m: [p.x_m, p.y_m, p.z_m],
+                    doppler_m_s: p.doppler_mps,
+                    snr_db: p.snr_db.unwrap_or(0.0),
+                })
+                .collect();
+            db.run(&pts, params);
+            let c = db.largest(&pts);
+            OobEstimate {
+                frame_number: f.header.frame_number,
+                points: pts.len(),
+                cluster_points: c.map_or(0, |c| c.points),
+                position_m: c.map(|c| c.centroid_m),
+            }
+        })
+        .collect()
+}
+
+/// The per-frame CSV of [`locate_in_oob_frames`]:
+/// `frame_number,points,cluster_points,x_m,y_m,z_m` (empty coordinates without a cluster).
+pub fn oob_csv(estimates: &[OobEstimate]) -> String {
+    let mut s = String::from("frame_number,points,cluster_points,x_m,y_m,z_m\n");
+    for e in estimates {
+        let xyz = e.position_m.map_or(",,".to_string(), |p| {
+            format!("{:.4},{:.4},{:.4}", p[0], p[1], p[2])
+        });
+        s += &format!(
+            "{},{},{},{}\n",
+            e.frame_number, e.points, e.cluster_points, xyz
+        );
+    }
+    s
 }

@@ -100,12 +100,16 @@ struct DemoArgs {
     /// Also run the f32 reference of each estimator.
     #[arg(long)]
     float: bool,
+    /// Also write the point-cloud estimator's clouds as a TI out-of-box demo UART stream
+    /// (TLVs 1 and 7), for TI's visualiser and the readers made for the device.
+    #[arg(long)]
+    tlv_out: Option<PathBuf>,
 }
 
 #[derive(Args)]
 struct EvalArgs {
-    /// Comma-separated methods: fft2d, fft3d.
-    #[arg(long, default_value = "fft2d,fft3d", value_delimiter = ',')]
+    /// Comma-separated methods: pointcloud, fft2d, fft3d.
+    #[arg(long, default_value = "pointcloud,fft2d,fft3d", value_delimiter = ',')]
     methods: Vec<String>,
     /// Also evaluate the f32 reference of each method.
     #[arg(long)]
@@ -125,6 +129,11 @@ struct EvalArgs {
     /// With --input: the radar .cfg the capture was recorded with (for a .bin without sidecar).
     #[arg(long, requires = "input")]
     input_cfg: Option<PathBuf>,
+    /// With --input: the file is a TI out-of-box demo UART stream (point clouds made on the
+    /// device, e.g. the visualiser's `.dat`), located with mdrone's DBSCAN. Detected
+    /// automatically when the file starts with the demo's magic word.
+    #[arg(long, requires = "input")]
+    tlv: bool,
     #[command(flatten)]
     radar: RadarArgs,
 }
@@ -210,6 +219,60 @@ fn demo(a: DemoArgs) -> Result<()> {
         results.len(),
         t0.elapsed().as_secs_f64()
     );
+    if let Some(path) = &a.tlv_out {
+        write_clouds(&sim, &radar, path)?;
+    }
+    Ok(())
+}
+
+/// The point-cloud estimator's clouds of every frame of `sim`, as an out-of-box demo stream.
+fn write_clouds(
+    sim: &mdrone::sim::Simulator,
+    radar: &RadarConfig,
+    path: &std::path::Path,
+) -> Result<()> {
+    use mdrone::io::tlv::{StreamWriter, TlvPoint};
+    use mdrone_core::estimators::{dbscan::PointCloud as Cloud, PointCloud};
+    use mdrone_core::Cq15;
+    let p = ProcessingConfig::default();
+    let setup = |e: mdrone_core::dsp::SetupError| anyhow::anyhow!("point cloud: {e}");
+    let n = mdrone_core::dsp::storage_len::<Cq15>(radar, &p).map_err(setup)?;
+    let mut est = PointCloud::new(radar, &p, vec![Cq15::default(); n]).map_err(setup)?;
+    let file =
+        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    let mut w = StreamWriter::new(std::io::BufWriter::new(file));
+    let mut frame = vec![Cq15::default(); radar.frame_samples()];
+    let mut cloud = Box::new(Cloud::new());
+    let mut points = 0;
+    for i in 0..sim.num_frames() {
+        sim.frame(i, &mut frame)?;
+        let f = mdrone_core::AdcFrame::new(radar, &frame)
+            .map_err(|e| anyhow::anyhow!("frame {i}: {e:?}"))?;
+        est.cloud(&f, &mut cloud)
+            .map_err(|e| anyhow::anyhow!("frame {i}: {e:?}"))?;
+        let pts: Vec<TlvPoint> = cloud
+            .iter()
+            .map(|q| TlvPoint {
+                snr_db: Some(q.snr_db),
+                noise_db: None,
+                ..TlvPoint::new(
+                    q.position_m[0],
+                    q.position_m[1],
+                    q.position_m[2],
+                    q.doppler_m_s,
+                )
+            })
+            .collect();
+        points += pts.len();
+        w.write_frame(&pts, None)?;
+    }
+    w.flush()?;
+    println!(
+        "point clouds ({} frames, {} points) written to {} (TI out-of-box demo format)",
+        sim.num_frames(),
+        points,
+        path.display()
+    );
     Ok(())
 }
 
@@ -226,6 +289,9 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
     let methods = parse_methods(&a.methods)?;
     let vs = variants(&methods, a.float);
     if let Some(input) = &a.input {
+        if a.tlv || starts_with_oob_magic(input) {
+            return eval_oob_stream(input, &a);
+        }
         return eval_capture(input, a.input_cfg.as_deref(), &a, &vs);
     }
     let spec = a.data.spec(&a.radar)?;
@@ -279,6 +345,48 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
     std::fs::write(a.out.join("table.md"), &md)?;
     std::fs::write(a.out.join("table.csv"), eval::csv(&stats))?;
     println!("written: {}/table.md, table.csv, frames/", a.out.display());
+    Ok(())
+}
+
+/// Whether `path` is a file that begins with the out-of-box demo's magic word.
+fn starts_with_oob_magic(path: &std::path::Path) -> bool {
+    use std::io::Read;
+    let mut head = [0u8; 8];
+    path.is_file()
+        && std::fs::File::open(path)
+            .and_then(|mut f| f.read_exact(&mut head))
+            .is_ok()
+        && head == mdrone::io::tlv::MAGIC
+}
+
+/// `eval --input` of a device point-cloud stream: every frame's drone position by DBSCAN.
+fn eval_oob_stream(input: &std::path::Path, a: &EvalArgs) -> Result<()> {
+    let bytes = std::fs::read(input).with_context(|| format!("reading {}", input.display()))?;
+    let (frames, st) = mdrone::io::tlv::read_all(&bytes);
+    if frames.is_empty() {
+        bail!(
+            "{}: no out-of-box demo frame found ({} bytes skipped)",
+            input.display(),
+            st.bytes_skipped
+        );
+    }
+    let params = mdrone_core::estimators::dbscan::DbscanParams::default();
+    let est = eval::locate_in_oob_frames(&frames, &params);
+    let located = est.iter().filter(|e| e.position_m.is_some()).count();
+    println!(
+        "{}: {} frames ({} rejected, {} bytes skipped), {} points a frame on average; a drone located in {} frames ({:.1} %)",
+        input.display(),
+        frames.len(),
+        st.rejected,
+        st.bytes_skipped,
+        est.iter().map(|e| e.points).sum::<usize>() as f64 / est.len().max(1) as f64,
+        located,
+        100.0 * located as f64 / est.len().max(1) as f64
+    );
+    std::fs::create_dir_all(&a.out)?;
+    let path = a.out.join("oob_frames.csv");
+    std::fs::write(&path, eval::oob_csv(&est))?;
+    println!("per-frame positions: {}", path.display());
     Ok(())
 }
 

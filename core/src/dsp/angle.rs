@@ -143,6 +143,9 @@ fn block<S: Sample>(lags: &[(S::Acc, S::Acc)], out: &mut [(S::Lag, S::Lag)]) -> 
 
 impl<S: Sample> AngleProcessor<S> {
     /// Angle processing with an `na`-point azimuth FFT and an `ne`-point elevation grid.
+    // In line into the caller: the large arrays are then built in place, not copied through
+    // the setup stack (about 15 KB less on the R4F).
+    #[inline(always)]
     pub fn new(
         cfg: &RadarConfig,
         array: &VirtualArray,
@@ -256,6 +259,11 @@ impl<S: Sample> AngleProcessor<S> {
     /// `u = sin(az)·cos(el)` of azimuth bin `k`.
     pub fn u_of_bin(&self, k: usize) -> f32 {
         self.spatial_freq(k, self.na)
+    }
+    /// `w = sin(el)` of an inter-row phase `φ` (radians, of `x_{row 1} · conj(x_{row 0})` in one
+    /// column): the continuous form of [`Self::w_of_bin`].
+    pub fn w_of_phase(&self, phase_rad: f32) -> f32 {
+        -(phase_rad / core::f32::consts::PI) * self.lambda_over_2d
     }
     /// `w = sin(el)` of elevation bin `e`.
     pub fn w_of_bin(&self, e: usize) -> f32 {

@@ -11,6 +11,8 @@
 //! same integer results; that module is the crate's only `unsafe` code.
 
 pub mod angle;
+pub mod cfar;
+pub mod doppler;
 pub mod fft;
 #[cfg(target_arch = "arm")]
 pub(crate) mod r4f;
@@ -75,6 +77,10 @@ pub enum SetupError {
         /// Elements given.
         got: usize,
     },
+    /// The Doppler FFT needs a power-of-two loop count in 2..=128 (this many were given).
+    DopplerLoops(usize),
+    /// A CFAR window or threshold is out of range.
+    Cfar,
 }
 
 impl core::fmt::Display for SetupError {
@@ -86,7 +92,26 @@ impl core::fmt::Display for SetupError {
             Self::Storage { needed, got } => {
                 write!(f, "storage holds {got} elements, {needed} are needed")
             }
+            Self::DopplerLoops(n) => write!(
+                f,
+                "{n} loops per frame: the Doppler FFT needs a power of two in 2..=128"
+            ),
+            Self::Cfar => f.write_str(
+                "CFAR: 1..=32 training cells, 0..=16 guard cells and a finite threshold",
+            ),
         }
+    }
+}
+
+impl From<doppler::DopplerSizeError> for SetupError {
+    fn from(e: doppler::DopplerSizeError) -> Self {
+        Self::DopplerLoops(e.0)
+    }
+}
+
+impl From<cfar::CfarConfigError> for SetupError {
+    fn from(_: cfar::CfarConfigError) -> Self {
+        Self::Cfar
     }
 }
 
@@ -143,6 +168,9 @@ fn range_stage<S: Sample>(
 
 impl<S: Sample, B: AsMut<[S]>> Frontend<S, B> {
     /// Build and validate the chain over `storage` (at least [`storage_len`] elements).
+    // In line into the caller: the large arrays are then built in place, not copied through
+    // the setup stack (about 15 KB less on the R4F).
+    #[inline(always)]
     pub fn new(
         radar: &RadarConfig,
         processing: &ProcessingConfig,

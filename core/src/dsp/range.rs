@@ -101,7 +101,8 @@ impl<'a, S: Sample> RangeCube<'a, S> {
         let start = (bin * self.channels + ch) * self.loops;
         self.data.get(start..start + self.loops).unwrap_or(&[])
     }
-    fn series_mut(&mut self, bin: usize, ch: usize) -> &mut [S] {
+    /// The loops of channel `ch` at bin `bin`, mutable (empty when out of range).
+    pub fn series_mut(&mut self, bin: usize, ch: usize) -> &mut [S] {
         let start = (bin * self.channels + ch) * self.loops;
         self.data
             .get_mut(start..start + self.loops)
@@ -153,6 +154,9 @@ pub struct RangeProcessor<S> {
 impl<S: Sample> RangeProcessor<S> {
     /// Range processing of `cfg`'s frames with `p`'s window and clutter removal, keeping the
     /// range-FFT bins that cover `p.range_min_m..=p.range_max_m` (clamped to the FFT).
+    // In line into the caller: the large arrays are then built in place, not copied through
+    // the setup stack (about 15 KB less on the R4F).
+    #[inline(always)]
     pub fn new(cfg: &RadarConfig, array: &VirtualArray, p: &ProcessingConfig) -> Self {
         let (window, range_min_m, range_max_m) = (p.window, p.range_min_m, p.range_max_m);
         let nfft = cfg.range_fft_size();

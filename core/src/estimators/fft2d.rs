@@ -18,6 +18,9 @@ pub struct Fft2d<S: Sample, B> {
 
 impl<S: Sample, B: AsMut<[S]>> Fft2d<S, B> {
     /// The estimator over `storage`.
+    // In line into the caller: the large arrays are then built in place, not copied through
+    // the setup stack (about 15 KB less on the R4F).
+    #[inline(always)]
     pub fn new(radar: &RadarConfig, p: &ProcessingConfig, storage: B) -> Result<Self, SetupError> {
         Ok(Self {
             front: Frontend::new(radar, p, storage)?,

@@ -4,11 +4,14 @@
 //! Each estimator owns its processing chain and borrows its large storage (the range cube) from
 //! the caller, so it can live in a `static` on the MCU and in a `Box` on the host.
 
+pub mod dbscan;
 pub mod fft2d;
 pub mod fft3d;
+pub mod pointcloud;
 
 pub use fft2d::Fft2d;
 pub use fft3d::Fft3d;
+pub use pointcloud::PointCloud;
 
 use crate::radar::AdcFrame;
 
@@ -19,16 +22,19 @@ pub enum Method {
     Fft2d,
     /// Peak of the range × azimuth × elevation cube (the paper's "3D FFT").
     Fft3d,
+    /// CFAR point cloud and DBSCAN (the paper's point-cloud baseline, TI's demo chain).
+    PointCloud,
 }
 
 impl Method {
     /// Every method, in table order.
-    pub const ALL: [Method; 2] = [Method::Fft2d, Method::Fft3d];
+    pub const ALL: [Method; 3] = [Method::PointCloud, Method::Fft2d, Method::Fft3d];
     /// Short name used on the command line (`fft2d`).
     pub const fn name(self) -> &'static str {
         match self {
             Self::Fft2d => "fft2d",
             Self::Fft3d => "fft3d",
+            Self::PointCloud => "pointcloud",
         }
     }
     /// Name as in the paper's tables (`2D FFT`).
@@ -36,6 +42,7 @@ impl Method {
         match self {
             Self::Fft2d => "2D FFT",
             Self::Fft3d => "3D FFT",
+            Self::PointCloud => "Point cloud",
         }
     }
     /// The method of a short name.

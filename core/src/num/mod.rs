@@ -141,6 +141,8 @@ pub trait Sample: Copy + Default + PartialEq + Debug + Send + Sync + 'static {
     fn from_adc(x: Cq15) -> Self;
     /// The value this sample stands for.
     fn to_cf32(self) -> Cf32;
+    /// The sample nearest to a value (saturated to ±(1 − 2⁻¹⁵) for [`Cq15`]; NaN gives 0).
+    fn from_cf32(v: Cf32) -> Self;
     /// The value an accumulator stands for.
     fn acc_to_f32(a: Self::Acc) -> f32;
 
@@ -283,6 +285,11 @@ impl Sample for Cq15 {
     }
     fn to_cf32(self) -> Cf32 {
         Cf32::new(self.re as f32 / 32768.0, self.im as f32 / 32768.0)
+    }
+    fn from_cf32(v: Cf32) -> Self {
+        // `as` saturates and maps NaN to 0; ±32767 keeps the value usable as a twiddle.
+        let q = |x: f32| (libm::roundf(x * 32768.0) as i32).clamp(-32767, 32767) as i16;
+        Cq15::new(q(v.re), q(v.im))
     }
     fn acc_to_f32(a: i64) -> f32 {
         a as f32 / (1u64 << 30) as f32
@@ -493,6 +500,9 @@ impl Sample for Cf32 {
     }
     fn to_cf32(self) -> Cf32 {
         self
+    }
+    fn from_cf32(v: Cf32) -> Self {
+        v
     }
     fn acc_to_f32(a: f32) -> f32 {
         a

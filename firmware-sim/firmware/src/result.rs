@@ -182,6 +182,8 @@ pub fn setup_error_code(e: &mdrone_core::dsp::SetupError) -> u32 {
         E::AngleGrid => 2,
         E::RangeWindow => 3,
         E::Storage { .. } => 4,
+        E::DopplerLoops(_) => 5,
+        E::Cfar => 6,
     }
 }
 

@@ -10,6 +10,7 @@
 //! | `<prefix>.json` | sidecar: radar config, IQ order, files, frames, provenance | [`sidecar`] |
 //! | `<prefix>_truth.csv` | `t_s,x_m,y_m,z_m,roll_deg,pitch_deg,yaw_deg` at ~100 Hz | [`truth`] |
 //! | `<prefix>_frames.csv` | `frame,t_s`, optional | [`truth`] |
+//! | TI OOB-demo UART stream (`.dat`) | frame header + TLVs: device point clouds, or ours | [`tlv`] |
 //!
 //! [`CaptureWriter`] writes all of them; [`Capture`] reads a capture from its directory, its
 //! sidecar, or a `.bin` — with the sidecar next to it, or with the radar `.cfg` it was recorded
@@ -39,6 +40,7 @@
 pub mod capture;
 pub mod dca1000;
 pub mod sidecar;
+pub mod tlv;
 pub mod truth;
 
 use std::path::{Path, PathBuf};

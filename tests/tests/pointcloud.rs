@@ -1,0 +1,77 @@
+//! The point-cloud chain in Q15 (the product) against its f32 reference on simulated flights:
+//! the same points within one range bin, one Doppler bin and one angle bin.
+
+use mdrone::sim::{Scenario, Simulator};
+use mdrone_core::dsp::{storage_len, ProcessingConfig};
+use mdrone_core::estimators::dbscan::{Point, PointCloud as Cloud};
+use mdrone_core::estimators::PointCloud;
+use mdrone_core::{AdcFrame, Cf32, Cq15, RadarConfig, Sample};
+
+fn clouds<S: Sample>(radar: &RadarConfig, frames: &[Vec<Cq15>]) -> Vec<Vec<Point>> {
+    let p = ProcessingConfig::default();
+    let n = storage_len::<S>(radar, &p).unwrap();
+    let mut est = PointCloud::new(radar, &p, vec![S::ZERO; n]).unwrap();
+    frames
+        .iter()
+        .map(|f| {
+            let mut c = Cloud::new();
+            est.cloud(&AdcFrame::new(radar, f).unwrap(), &mut c)
+                .unwrap();
+            c.to_vec()
+        })
+        .collect()
+}
+
+/// Whether `a` and `b` are one bin apart at most in range, Doppler and each direction cosine.
+fn close(a: &Point, b: &Point, radar: &RadarConfig) -> bool {
+    let r = |p: &Point| p.position_m.iter().map(|v| v * v).sum::<f32>().sqrt();
+    let (ra, rb) = (r(a), r(b));
+    let range_bin = radar.range_bin_m(radar.range_fft_size()) as f32;
+    let dop_bin = radar.velocity_resolution_m_s() as f32;
+    // One 64-point azimuth bin is Δu = 2/64·λ/2d ≈ 0.031; the elevation is continuous.
+    let du = (a.position_m[0] / ra - b.position_m[0] / rb).abs();
+    let dw = (a.position_m[2] / ra - b.position_m[2] / rb).abs();
+    (ra - rb).abs() <= 1.01 * range_bin
+        && (a.doppler_m_s - b.doppler_m_s).abs() <= 1.01 * dop_bin
+        && du <= 0.032
+        && dw <= 0.032
+}
+
+#[test]
+fn q15_point_clouds_match_the_f32_reference() {
+    let radar = RadarConfig::default();
+    let mut frames = Vec::new();
+    for seed in [2020u64, 7] {
+        let sim = Simulator::new(Scenario::random(seed, &radar, 3.0));
+        for i in (0..sim.num_frames()).step_by(2) {
+            let mut f = vec![Cq15::default(); radar.frame_samples()];
+            sim.frame(i, &mut f).unwrap();
+            frames.push(f);
+        }
+    }
+    let (q, r) = (
+        clouds::<Cq15>(&radar, &frames),
+        clouds::<Cf32>(&radar, &frames),
+    );
+    let (mut total, mut matched, mut total_ref, mut matched_ref) = (0, 0, 0, 0);
+    for (qc, rc) in q.iter().zip(&r) {
+        total += qc.len();
+        matched += qc
+            .iter()
+            .filter(|a| rc.iter().any(|b| close(a, b, &radar)))
+            .count();
+        total_ref += rc.len();
+        matched_ref += rc
+            .iter()
+            .filter(|b| qc.iter().any(|a| close(a, b, &radar)))
+            .count();
+    }
+    eprintln!("Q15 {matched}/{total} matched, f32 {matched_ref}/{total_ref} matched");
+    assert!(total >= 50, "too few points to compare: {total}");
+    // Points at the CFAR threshold may appear in one arithmetic only.
+    assert!(matched * 10 >= total * 9, "{matched} of {total} Q15 points");
+    assert!(
+        matched_ref * 10 >= total_ref * 9,
+        "{matched_ref} of {total_ref} f32 points"
+    );
+}
