@@ -53,25 +53,33 @@ fn q15_point_clouds_match_the_f32_reference() {
         clouds::<Cq15>(&radar, &frames),
         clouds::<Cf32>(&radar, &frames),
     );
-    let (mut total, mut matched, mut total_ref, mut matched_ref) = (0, 0, 0, 0);
-    for (qc, rc) in q.iter().zip(&r) {
-        total += qc.len();
-        matched += qc
-            .iter()
-            .filter(|a| rc.iter().any(|b| close(a, b, &radar)))
-            .count();
-        total_ref += rc.len();
-        matched_ref += rc
-            .iter()
-            .filter(|b| qc.iter().any(|a| close(a, b, &radar)))
-            .count();
+    // Points near the CFAR threshold may appear in one arithmetic only, and a weak point's
+    // angle is as sensitive to Q15 rounding as to noise: the strong points must all agree,
+    // the rest mostly.
+    for (min_snr_db, share) in [(10.0f32, 0.97), (f32::NEG_INFINITY, 0.8)] {
+        let (mut total, mut matched, mut total_ref, mut matched_ref) = (0, 0, 0, 0);
+        for (qc, rc) in q.iter().zip(&r) {
+            let strong = |p: &&Point| p.snr_db >= min_snr_db;
+            for a in qc.iter().filter(strong) {
+                total += 1;
+                matched += rc.iter().any(|b| close(a, b, &radar)) as usize;
+            }
+            for b in rc.iter().filter(strong) {
+                total_ref += 1;
+                matched_ref += qc.iter().any(|a| close(a, b, &radar)) as usize;
+            }
+        }
+        eprintln!(
+            "SNR ≥ {min_snr_db} dB: Q15 {matched}/{total} matched, f32 {matched_ref}/{total_ref}"
+        );
+        assert!(total >= 50, "too few points to compare: {total}");
+        assert!(
+            matched as f64 >= share * total as f64,
+            "{matched} of {total} Q15 points"
+        );
+        assert!(
+            matched_ref as f64 >= share * total_ref as f64,
+            "{matched_ref} of {total_ref} f32 points"
+        );
     }
-    eprintln!("Q15 {matched}/{total} matched, f32 {matched_ref}/{total_ref} matched");
-    assert!(total >= 50, "too few points to compare: {total}");
-    // Points at the CFAR threshold may appear in one arithmetic only.
-    assert!(matched * 10 >= total * 9, "{matched} of {total} Q15 points");
-    assert!(
-        matched_ref * 10 >= total_ref * 9,
-        "{matched_ref} of {total_ref} f32 points"
-    );
 }

@@ -1,5 +1,6 @@
-//! The simulator is judged by the paper's baselines: on test-split flights the FFT estimators
-//! must err by tens of centimetres (paper: 3D FFT 33.73 cm, 2D FFT 76.19 cm mean). A simulator
+//! The simulator is judged by the paper's baselines: on test-split flights the FFT and
+//! point-cloud estimators must err by tens of centimetres (paper: 3D FFT 33.73 cm, 2D FFT
+//! 76.19 cm, point cloud 31.85 cm mean). A simulator
 //! clean enough for a few centimetres misses the effects that make real radar hard.
 
 use mdrone::dataset::{DatasetSpec, Split};
@@ -15,8 +16,7 @@ fn fft_baselines_err_by_tens_of_centimetres() {
         radar: RadarConfig::default(),
         ..DatasetSpec::default()
     };
-    // The FFT baselines only: the point-cloud baseline does not meet this yet (see the README).
-    let vs = eval::variants(&[Method::Fft2d, Method::Fft3d], false);
+    let vs = eval::variants(&Method::ALL, false);
     let mut all = Vec::new();
     for id in spec.ids(Some(Split::Test)).into_iter().take(4) {
         let sim = spec.simulator(id);
@@ -33,8 +33,15 @@ fn fft_baselines_err_by_tens_of_centimetres() {
             s.frames
         );
         assert!(s.frames >= 200, "{s:?}");
+        // The point cloud finds a cluster in fewer frames (test split: 78 %) than the FFT
+        // methods flag a peak (81-84 %).
+        let min_valid = if s.variant.method == Method::PointCloud {
+            0.6
+        } else {
+            0.7
+        };
         assert!(
-            s.valid as f64 >= 0.7 * s.frames as f64,
+            s.valid as f64 >= min_valid * s.frames as f64,
             "too few valid estimates: {s:?}"
         );
         // The validity flag must mean something: frames flagged valid err less.

@@ -33,9 +33,9 @@ pub enum CfarAverage {
 }
 
 /// Most training cells per side.
-pub const MAX_WIN: usize = 32;
+pub const MAX_WIN: usize = 16;
 /// Most guard cells per side.
-pub const MAX_GUARD: usize = 16;
+pub const MAX_GUARD: usize = 8;
 
 /// One direction's CFAR (TI `cfarCfg`: averageMode, winLen, guardLen, cyclicMode,
 /// thresholdScale).

@@ -33,7 +33,8 @@ pub struct DopplerProcessor<S> {
     n: usize,
     /// The Doppler FFT shift of each range bin of the current frame.
     shift: [u8; MAX_FFT],
-    work: [S; MAX_DOPPLER],
+    /// The processor is typed by the samples it works on (its scratch is per call).
+    _sample: core::marker::PhantomData<S>,
 }
 
 impl<S: Sample> DopplerProcessor<S> {
@@ -49,7 +50,7 @@ impl<S: Sample> DopplerProcessor<S> {
             window: Window::new(window, loops),
             n: loops,
             shift: [0; MAX_FFT],
-            work: [S::ZERO; MAX_DOPPLER],
+            _sample: core::marker::PhantomData,
         })
     }
 
@@ -66,12 +67,13 @@ impl<S: Sample> DopplerProcessor<S> {
         }
         let (n, bits) = (self.n, log2(self.n));
         let mut saturated = false;
+        let mut work = [S::ZERO; MAX_DOPPLER];
         for b in 0..cube.bins() {
             let mut shifts = [0u8; crate::radar::MAX_VIRTUAL];
             let channels = cube.channels().min(shifts.len());
             for (ch, shift) in shifts.iter_mut().enumerate().take(channels) {
                 let row = cube.series_mut(b, ch);
-                let work = &mut self.work[..n];
+                let work = &mut work[..n];
                 let (mut max_l1, mut sum_l1) = (0u32, 0u64);
                 for (i, (x, &g)) in row.iter().zip(self.window.coefficients()).enumerate() {
                     let v = x.scale_q15(g);
@@ -106,18 +108,23 @@ impl<S: Sample> DopplerProcessor<S> {
         saturated
     }
 
-    /// Non-coherent power of bin `b`'s Doppler cell `k` summed over the channels, in the
-    /// accumulator's value units and one scale for all bins (the bin's FFT shift undone).
-    pub fn power(&self, cube: &RangeCube<'_, S>, b: usize, k: usize) -> f32 {
-        let mut p = S::ACC_ZERO;
+    /// Non-coherent power of bin `b`'s Doppler cells summed over the channels into `out`
+    /// (one per Doppler bin), in the accumulator's value units and one scale for all bins
+    /// (the bin's FFT shift undone).
+    pub fn row_power(&self, cube: &RangeCube<'_, S>, b: usize, out: &mut [f32]) {
+        let mut acc = [S::ACC_ZERO; MAX_DOPPLER];
+        let acc = &mut acc[..self.n.min(out.len())];
         for ch in 0..cube.channels() {
-            if let Some(v) = cube.series(b, ch).get(k) {
-                let (re, _) = v.cross(*v);
-                p = p + re;
+            for (a, v) in acc.iter_mut().zip(cube.series(b, ch)) {
+                *a = *a + v.cross(*v).0;
             }
         }
-        let shift = self.shift.get(b).copied().unwrap_or(0) as i32;
-        S::acc_to_f32(p) * libm::exp2f((2 * shift) as f32)
+        // 4^shift, exact in f32.
+        let shift = self.shift.get(b).copied().unwrap_or(0).min(60) as i32;
+        let scale = libm::ldexpf(1.0, 2 * shift);
+        for (o, a) in out.iter_mut().zip(acc.iter()) {
+            *o = S::acc_to_f32(*a) * scale;
+        }
     }
 
     /// The signed Doppler index of bin `k`: `k` for `k < n/2`, else `k − n`.

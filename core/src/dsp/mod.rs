@@ -97,7 +97,7 @@ impl core::fmt::Display for SetupError {
                 "{n} loops per frame: the Doppler FFT needs a power of two in 2..=128"
             ),
             Self::Cfar => f.write_str(
-                "CFAR: 1..=32 training cells, 0..=16 guard cells and a finite threshold",
+                "CFAR: 1..=16 training cells, 0..=8 guard cells, a finite threshold, range not cyclic",
             ),
         }
     }

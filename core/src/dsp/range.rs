@@ -146,9 +146,8 @@ pub struct RangeProcessor<S> {
     samples: usize,
     sign: [i8; MAX_VIRTUAL],
     clutter_removal: bool,
-    work: [S; MAX_FFT],
-    /// The range-FFT shift of each chirp of the current frame, `[loop][channel]`.
-    chirp_shift: [u8; MAX_CHIRPS],
+    /// The processor is typed by the samples it makes (its scratch is per call).
+    _sample: core::marker::PhantomData<S>,
 }
 
 impl<S: Sample> RangeProcessor<S> {
@@ -179,8 +178,7 @@ impl<S: Sample> RangeProcessor<S> {
             samples: cfg.samples(),
             sign,
             clutter_removal: p.clutter_removal,
-            work: [S::ZERO; MAX_FFT],
-            chirp_shift: [0; MAX_CHIRPS],
+            _sample: core::marker::PhantomData,
         }
     }
     /// Range-FFT size.
@@ -225,13 +223,18 @@ impl<S: Sample> RangeProcessor<S> {
         };
         let (first, bins, nfft) = (self.first_bin, self.bins, self.nfft);
         let bits = log2(nfft);
+        // Frame-time scratch on the stack, not in the struct: the struct is what setting an
+        // estimator up copies around (the R4F's setup stack), and these hold no state.
+        let mut work = [S::ZERO; MAX_FFT];
+        // The range-FFT shift of each chirp of the frame, `[loop][channel]`.
+        let mut chirp_shift = [0u8; MAX_CHIRPS];
         let (mut min_shift, mut max_shift) = (u8::MAX, 0u8);
         for l in 0..self.loops {
             for ch in 0..self.channels {
                 let Some(chirp) = frame.chirp(l, ch) else {
                     return Err(CubeError::ShapeMismatch);
                 };
-                let work = &mut self.work[..nfft];
+                let work = &mut work[..nfft];
                 // Window into bit-reversed order (the FFT's input order), measuring the bounds
                 // of the safe schedule on exactly the words the FFT gets.
                 let (max_l1, sum_l1) =
@@ -240,7 +243,7 @@ impl<S: Sample> RangeProcessor<S> {
                 // Sizes were validated at construction, so the FFT cannot fail here.
                 let rep = fft_bit_reversed(work, scaling).unwrap_or_default();
                 report.saturated |= rep.saturated;
-                if let Some(s) = self.chirp_shift.get_mut(l * self.channels + ch) {
+                if let Some(s) = chirp_shift.get_mut(l * self.channels + ch) {
                     *s = rep.shift;
                 }
                 min_shift = min_shift.min(rep.shift);
@@ -266,7 +269,7 @@ impl<S: Sample> RangeProcessor<S> {
             }
         }
         if min_shift < max_shift {
-            self.align(cube, max_shift);
+            self.align(cube, &chirp_shift, max_shift);
         }
         report.fft_shift = max_shift;
         if self.clutter_removal {
@@ -277,12 +280,11 @@ impl<S: Sample> RangeProcessor<S> {
 
     /// Bring every chirp to the frame's shift `to`: `x / 2^(to − shift)`, rounded. Only the
     /// chirps that halved less are visited (their words are `channels·loops` apart).
-    fn align(&self, cube: &mut RangeCube<'_, S>, to: u8) {
+    fn align(&self, cube: &mut RangeCube<'_, S>, chirp_shift: &[u8], to: u8) {
         let stride = self.channels * self.loops;
         for l in 0..self.loops {
             for ch in 0..self.channels {
-                let s = self
-                    .chirp_shift
+                let s = chirp_shift
                     .get(l * self.channels + ch)
                     .copied()
                     .unwrap_or(to);

@@ -68,12 +68,12 @@ impl Default for PointCloudConfig {
         Self {
             range_cfar: CfarConfig {
                 average: crate::dsp::cfar::CfarAverage::Caso,
-                threshold_db: 6.0,
+                threshold_db: 4.0,
                 ..CfarConfig::TI_RANGE
             },
             doppler_cfar: CfarConfig {
                 average: crate::dsp::cfar::CfarAverage::Caso,
-                threshold_db: 8.0,
+                threshold_db: 4.0,
                 ..CfarConfig::TI_DOPPLER
             },
             peak_grouping: false,
@@ -104,23 +104,29 @@ pub struct PointCloud<S: Sample, B> {
     cfg: PointCloudConfig,
     range_cfar: Cfar,
     doppler_cfar: Cfar,
-    geo: Geometry,
+    geo: Geometry<S>,
     velocity_res_m_s: f32,
 }
 
 /// What the angle of arrival needs to know of the array.
 #[derive(Clone, Copy, Debug)]
-struct Geometry {
+struct Geometry<S> {
     /// Channel of each column of the principal row (azimuth), and of the second row.
     row0: [Option<u8>; MAX_COLS],
     row1: [Option<u8>; MAX_COLS],
     cols: usize,
-    /// TX slot of each channel (TDM order within a loop) and the slot count.
+    /// TX slot of each channel (TDM order within a loop).
     slot: [u8; MAX_VIRTUAL],
-    slots: usize,
+    /// `exp(−j2π·k·s/(T·N))` per Doppler bin `k` and slot `s`: the TDM compensation.
+    tdm: [[S; MAX_SLOTS]; MAX_DOPPLER],
 }
 
+/// Most TX slots the TDM compensation table covers.
+const MAX_SLOTS: usize = 3;
+
 const MAX_COLS: usize = crate::dsp::angle::MAX_COLS;
+/// Rows of the detection matrix kept at a time: a range CFAR window either side and the bin.
+const RING: usize = 2 * (crate::dsp::cfar::MAX_WIN + crate::dsp::cfar::MAX_GUARD) + 1;
 
 impl<S: Sample, B: AsMut<[S]>> PointCloud<S, B> {
     /// The estimator with [`PointCloudConfig::default`] over `storage` (the range cube, which
@@ -145,7 +151,19 @@ impl<S: Sample, B: AsMut<[S]>> PointCloud<S, B> {
         let (range_cfar, doppler_cfar) =
             (Cfar::new(&cfg.range_cfar)?, Cfar::new(&cfg.doppler_cfar)?);
         let front = Frontend::new(radar, p, storage)?;
-        let doppler = DopplerProcessor::new(radar.loops(), cfg.doppler_window)?;
+        let doppler = DopplerProcessor::<S>::new(radar.loops(), cfg.doppler_window)?;
+        if radar.tx_slots() > MAX_SLOTS {
+            return Err(SetupError::DopplerLoops(radar.loops()));
+        }
+        let mut tdm = [[S::ZERO; MAX_SLOTS]; MAX_DOPPLER];
+        let n = (radar.tx_slots().max(1) * doppler.bins()) as f32;
+        for (k, row) in tdm.iter_mut().enumerate().take(doppler.bins()) {
+            let kd = doppler.signed(k) as f32;
+            for (s, w) in row.iter_mut().enumerate() {
+                let ph = -2.0 * core::f32::consts::PI * kd * s as f32 / n;
+                *w = S::from_cf32(Cf32::new(libm::cosf(ph), libm::sinf(ph)));
+            }
+        }
         // The principal row (the longest) and the next one, by column.
         let array = front.array;
         let longest = (0..array.rows()).max_by_key(|&r| (array.row_len(r), usize::MAX - r));
@@ -179,7 +197,7 @@ impl<S: Sample, B: AsMut<[S]>> PointCloud<S, B> {
                 row1,
                 cols: array.cols().min(MAX_COLS),
                 slot,
-                slots: radar.tx_slots().max(1),
+                tdm,
             },
             velocity_res_m_s: radar.velocity_resolution_m_s() as f32,
         })
@@ -203,13 +221,21 @@ impl<S: Sample, B: AsMut<[S]>> PointCloud<S, B> {
         report.saturated |= self.doppler.process(&mut cube);
         let (bins, nd) = (cube.bins(), self.doppler.bins());
         let (doppler, angle) = (&self.doppler, &*angle);
-        let power = |b: usize, k: usize| doppler.power(&cube, b, k);
-        let mut row = [0.0f32; MAX_DOPPLER];
-        for b in 0..bins {
-            for (k, r) in row.iter_mut().enumerate().take(nd) {
-                *r = power(b, k);
+        // Row powers of the bins the range CFAR and the grouping look at, computed once each:
+        // a ring of the last RING rows, bin b's row at b % RING.
+        let reach = self.range_cfar.config().win_len + self.range_cfar.config().guard_len;
+        let reach = reach.max(1);
+        let mut ring = [[0.0f32; MAX_DOPPLER]; RING];
+        for next in 0..bins + reach {
+            if next < bins {
+                doppler.row_power(&cube, next, &mut ring[next % RING][..nd]);
             }
-            let row = &row[..nd];
+            let Some(b) = next.checked_sub(reach) else {
+                continue;
+            };
+            // Rows b − reach ..= b + reach (clipped) are in the ring now.
+            let power = |j: usize, k: usize| ring[j % RING][k];
+            let row = &ring[b % RING][..nd];
             for k in 0..nd {
                 let v = doppler.signed(k) as f32 * self.velocity_res_m_s;
                 if !(self.cfg.doppler_min_m_s..=self.cfg.doppler_max_m_s).contains(&v) {
@@ -218,11 +244,7 @@ impl<S: Sample, B: AsMut<[S]>> PointCloud<S, B> {
                 let Some(noise) = self.doppler_cfar.detect(nd, k, |j| row[j]) else {
                     continue;
                 };
-                if self
-                    .range_cfar
-                    .detect(bins, b, |j| if j == b { row[k] } else { power(j, k) })
-                    .is_none()
-                {
+                if self.range_cfar.detect(bins, b, |j| power(j, k)).is_none() {
                     continue;
                 }
                 if self.cfg.peak_grouping && !is_peak(row[k], b, k, bins, nd, power) {
@@ -234,7 +256,7 @@ impl<S: Sample, B: AsMut<[S]>> PointCloud<S, B> {
                 } else {
                     0.0
                 };
-                let (u, w) = direction(&self.geo, doppler, &cube, angle, (b, k), &mut report);
+                let (u, w) = direction(&self.geo, &cube, angle, (b, k), &mut report);
                 let range_m = (b + cube.first_bin()) as f32 * bin_m;
                 let e = Estimate::from_range_dir(range_m, u, w, snr_db, 0.0);
                 let point = Point {
@@ -253,30 +275,23 @@ impl<S: Sample, B: AsMut<[S]>> PointCloud<S, B> {
 
 /// Direction cosines `(u, w)` of Doppler cell `k` of bin `b`.
 fn direction<S: Sample>(
-    geo: &Geometry,
-    doppler: &DopplerProcessor<S>,
+    geo: &Geometry<S>,
     cube: &RangeCube<'_, S>,
     angle: &AngleProcessor<S>,
     (b, k): (usize, usize),
     report: &mut CloudReport,
 ) -> (f32, f32) {
     // TDM compensation: rotate slot s back by 2π·k·s/(T·N).
-    let kd = doppler.signed(k) as f32;
-    let n = (geo.slots * doppler.bins()) as f32;
-    let mut rot = [S::ZERO; MAX_VIRTUAL];
+    let rot = &geo.tdm[k.min(MAX_DOPPLER - 1)];
     let mut x = [S::ZERO; MAX_VIRTUAL];
     let mut ov = Overflow::default();
-    for (s, r) in rot.iter_mut().enumerate().take(geo.slots) {
-        let ph = -2.0 * core::f32::consts::PI * kd * s as f32 / n;
-        *r = S::from_cf32(Cf32::new(libm::cosf(ph), libm::sinf(ph)));
-    }
     for (ch, v) in x
         .iter_mut()
         .enumerate()
         .take(cube.channels().min(MAX_VIRTUAL))
     {
         let raw = cube.series(b, ch).get(k).copied().unwrap_or(S::ZERO);
-        *v = S::twiddle_mul(rot[geo.slot[ch] as usize % MAX_VIRTUAL], raw, &mut ov);
+        *v = S::twiddle_mul(rot[geo.slot[ch] as usize % MAX_SLOTS], raw, &mut ov);
     }
     // Azimuth: zero-padded FFT over the principal row.
     let na = angle.az_bins();
