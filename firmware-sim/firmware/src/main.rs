@@ -177,7 +177,8 @@ fn run(
     status as u32
 }
 
-/// Kept out of line: building an estimator moves its ~30 KB struct through the stack, and
+/// Kept out of line: building an estimator moves its 18–26 KB struct through the stack (34 KB
+/// peak for the FFT estimators, 89 KB for the point cloud), and
 /// that frame must not be reserved on every frame call too.
 #[inline(never)]
 fn setup(
