@@ -17,6 +17,7 @@ use crate::radar::AdcFrame;
 
 /// The localisation methods.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum Method {
     /// Peaks of the range-azimuth and range-elevation heatmaps (the paper's "2D FFT").
     Fft2d,
@@ -53,6 +54,7 @@ impl Method {
 
 /// Whether an estimate can be used.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum Validity {
     /// A target was found.
     Valid,
@@ -64,6 +66,7 @@ pub enum Validity {
 
 /// One position estimate, in the radar frame (y forward, x right, z up).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Estimate {
     /// Position x, y, z, m: the estimator's best guess, also when flagged
     /// [`Validity::NoTarget`] (then it is the strongest cell of the noise); zero for
