@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 use std::time::Duration;
 
-use mdrone::eval::{make_estimator, Arith, Variant};
+use mdrone::eval::{make_estimator, Arith, Settings, Variant};
 use mdrone_core::dsp::{storage_len, ProcessingConfig};
 use mdrone_core::{AdcFrame, Cq15, Estimate, Estimator, Method, RadarConfig, Validity};
 
@@ -26,8 +26,8 @@ pub fn host_estimator(method: Method) -> Result<Box<dyn Estimator>, Error> {
         method,
         arith: Arith::Q15,
     };
-    let e = make_estimator(variant, &RADAR, &ProcessingConfig::default())
-        .map_err(|e| Error(e.to_string()))?;
+    let e =
+        make_estimator(variant, &RADAR, &Settings::default()).map_err(|e| Error(e.to_string()))?;
     Ok(e)
 }
 

@@ -9,6 +9,7 @@ use std::time::Instant;
 
 use anyhow::Result;
 use mdrone_core::dsp::ProcessingConfig;
+use mdrone_core::estimators::pointcloud::PointCloudConfig;
 use mdrone_core::estimators::{Fft2d, Fft3d, PointCloud};
 use mdrone_core::{AdcFrame, Cf32, Cq15, Estimate, Estimator, Method, RadarConfig, Sample};
 use rayon::prelude::*;
@@ -175,28 +176,58 @@ impl Variant {
     }
 }
 
+/// The processing choices the estimators are built with: the shared range/angle stage and the
+/// point-cloud chain's own.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Settings {
+    /// Range and angle processing (every estimator).
+    pub processing: ProcessingConfig,
+    /// CFAR, Doppler field of view and DBSCAN (the point cloud).
+    pub pointcloud: PointCloudConfig,
+}
+
+impl Settings {
+    /// A short tag of the point-cloud choices that differ from the defaults (empty when none
+    /// do), for result files that must not be mixed up.
+    pub fn tag(&self) -> String {
+        if self.pointcloud == PointCloudConfig::default() {
+            return String::new();
+        }
+        let c = &self.pointcloud;
+        format!(
+            "pc{:?}{}d{}r{}e{}",
+            c.doppler_cfar.average,
+            c.doppler_cfar.threshold_db,
+            c.range_cfar.threshold_db,
+            c.dbscan.eps_m,
+            c.dbscan.min_pts
+        )
+    }
+}
+
 /// Build the estimator of `variant`, owning its storage.
 pub fn make_estimator(
     variant: Variant,
     radar: &RadarConfig,
-    processing: &ProcessingConfig,
+    settings: &Settings,
 ) -> Result<Box<dyn Estimator + Send>> {
     fn build<S: Sample>(
         m: Method,
         r: &RadarConfig,
-        p: &ProcessingConfig,
+        s: &Settings,
     ) -> Result<Box<dyn Estimator + Send>, mdrone_core::dsp::SetupError> {
+        let p = &s.processing;
         let storage = vec![S::ZERO; mdrone_core::dsp::storage_len::<S>(r, p)?];
         Ok(match m {
             Method::Fft2d => Box::new(Fft2d::new(r, p, storage)?),
             Method::Fft3d => Box::new(Fft3d::new(r, p, storage)?),
-            Method::PointCloud => Box::new(PointCloud::new(r, p, storage)?),
+            Method::PointCloud => Box::new(PointCloud::with_config(r, p, &s.pointcloud, storage)?),
         })
     }
-    let (m, r, p) = (variant.method, radar, processing);
+    let (m, r) = (variant.method, radar);
     match variant.arith {
-        Arith::Q15 => build::<Cq15>(m, r, p),
-        Arith::F32 => build::<Cf32>(m, r, p),
+        Arith::Q15 => build::<Cq15>(m, r, settings),
+        Arith::F32 => build::<Cf32>(m, r, settings),
     }
     .map_err(|e| anyhow::anyhow!("{}: {e}", variant.label()))
 }
@@ -229,7 +260,7 @@ pub fn run_source(
     source: &dyn FrameSource,
     sequence: u32,
     variants: &[Variant],
-    processing: &ProcessingConfig,
+    settings: &Settings,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Vec<FrameResult>> {
     const CHUNK: usize = 25;
@@ -244,7 +275,7 @@ pub fn run_source(
         .map(|&(a, b)| {
             let mut runners = variants
                 .iter()
-                .map(|v| make_estimator(*v, &radar, processing))
+                .map(|v| make_estimator(*v, &radar, settings))
                 .collect::<Result<Vec<_>>>()?;
             let mut buf = vec![Cq15::ZERO; radar.frame_samples()];
             let mut out = Vec::with_capacity(b - a);

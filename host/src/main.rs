@@ -37,6 +37,73 @@ enum Cmd {
     Info(RadarArgs),
 }
 
+/// The point-cloud estimator's choices (TI `cfarCfg`-like); each left out keeps
+/// `PointCloudConfig::default()`'s value.
+#[derive(Args, Clone)]
+struct PointCloudArgs {
+    /// CFAR noise estimate in both directions: ca, cago, caso or os [default: caso].
+    #[arg(long)]
+    cfar: Option<String>,
+    /// Doppler-direction CFAR threshold, dB [default: 4].
+    #[arg(long)]
+    cfar_doppler_db: Option<f32>,
+    /// Range-direction CFAR threshold, dB [default: 4].
+    #[arg(long)]
+    cfar_range_db: Option<f32>,
+    /// Keep only local maxima of the range-Doppler map (TI peak grouping) [default: off].
+    #[arg(long)]
+    peak_grouping: bool,
+    /// DBSCAN neighbourhood radius, m [default: 0.3].
+    #[arg(long)]
+    dbscan_eps_m: Option<f32>,
+    /// DBSCAN points that make a core point [default: 3].
+    #[arg(long)]
+    dbscan_min_pts: Option<usize>,
+}
+
+impl PointCloudArgs {
+    fn settings(&self) -> Result<eval::Settings> {
+        use mdrone_core::dsp::cfar::CfarAverage;
+        let mut pc = mdrone_core::estimators::pointcloud::PointCloudConfig::default();
+        if let Some(mode) = &self.cfar {
+            let average = match mode.as_str() {
+                "ca" => CfarAverage::Ca,
+                "cago" => CfarAverage::Cago,
+                "caso" => CfarAverage::Caso,
+                "os" => CfarAverage::Os,
+                other => bail!("unknown CFAR mode '{other}' (ca, cago, caso, os)"),
+            };
+            pc.doppler_cfar.average = average;
+            pc.range_cfar.average = average;
+        }
+        for (db, slot) in [
+            (self.cfar_doppler_db, &mut pc.doppler_cfar.threshold_db),
+            (self.cfar_range_db, &mut pc.range_cfar.threshold_db),
+        ] {
+            if let Some(db) = db {
+                if !db.is_finite() {
+                    bail!("CFAR thresholds must be finite dB values");
+                }
+                *slot = db;
+            }
+        }
+        pc.peak_grouping |= self.peak_grouping;
+        if let Some(eps) = self.dbscan_eps_m {
+            if !(eps.is_finite() && eps > 0.0) {
+                bail!("--dbscan-eps-m must be a positive number of metres");
+            }
+            pc.dbscan.eps_m = eps;
+        }
+        if let Some(n) = self.dbscan_min_pts {
+            pc.dbscan.min_pts = n.max(1);
+        }
+        Ok(eval::Settings {
+            processing: ProcessingConfig::default(),
+            pointcloud: pc,
+        })
+    }
+}
+
 #[derive(Args, Clone)]
 struct RadarArgs {
     /// TI mmWave `.cfg` profile (default: IWR6843ISK 3-D profile, 32 loops, 10 Hz).
@@ -104,6 +171,8 @@ struct DemoArgs {
     /// (TLVs 1 and 7), for TI's visualiser and the readers made for the device.
     #[arg(long)]
     tlv_out: Option<PathBuf>,
+    #[command(flatten)]
+    pointcloud: PointCloudArgs,
 }
 
 #[derive(Args)]
@@ -134,6 +203,8 @@ struct EvalArgs {
     /// automatically when the file starts with the demo's magic word.
     #[arg(long, requires = "input")]
     tlv: bool,
+    #[command(flatten)]
+    pointcloud: PointCloudArgs,
     #[command(flatten)]
     radar: RadarArgs,
 }
@@ -198,6 +269,7 @@ fn demo(a: DemoArgs) -> Result<()> {
     if !(a.seconds > 0.0 && a.seconds <= 20.0) {
         bail!("--seconds must be in (0, 20]");
     }
+    let settings = a.pointcloud.settings()?;
     let radar = RadarConfig::default();
     let sim = mdrone::sim::Simulator::new(mdrone::sim::Scenario::random(a.seed, &radar, a.seconds));
     let vs = variants(&Method::ALL, a.float);
@@ -210,7 +282,7 @@ fn demo(a: DemoArgs) -> Result<()> {
     );
     let pb = progress(sim.num_frames() as u64, "demo");
     let t0 = Instant::now();
-    let results = eval::run_source(&sim, 0, &vs, &ProcessingConfig::default(), &|| pb.inc(1))?;
+    let results = eval::run_source(&sim, 0, &vs, &settings, &|| pb.inc(1))?;
     pb.finish_and_clear();
     let stats = eval::statistics(&vs, &results);
     println!("{}", eval::markdown(&stats));
@@ -220,7 +292,7 @@ fn demo(a: DemoArgs) -> Result<()> {
         t0.elapsed().as_secs_f64()
     );
     if let Some(path) = &a.tlv_out {
-        write_clouds(&sim, &radar, path)?;
+        write_clouds(&sim, &radar, &settings, path)?;
     }
     Ok(())
 }
@@ -229,15 +301,18 @@ fn demo(a: DemoArgs) -> Result<()> {
 fn write_clouds(
     sim: &mdrone::sim::Simulator,
     radar: &RadarConfig,
+    settings: &eval::Settings,
     path: &std::path::Path,
 ) -> Result<()> {
     use mdrone::io::tlv::{StreamWriter, TlvPoint};
     use mdrone_core::estimators::{dbscan::PointCloud as Cloud, PointCloud};
     use mdrone_core::Cq15;
-    let p = ProcessingConfig::default();
+    let p = settings.processing;
     let setup = |e: mdrone_core::dsp::SetupError| anyhow::anyhow!("point cloud: {e}");
     let n = mdrone_core::dsp::storage_len::<Cq15>(radar, &p).map_err(setup)?;
-    let mut est = PointCloud::new(radar, &p, vec![Cq15::default(); n]).map_err(setup)?;
+    let storage = vec![Cq15::default(); n];
+    let mut est =
+        PointCloud::with_config(radar, &p, &settings.pointcloud, storage).map_err(setup)?;
     let file =
         std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let mut w = StreamWriter::new(std::io::BufWriter::new(file));
@@ -308,15 +383,17 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
     std::fs::create_dir_all(a.out.join("frames"))
         .with_context(|| format!("creating {}", a.out.display()))?;
     let pb = progress(per_seq * ids.len() as u64, &a.split);
+    let settings = a.pointcloud.settings()?;
     let tag = format!(
-        "seed{:x}_n{}_s{}_{}",
+        "seed{:x}_n{}_s{}_{}{}",
         spec.master_seed,
         spec.sequences,
         spec.seconds,
         vs.iter()
             .map(|v| v.label().replace(' ', ""))
             .collect::<Vec<_>>()
-            .join("-")
+            .join("-"),
+        settings.tag()
     );
     let mut all: Vec<FrameResult> = Vec::new();
     for id in ids {
@@ -332,7 +409,7 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
             }
         }
         let sim = spec.simulator(id);
-        let r = eval::run_source(&sim, id, &vs, &ProcessingConfig::default(), &|| pb.inc(1))?;
+        let r = eval::run_source(&sim, id, &vs, &settings, &|| pb.inc(1))?;
         let tmp = path.with_extension("csv.tmp");
         std::fs::write(&tmp, eval::frames_csv(&vs, &r))?;
         std::fs::rename(&tmp, &path)?;
@@ -370,7 +447,7 @@ fn eval_oob_stream(input: &std::path::Path, a: &EvalArgs) -> Result<()> {
             st.bytes_skipped
         );
     }
-    let params = mdrone_core::estimators::dbscan::DbscanParams::default();
+    let params = a.pointcloud.settings()?.pointcloud.dbscan;
     let est = eval::locate_in_oob_frames(&frames, &params);
     let located = est.iter().filter(|e| e.position_m.is_some()).count();
     println!(
@@ -408,7 +485,7 @@ fn eval_capture(
     }
     let src = mdrone::eval::CaptureSource::from_capture(capture)?;
     let pb = progress(eval::FrameSource::num_frames(&src) as u64, "capture");
-    let results = eval::run_source(&src, 0, vs, &ProcessingConfig::default(), &|| pb.inc(1))?;
+    let results = eval::run_source(&src, 0, vs, &a.pointcloud.settings()?, &|| pb.inc(1))?;
     pb.finish_and_clear();
     let stats = eval::statistics(vs, &results);
     if stats.iter().all(|s| s.frames == 0) {

@@ -32,6 +32,13 @@ fn bad_arguments_are_clear_errors() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/profile.cfg"));
     let o = mdrone(&["demo", "--seconds", "50"]);
     assert!(!o.status.success());
+    let o = mdrone(&["demo", "--cfar", "median"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown CFAR mode 'median'"));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).is_empty(),
+        "fails before any work"
+    );
 }
 
 #[test]

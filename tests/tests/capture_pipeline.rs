@@ -4,7 +4,6 @@
 use mdrone::dataset::DatasetSpec;
 use mdrone::eval::{self, CaptureSource, FrameSource};
 use mdrone::io::{Capture, CaptureWriter, TruthSample, WriterOptions};
-use mdrone_core::dsp::ProcessingConfig;
 use mdrone_core::{Cq15, Method, RadarConfig};
 
 fn spec() -> DatasetSpec {
@@ -50,7 +49,7 @@ fn capture_files_reproduce_simulated_frames_and_estimates() {
 
     // The evaluation over the capture equals the evaluation over the simulator.
     let vs = eval::variants(&Method::ALL, false);
-    let p = ProcessingConfig::default();
+    let p = eval::Settings::default();
     let src = CaptureSource::open(dir.path()).unwrap();
     assert_eq!(src.num_frames(), sim.num_frames());
     let a = eval::run_source(&src, 9, &vs, &p, &|| {}).unwrap();

@@ -5,7 +5,6 @@
 
 use mdrone::dataset::{DatasetSpec, Split};
 use mdrone::eval;
-use mdrone_core::dsp::ProcessingConfig;
 use mdrone_core::{Method, RadarConfig};
 
 #[test]
@@ -20,7 +19,7 @@ fn fft_baselines_err_by_tens_of_centimetres() {
     let mut all = Vec::new();
     for id in spec.ids(Some(Split::Test)).into_iter().take(4) {
         let sim = spec.simulator(id);
-        all.extend(eval::run_source(&sim, id, &vs, &ProcessingConfig::default(), &|| {}).unwrap());
+        all.extend(eval::run_source(&sim, id, &vs, &eval::Settings::default(), &|| {}).unwrap());
     }
     let stats = eval::statistics(&vs, &all);
     for s in &stats {
