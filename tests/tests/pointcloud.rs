@@ -83,3 +83,48 @@ fn q15_point_clouds_match_the_f32_reference() {
         );
     }
 }
+
+#[test]
+fn a_frame_keeps_its_strongest_points_up_to_max_points() {
+    use mdrone_core::estimators::pointcloud::PointCloudConfig;
+    let radar = RadarConfig::default();
+    let p = ProcessingConfig::default();
+    let sim = Simulator::new(Scenario::random(2020, &radar, 2.0));
+    let n = storage_len::<Cq15>(&radar, &p).unwrap();
+    let limited = PointCloudConfig {
+        max_points: 5,
+        ..PointCloudConfig::default()
+    };
+    let mut all = PointCloud::new(&radar, &p, vec![Cq15::ZERO; n]).unwrap();
+    let mut few = PointCloud::with_config(&radar, &p, &limited, vec![Cq15::ZERO; n]).unwrap();
+    let mut checked = 0;
+    let mut f = vec![Cq15::default(); radar.frame_samples()];
+    for i in 0..sim.num_frames() {
+        sim.frame(i, &mut f).unwrap();
+        let frame = AdcFrame::new(&radar, &f).unwrap();
+        let (mut a, mut b) = (Cloud::new(), Cloud::new());
+        let ra = all.cloud(&frame, &mut a).unwrap();
+        let rb = few.cloud(&frame, &mut b).unwrap();
+        assert_eq!(ra.detections, rb.detections);
+        assert_eq!(b.len(), a.len().min(5));
+        assert_eq!(rb.dropped, a.len().saturating_sub(5));
+        if a.len() > 5 {
+            // The kept points are the five strongest of the full cloud, in the same order.
+            let mut snr: Vec<f32> = a.iter().map(|p| p.snr_db).collect();
+            snr.sort_by(|x, y| y.total_cmp(x));
+            let weakest_kept = snr[4];
+            assert!(b.iter().all(|p| p.snr_db >= weakest_kept));
+            let order: Vec<usize> = b
+                .iter()
+                .map(|q| {
+                    a.iter()
+                        .position(|p| p == q)
+                        .expect("a kept point is in the full cloud")
+                })
+                .collect();
+            assert!(order.windows(2).all(|w| w[0] < w[1]), "{order:?}");
+            checked += 1;
+        }
+    }
+    assert!(checked >= 5, "{checked} frames with more than 5 points");
+}

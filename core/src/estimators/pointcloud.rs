@@ -36,6 +36,7 @@ use crate::dsp::window::WindowKind;
 use crate::dsp::{Frontend, ProcessingConfig, SetupError};
 use crate::num::{Cf32, Overflow, Sample};
 use crate::radar::{AdcFrame, RadarConfig, MAX_VIRTUAL};
+use heapless::binary_heap::{BinaryHeap, Min};
 
 /// The point-cloud chain's own choices (the range stage's are [`ProcessingConfig`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -54,6 +55,9 @@ pub struct PointCloudConfig {
     pub doppler_window: WindowKind,
     /// Clustering.
     pub dbscan: DbscanParams,
+    /// Points a frame keeps, the strongest (1..=[`MAX_POINTS`]): bounds the angle-of-arrival
+    /// and DBSCAN work, so a frame full of detections stays within the R4F's budget.
+    pub max_points: usize,
 }
 
 impl Default for PointCloudConfig {
@@ -81,6 +85,7 @@ impl Default for PointCloudConfig {
             doppler_max_m_s: f32::INFINITY,
             doppler_window: WindowKind::Hann,
             dbscan: DbscanParams::default(),
+            max_points: 128,
         }
     }
 }
@@ -90,7 +95,7 @@ impl Default for PointCloudConfig {
 pub struct CloudReport {
     /// Cells that passed the CFAR (before the point capacity).
     pub detections: usize,
-    /// Detections dropped because the cloud was full.
+    /// Detections left out because `max_points` stronger ones were kept.
     pub dropped: usize,
     /// The ADC clipped or a fixed-point stage saturated.
     pub saturated: bool,
@@ -203,9 +208,9 @@ impl<S: Sample, B: AsMut<[S]>> PointCloud<S, B> {
         })
     }
 
-    /// The frame's point cloud into `cloud` (cleared first). A frame of the wrong shape is an
-    /// error; a full cloud keeps the first [`MAX_POINTS`] points (in range, then Doppler order)
-    /// and counts the rest in [`CloudReport::dropped`].
+    /// The frame's point cloud into `cloud` (cleared first), in range-then-Doppler order. A frame
+    /// of the wrong shape is an error; of more than `max_points` detections the strongest are
+    /// kept and the rest counted in [`CloudReport::dropped`].
     pub fn cloud(
         &mut self,
         frame: &AdcFrame<'_>,
@@ -226,6 +231,7 @@ impl<S: Sample, B: AsMut<[S]>> PointCloud<S, B> {
         let reach = self.range_cfar.config().win_len + self.range_cfar.config().guard_len;
         let reach = reach.max(1);
         let mut ring = [[0.0f32; MAX_DOPPLER]; RING];
+        let mut kept: BinaryHeap<Kept, Min, MAX_POINTS> = BinaryHeap::new();
         for next in 0..bins + reach {
             if next < bins {
                 doppler.row_power(&cube, next, &mut ring[next % RING][..nd]);
@@ -256,20 +262,61 @@ impl<S: Sample, B: AsMut<[S]>> PointCloud<S, B> {
                 } else {
                     0.0
                 };
-                let (u, w) = direction(&self.geo, &cube, angle, (b, k), &mut report);
-                let range_m = (b + cube.first_bin()) as f32 * bin_m;
-                let e = Estimate::from_range_dir(range_m, u, w, snr_db, 0.0);
-                let point = Point {
-                    position_m: e.position_m,
-                    doppler_m_s: v,
-                    snr_db,
-                };
-                if cloud.push(point).is_err() {
-                    report.dropped += 1;
-                }
+                // SNR in 1/256 dB (saturating), the cell, the exact SNR: a total order.
+                let key = (
+                    (snr_db * 256.0) as i32,
+                    (b * nd + k) as u32,
+                    snr_db.to_bits(),
+                );
+                keep_strongest(&mut kept, self.cfg.max_points, key, &mut report);
             }
         }
+        // Angles for the kept detections only, in range-then-Doppler order: the frame's cost
+        // is bounded by `max_points`, however many cells pass the CFAR.
+        let mut cells: heapless::Vec<(u32, u32), MAX_POINTS> =
+            kept.iter().map(|&(_, cell, snr)| (cell, snr)).collect();
+        cells.sort_unstable();
+        for &(cell, snr) in &cells {
+            let (b, k) = (cell as usize / nd.max(1), cell as usize % nd.max(1));
+            let (snr_db, v) = (
+                f32::from_bits(snr),
+                doppler.signed(k) as f32 * self.velocity_res_m_s,
+            );
+            let (u, w) = direction(&self.geo, &cube, angle, (b, k), &mut report);
+            let range_m = (b + cube.first_bin()) as f32 * bin_m;
+            let e = Estimate::from_range_dir(range_m, u, w, snr_db, 0.0);
+            // `kept` holds at most MAX_POINTS, the cloud's capacity.
+            let _ = cloud.push(Point {
+                position_m: e.position_m,
+                doppler_m_s: v,
+                snr_db,
+            });
+        }
         Ok(report)
+    }
+}
+
+/// A detection as the keep-strongest heap orders it: SNR in 1/256 dB, then the cell index
+/// (range-major), then the exact SNR's bits.
+type Kept = (i32, u32, u32);
+
+/// Keep detection `d` among the `max` strongest so far, in O(log max): when full, it replaces
+/// the weakest (of equals, the lowest cell) if it is stronger; what is left out is counted.
+fn keep_strongest(
+    kept: &mut BinaryHeap<Kept, Min, MAX_POINTS>,
+    max: usize,
+    d: Kept,
+    report: &mut CloudReport,
+) {
+    if kept.len() < max.min(MAX_POINTS) {
+        // Cannot fail: below the capacity.
+        let _ = kept.push(d);
+        return;
+    }
+    report.dropped += 1;
+    if kept.peek().is_some_and(|w| d > *w) {
+        let _ = kept.pop();
+        let _ = kept.push(d);
     }
 }
 
