@@ -17,6 +17,7 @@ pub mod fft;
 #[cfg(target_arch = "arm")]
 pub(crate) mod r4f;
 pub mod range;
+pub mod subspace;
 pub mod window;
 
 use crate::num::Sample;
