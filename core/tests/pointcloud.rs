@@ -5,26 +5,8 @@ use mdrone_core::dsp::cfar::{ca_pfa, ca_threshold_db, Cfar, CfarAverage, CfarCon
 use mdrone_core::estimators::dbscan::{Dbscan, DbscanParams, Point, NOISE};
 use proptest::prelude::*;
 
-/// A deterministic generator (SplitMix64) for the Monte-Carlo tests.
-struct Mix(u64);
-
-impl Mix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in (0, 1].
-    fn unit(&mut self) -> f64 {
-        ((self.next() >> 11) as f64 + 1.0) / (1u64 << 53) as f64
-    }
-    /// Exponential with mean 1: the power of complex Gaussian noise after a square law.
-    fn exp(&mut self) -> f32 {
-        -self.unit().ln() as f32
-    }
-}
+mod common;
+use common::Mix;
 
 fn cfg(average: CfarAverage, threshold_db: f32, cyclic: bool) -> CfarConfig {
     CfarConfig {

@@ -5,25 +5,12 @@ use mdrone_core::dsp::subspace::{
 };
 use nalgebra::Complex;
 
-/// A deterministic generator (SplitMix64).
-struct Mix(u64);
+mod common;
+use common::Mix;
 
-impl Mix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Standard complex Gaussian (Box–Muller), unit power.
-    fn cgauss(&mut self) -> Complex<f32> {
-        let u = ((self.next() >> 11) as f64 + 1.0) / (1u64 << 53) as f64;
-        let v = (self.next() >> 11) as f64 / (1u64 << 53) as f64;
-        let r = (-u.ln()).sqrt();
-        let t = 2.0 * std::f64::consts::PI * v;
-        Complex::new((r * t.cos()) as f32, (r * t.sin()) as f32)
-    }
+fn cg(rng: &mut Mix) -> Complex<f32> {
+    let (re, im) = rng.cgauss();
+    Complex::new(re, im)
 }
 
 /// Snapshots of `sources` plane waves at spatial frequencies `u` (half-wavelength array)
@@ -38,14 +25,14 @@ fn snapshots(
     let amp = 10f32.powf(snr_db / 20.0);
     (0..k)
         .map(|_| {
-            let s: Vec<Complex<f32>> = u.iter().map(|_| rng.cgauss() * amp).collect();
+            let s: Vec<Complex<f32>> = u.iter().map(|_| cg(rng) * amp).collect();
             let mut x = [Complex::new(0.0, 0.0); 8];
             for (m, xm) in x.iter_mut().enumerate() {
                 for (ui, si) in u.iter().zip(&s) {
                     let ph = std::f32::consts::PI * ui * m as f32;
                     *xm += si * Complex::new(ph.cos(), ph.sin());
                 }
-                *xm += rng.cgauss() * noise;
+                *xm += cg(rng) * noise;
             }
             x
         })
