@@ -317,30 +317,28 @@ macro_rules! radix4_body {
     };
 }
 
-/// Radix-2² kernels walking one block's `count` butterflies (`pa` += 4, twiddle pairs
-/// walked): `(pa, off, tw, count) -> Q flag`.
-macro_rules! radix4_walked {
-    ($name:ident, $l1:ident, $l2:ident) => {
+/// Radix-2² kernels: `count` butterflies at `pa`, `pa + step`, … (bytes), each with partners
+/// `off`, `2·off` and `3·off` bytes on; `(pa, off, step, tw, count) -> Q flag`. `$w1`/`$w2`
+/// load the twiddle pair from `tw`: walking a block (`step` = 4, the pairs post-incremented)
+/// or across blocks (`step` = the block, one pair).
+macro_rules! radix4_kernel {
+    ($name:ident, $w1:literal, $w2:literal, $l1:ident, $l2:ident) => {
         /// # Safety
-        /// `pa[i·4 + k·off]` (bytes) for `i < count`, `k < 4`, and `2·count` twiddle words at
-        /// `tw` must be valid and aligned; `count ≥ 1`.
+        /// `pa[i·step + k·off]` (bytes) for `i < count`, `k < 4`, and the twiddle words the
+        /// loads read from `tw` (2·count walking, 2 across blocks) must be valid and aligned;
+        /// `count ≥ 1`.
         #[inline]
-        unsafe fn $name(pa: *mut u32, off: u32, tw: *const u32, count: u32) -> u32 {
+        unsafe fn $name(pa: *mut u32, off: u32, step: u32, tw: *const u32, count: u32) -> u32 {
             let q: u32;
             // SAFETY: the caller's contract; the asm touches only those words and the flags.
             unsafe {
                 asm!(
-                    radix4_body!(
-                        "ldr {w}, [{pw}], #4\n",
-                        "ldr {w}, [{pw}], #4\n",
-                        $l1,
-                        $l2,
-                        "str {pi}, [{pa}], #4\n"
-                    ),
+                    radix4_body!($w1, $w2, $l1, $l2, "str {pi}, [{pa}], {step}\n"),
                     pa = inout(reg) pa => _,
                     pw = inout(reg) tw => _,
                     cnt = inout(reg) count => _,
                     off = in(reg) off,
+                    step = in(reg) step,
                     w = out(reg) _,
                     a0 = out(reg) q,
                     a1 = out(reg) _,
@@ -356,43 +354,29 @@ macro_rules! radix4_walked {
     };
 }
 
-/// Radix-2² kernels with one twiddle pair across `count` blocks (`pa` += `step` bytes):
-/// `(pa, off, step, tw, count) -> Q flag`.
+/// Walking one block: the pair `j` at `tw[2j]`, `tw[2j + 1]`.
+macro_rules! radix4_walked {
+    ($name:ident, $l1:ident, $l2:ident) => {
+        radix4_kernel!(
+            $name,
+            "ldr {w}, [{pw}], #4\n",
+            "ldr {w}, [{pw}], #4\n",
+            $l1,
+            $l2
+        );
+    };
+}
+
+/// Across blocks: one pair at `tw[0]`, `tw[1]`.
 macro_rules! radix4_fixed {
     ($name:ident, $l1:ident, $l2:ident) => {
-        /// # Safety
-        /// `pa[i·step + k·off]` (bytes) for `i < count`, `k < 4`, and two twiddle words at `tw`
-        /// must be valid and aligned; `count ≥ 1`.
-        #[inline]
-        unsafe fn $name(pa: *mut u32, off: u32, step: u32, tw: *const u32, count: u32) -> u32 {
-            let q: u32;
-            // SAFETY: the caller's contract; the asm touches only those words and the flags.
-            unsafe {
-                asm!(
-                    radix4_body!(
-                        "ldr {w}, [{pw}]\n",
-                        "ldr {w}, [{pw}, #4]\n",
-                        $l1,
-                        $l2,
-                        "str {pi}, [{pa}], {step}\n"
-                    ),
-                    pa = inout(reg) pa => _,
-                    cnt = inout(reg) count => _,
-                    pw = in(reg) tw,
-                    off = in(reg) off,
-                    step = in(reg) step,
-                    w = out(reg) _,
-                    a0 = out(reg) q,
-                    a1 = out(reg) _,
-                    a2 = out(reg) _,
-                    a3 = out(reg) _,
-                    pr = out(reg) _,
-                    pi = out(reg) _,
-                    options(nostack),
-                );
-            }
-            q
-        }
+        radix4_kernel!(
+            $name,
+            "ldr {w}, [{pw}]\n",
+            "ldr {w}, [{pw}, #4]\n",
+            $l1,
+            $l2
+        );
     };
 }
 
@@ -513,10 +497,10 @@ pub(crate) fn radix4_stage(
                 let pa = base.add(b * 4 * h) as *mut u32;
                 let c = h as u32;
                 q |= match (halve1, halve2) {
-                    (true, true) => walked4_hh(pa, off, table, c),
-                    (true, false) => walked4_hc(pa, off, table, c),
-                    (false, true) => walked4_ch(pa, off, table, c),
-                    (false, false) => walked4_cc(pa, off, table, c),
+                    (true, true) => walked4_hh(pa, off, 4, table, c),
+                    (true, false) => walked4_hc(pa, off, 4, table, c),
+                    (false, true) => walked4_ch(pa, off, 4, table, c),
+                    (false, false) => walked4_cc(pa, off, 4, table, c),
                 };
             }
         }
@@ -535,14 +519,7 @@ pub(crate) fn remove_mean(x: &mut [Cq15], n: u32, sat: &mut bool) {
     let len = x.len();
     if len == 0 || len >= 1 << 16 {
         // Nothing to do, or a row long enough to need a 64-bit sum: the portable loop.
-        let mut sum = (0i64, 0i64);
-        for v in x.iter() {
-            sum = (sum.0 + v.re as i64, sum.1 + v.im as i64);
-        }
-        let m = <Cq15 as crate::num::Sample>::mean(sum, n);
-        for v in x.iter_mut() {
-            *v = crate::num::Sample::sub(*v, m, sat);
-        }
+        super::range::remove_mean_portable(x, n, sat);
         return;
     }
     let (sre, sim): (i32, i32);

@@ -309,6 +309,19 @@ impl<S: Sample> RangeProcessor<S> {
 
 /// `work[bit_reverse(i)] = x[i]·g[i]` (zero beyond `x`), and the largest and the summed
 /// `|re| + |im|` of those words (≤ 1024 × 2^16, so a `u32` holds the sum).
+/// The portable reference of every [`Sample::remove_mean`].
+pub(crate) fn remove_mean_portable<S: Sample>(x: &mut [S], n: u32, sat: &mut bool) {
+    let mut sum = (S::ACC_ZERO, S::ACC_ZERO);
+    for v in x.iter() {
+        let a = v.to_acc();
+        sum = (sum.0 + a.0, sum.1 + a.1);
+    }
+    let m = S::mean(sum, n);
+    for v in x.iter_mut() {
+        *v = v.sub(m, sat);
+    }
+}
+
 /// The portable reference of every [`Sample::window_bit_reversed`].
 pub(crate) fn window_bit_reversed_portable<S: Sample>(
     x: &[Cq15],

@@ -254,15 +254,7 @@ pub trait Sample: Copy + Default + PartialEq + Debug + Send + Sync + 'static {
     /// static clutter removal of one range bin and channel. Saturation sets `sat`.
     #[inline]
     fn remove_mean(x: &mut [Self], n: u32, sat: &mut bool) {
-        let mut sum = (Self::ACC_ZERO, Self::ACC_ZERO);
-        for v in x.iter() {
-            let a = v.to_acc();
-            sum = (sum.0 + a.0, sum.1 + a.1);
-        }
-        let m = Self::mean(sum, n);
-        for v in x.iter_mut() {
-            *v = v.sub(m, sat);
-        }
+        crate::dsp::range::remove_mean_portable(x, n, sat);
     }
     /// Mean of `n` accumulated samples (used by static clutter removal): `sum / n`.
     fn mean(sum: (Self::Acc, Self::Acc), n: u32) -> Self;
@@ -333,6 +325,9 @@ impl Sample for Cq15 {
             Cq15::new(q15_out(ar - ti, halve, ov), q15_out(ai + tr, halve, ov)),
         )
     }
+    // On the R4F these five loops are the assembly kernels of dsp/r4f.rs, which compute the
+    // same words as the trait's portable defaults (what every other target runs).
+    #[cfg(target_arch = "arm")]
     #[inline]
     fn radix4_stage(
         buf: &mut [Self],
@@ -341,54 +336,27 @@ impl Sample for Cq15 {
         proven_safe: bool,
         ov: &mut Overflow,
     ) {
-        #[cfg(target_arch = "arm")]
         crate::dsp::r4f::radix4_stage(buf, h, halve, proven_safe, ov);
-        #[cfg(not(target_arch = "arm"))]
-        {
-            let _ = proven_safe;
-            crate::dsp::fft::radix4_stage_portable(buf, h, halve, ov);
-        }
     }
+    #[cfg(target_arch = "arm")]
     #[inline]
     fn radix2_stage(buf: &mut [Self], half: usize, halve: bool, ov: &mut Overflow) {
-        #[cfg(target_arch = "arm")]
         crate::dsp::r4f::radix2_stage(buf, half, halve, ov);
-        #[cfg(not(target_arch = "arm"))]
-        crate::dsp::fft::radix2_stage_portable(buf, half, halve, ov);
     }
+    #[cfg(target_arch = "arm")]
     #[inline]
     fn cross_sum(x: &[Self], y: &[Self], acc: &mut (i64, i64)) {
-        #[cfg(target_arch = "arm")]
         crate::dsp::r4f::cross_sum(x, y, acc);
-        #[cfg(not(target_arch = "arm"))]
-        for (a, b) in x.iter().zip(y) {
-            // Wrapping, as the instructions: sums of ≤ 255 loops of Q30 products cannot wrap.
-            let p = a.cross(*b);
-            *acc = (acc.0.wrapping_add(p.0), acc.1.wrapping_add(p.1));
-        }
     }
+    #[cfg(target_arch = "arm")]
     #[inline]
     fn remove_mean(x: &mut [Self], n: u32, sat: &mut bool) {
-        #[cfg(target_arch = "arm")]
         crate::dsp::r4f::remove_mean(x, n, sat);
-        #[cfg(not(target_arch = "arm"))]
-        {
-            let mut sum = (0i64, 0i64);
-            for v in x.iter() {
-                sum = (sum.0 + v.re as i64, sum.1 + v.im as i64);
-            }
-            let m = Self::mean(sum, n);
-            for v in x.iter_mut() {
-                *v = v.sub(m, sat);
-            }
-        }
     }
+    #[cfg(target_arch = "arm")]
     #[inline]
     fn window_bit_reversed(x: &[Cq15], g: &[i16], work: &mut [Self], bits: u32) -> (u32, u32) {
-        #[cfg(target_arch = "arm")]
-        return crate::dsp::r4f::window_bit_reversed(x, g, work, bits);
-        #[cfg(not(target_arch = "arm"))]
-        crate::dsp::range::window_bit_reversed_portable(x, g, work, bits)
+        crate::dsp::r4f::window_bit_reversed(x, g, work, bits)
     }
     #[inline]
     fn scale_q15(self, g: i16) -> Self {
