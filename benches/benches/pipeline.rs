@@ -1,12 +1,13 @@
 //! Per-frame costs on the host (single thread): one simulated frame, one Q15 256-point FFT,
-//! and each estimator on a simulated frame, in the Q15 product and the f32 reference.
+//! and each estimator on a simulated frame (MUSIC also with its whole pseudo-spectrum), in the
+//! Q15 product and the f32 reference.
 //! `cargo bench -p mdrone-benches` prints the medians the README and the issue notes quote.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use mdrone::sim::{Scenario, Simulator};
 use mdrone_core::dsp::fft::{fft, Scaling};
 use mdrone_core::dsp::ProcessingConfig;
-use mdrone_core::estimators::{Fft2d, Fft3d, PointCloud};
+use mdrone_core::estimators::{Fft2d, Fft3d, Music2d, Music3d, MusicConfig, PointCloud};
 use mdrone_core::{AdcFrame, Cf32, Cq15, Estimator, RadarConfig, Sample};
 use std::hint::black_box;
 
@@ -79,6 +80,22 @@ fn estimator<S: Sample>(c: &mut Criterion, name: &str) {
     {
         let mut e = PointCloud::<S, _>::new(&radar, &p, &mut storage[..]).expect("setup");
         g.bench_function(BenchmarkId::new("pointcloud", name), |b| {
+            b.iter(|| e.estimate(black_box(&view)))
+        });
+    }
+    // MUSIC as shipped (the strongest grid range searched), and with every grid range
+    // evaluated (a 60 dB gate): the whole pseudo-spectrum on the paper's grids.
+    let full = MusicConfig {
+        gate_db: 60.0,
+        ..MusicConfig::default()
+    };
+    for (tag, m) in [("", MusicConfig::default()), ("_all_ranges", full)] {
+        let mut e = Music2d::<S, _>::with_config(&radar, &p, &m, &mut storage[..]).expect("setup");
+        g.bench_function(BenchmarkId::new(format!("music2d{tag}"), name), |b| {
+            b.iter(|| e.estimate(black_box(&view)))
+        });
+        let mut e = Music3d::<S, _>::with_config(&radar, &p, &m, &mut storage[..]).expect("setup");
+        g.bench_function(BenchmarkId::new(format!("music3d{tag}"), name), |b| {
             b.iter(|| e.estimate(black_box(&view)))
         });
     }

@@ -10,8 +10,13 @@
 //! 2. [`num`] — the numeric formats. Every algorithm is generic over [`num::Sample`]: [`Cq15`]
 //!    (16-bit fixed point, the product) and [`Cf32`] (the float reference for tests).
 //! 3. [`dsp`] — FFT with per-stage scaling, windows, range processing with static clutter
-//!    removal, angle spectra and heatmaps.
-//! 4. [`estimators`] — one trait, [`Estimator`]: a frame in, an [`Estimate`] with validity out.
+//!    removal, angle spectra and heatmaps, Doppler, CFAR, and the signal subspaces of MUSIC.
+//! 4. [`estimators`] — one trait, [`Estimator`]: a frame in, an [`Estimate`] with validity out:
+//!    the paper's five baselines (point cloud, 2D/3D FFT, 2D/3D MUSIC).
+//!
+//! The fixed-point path (Q15) covers the radar front end; the MUSIC estimators switch to `f32`
+//! after the range FFT (the R4F has a single-precision FPU) for their covariances and
+//! eigendecompositions (nalgebra, no_std, with an iteration limit).
 //!
 //! ## Storage and failure
 //!

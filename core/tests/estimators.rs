@@ -5,67 +5,11 @@
 use mdrone_core::dsp::{Frontend, ProcessingConfig};
 use mdrone_core::estimators::{Estimate, Estimator, Fft2d, Fft3d, Validity};
 use mdrone_core::num::{Cf32, Cq15, Sample};
-use mdrone_core::radar::{AdcFrame, RadarConfig, VirtualArray, SPEED_OF_LIGHT_M_S};
+use mdrone_core::radar::{AdcFrame, RadarConfig, SPEED_OF_LIGHT_M_S};
 use proptest::prelude::*;
 
-/// One frame with point targets `(range_m, az_deg, el_deg, radial_v_m_s, amplitude_lsb)`,
-/// plus deterministic pseudo-noise of `noise_lsb` and a static clutter tone.
-fn synth(
-    cfg: &RadarConfig,
-    targets: &[(f64, f64, f64, f64, f64)],
-    noise_lsb: f64,
-    seed: u64,
-) -> Vec<Cq15> {
-    let arr = VirtualArray::new(cfg).unwrap();
-    let d = cfg.array.pitch_m();
-    let lam = cfg.wavelength_m();
-    let fs = cfg.sample_rate_hz();
-    let mut out = vec![Cq15::ZERO; cfg.frame_samples()];
-    let mut rng = seed.wrapping_mul(0x9E3779B97F4A7C15) | 1;
-    let mut noise = || {
-        // xorshift64* → uniform, sum of 4 → roughly Gaussian.
-        let mut s = 0.0;
-        for _ in 0..4 {
-            rng ^= rng >> 12;
-            rng ^= rng << 25;
-            rng ^= rng >> 27;
-            s += (rng.wrapping_mul(0x2545F4914F6CDD1D) >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
-        }
-        s * noise_lsb * 1.732
-    };
-    let ns = cfg.samples();
-    for l in 0..cfg.loops() {
-        for (ch, e) in arr.elements().iter().enumerate() {
-            let slot = ch / 4;
-            let t_chirp = (l * cfg.tx_slots() + slot) as f64 * cfg.chirp_period_s();
-            for n in 0..ns {
-                let mut v = (0.0, 0.0);
-                // Static clutter at 0.3 m (cancels in clutter removal).
-                let fb = cfg.beat_freq_hz(0.3);
-                let ph = 2.0 * std::f64::consts::PI * fb * n as f64 / fs;
-                v.0 += 800.0 * ph.cos();
-                v.1 += 800.0 * ph.sin();
-                for &(r, az, el, vr, a) in targets {
-                    let (az, el) = (az.to_radians(), el.to_radians());
-                    let (u, w) = (az.sin() * el.cos(), el.sin());
-                    let r_t = r + vr * t_chirp;
-                    let fb = cfg.beat_freq_hz(r_t) + 2.0 * vr / lam;
-                    // Two-way path: 2R minus the virtual position (TX + RX = grid · d) along the line of sight.
-                    let path = 2.0 * r_t - (e.pos.col as f64 * u + e.pos.row as f64 * w) * d;
-                    let ph = 2.0 * std::f64::consts::PI * (fb * n as f64 / fs + path / lam);
-                    v.0 += a * ph.cos();
-                    v.1 += a * ph.sin();
-                }
-                let s = e.sign as f64;
-                out[(l * arr.len() + ch) * ns + n] = Cq15::new(
-                    (s * v.0 + noise()).round().clamp(-32768.0, 32767.0) as i16,
-                    (s * v.1 + noise()).round().clamp(-32768.0, 32767.0) as i16,
-                );
-            }
-        }
-    }
-    out
-}
+mod common;
+use common::synth;
 
 fn run<S: Sample, E: FnOnce(&RadarConfig, &ProcessingConfig, &mut [S]) -> Estimate>(
     cfg: &RadarConfig,

@@ -1,7 +1,7 @@
 //! Signal subspaces for MUSIC: the eigendecomposition against its definition, degenerate
 //! covariances without a panic, and the model order on synthetic plane waves.
 use mdrone_core::dsp::subspace::{
-    covariance, forward_backward, model_order, CMatrix, ModelOrder, Subspaces,
+    covariance, forward_backward, model_order, CMatrix, HermitianEigen, ModelOrder, Subspaces,
 };
 use nalgebra::Complex;
 

@@ -101,6 +101,16 @@ fn pointcloud_is_bit_identical_to_the_host_within_the_cycle_and_memory_budgets()
 }
 
 #[test]
+fn music2d_is_bit_identical_to_the_host_within_the_cycle_and_memory_budgets() {
+    check(Method::Music2d);
+}
+
+#[test]
+fn music3d_is_bit_identical_to_the_host_within_the_cycle_and_memory_budgets() {
+    check(Method::Music3d);
+}
+
+#[test]
 fn every_method_has_an_entry_and_the_map_is_the_iwr6843s() {
     let fw = firmware();
     for m in Method::ALL {

@@ -8,9 +8,10 @@
 use std::time::Instant;
 
 use anyhow::Result;
+use mdrone_core::dsp::subspace::ModelOrder;
 use mdrone_core::dsp::ProcessingConfig;
 use mdrone_core::estimators::pointcloud::PointCloudConfig;
-use mdrone_core::estimators::{Fft2d, Fft3d, PointCloud};
+use mdrone_core::estimators::{Fft2d, Fft3d, Music2d, Music3d, MusicConfig, PointCloud};
 use mdrone_core::{AdcFrame, Cf32, Cq15, Estimate, Estimator, Method, RadarConfig, Sample};
 use rayon::prelude::*;
 
@@ -184,24 +185,41 @@ pub struct Settings {
     pub processing: ProcessingConfig,
     /// CFAR, Doppler field of view and DBSCAN (the point cloud).
     pub pointcloud: PointCloudConfig,
+    /// Grids, model order and averaging (the MUSIC estimators).
+    pub music: MusicConfig,
 }
 
 impl Settings {
     /// A short tag of the point-cloud choices that differ from the defaults (empty when none
     /// do), for result files that must not be mixed up.
     pub fn tag(&self) -> String {
-        if self.pointcloud == PointCloudConfig::default() {
-            return String::new();
+        let mut tag = String::new();
+        if self.pointcloud != PointCloudConfig::default() {
+            let c = &self.pointcloud;
+            tag += &format!(
+                "pc{:?}{}d{}r{}e{}",
+                c.doppler_cfar.average,
+                c.doppler_cfar.threshold_db,
+                c.range_cfar.threshold_db,
+                c.dbscan.eps_m,
+                c.dbscan.min_pts
+            );
         }
-        let c = &self.pointcloud;
-        format!(
-            "pc{:?}{}d{}r{}e{}",
-            c.doppler_cfar.average,
-            c.doppler_cfar.threshold_db,
-            c.range_cfar.threshold_db,
-            c.dbscan.eps_m,
-            c.dbscan.min_pts
-        )
+        if self.music != MusicConfig::default() {
+            let c = &self.music;
+            let order = match c.order {
+                ModelOrder::Mdl => "mdl".to_string(),
+                ModelOrder::Aic => "aic".to_string(),
+                ModelOrder::Fixed(k) => format!("k{k}"),
+            };
+            tag += &format!(
+                "mu{order}s{}g{}{}",
+                c.max_sources,
+                c.gate_db,
+                if c.forward_backward { "" } else { "nofb" }
+            );
+        }
+        tag
     }
 }
 
@@ -222,6 +240,8 @@ pub fn make_estimator(
             Method::Fft2d => Box::new(Fft2d::new(r, p, storage)?),
             Method::Fft3d => Box::new(Fft3d::new(r, p, storage)?),
             Method::PointCloud => Box::new(PointCloud::with_config(r, p, &s.pointcloud, storage)?),
+            Method::Music2d => Box::new(Music2d::with_config(r, p, &s.music, storage)?),
+            Method::Music3d => Box::new(Music3d::with_config(r, p, &s.music, storage)?),
         })
     }
     let (m, r) = (variant.method, radar);
@@ -421,6 +441,9 @@ pub fn paper_mean_cm(m: Method) -> Option<f64> {
         Method::Fft2d => Some(76.19),
         Method::Fft3d => Some(33.73),
         Method::PointCloud => Some(31.85),
+        Method::Music3d => Some(26.47),
+        // The research notes do not carry the paper's 2D MUSIC row.
+        Method::Music2d => None,
     }
 }
 

@@ -37,10 +37,10 @@ enum Cmd {
     Info(RadarArgs),
 }
 
-/// The point-cloud estimator's choices (TI `cfarCfg`-like); each left out keeps
-/// `PointCloudConfig::default()`'s value.
+/// The point-cloud estimator's choices (TI `cfarCfg`-like) and the MUSIC estimators'; each
+/// left out keeps the default configuration's value.
 #[derive(Args, Clone)]
-struct PointCloudArgs {
+struct EstimatorArgs {
     /// CFAR noise estimate in both directions: ca, cago, caso or os [default: caso].
     #[arg(long)]
     cfar: Option<String>,
@@ -59,9 +59,22 @@ struct PointCloudArgs {
     /// DBSCAN points that make a core point [default: 3].
     #[arg(long)]
     dbscan_min_pts: Option<usize>,
+    /// MUSIC signal-subspace dimension per grid range: mdl, aic, or a fixed count [default: 1].
+    #[arg(long)]
+    music_order: Option<String>,
+    /// Most sources MDL/AIC may give a grid range [default: 2].
+    #[arg(long)]
+    music_max_sources: Option<usize>,
+    /// MUSIC without forward-backward averaging.
+    #[arg(long)]
+    music_no_fb: bool,
+    /// MUSIC power gate: grid ranges within this many dB of the strongest compete on their
+    /// pseudo-spectra; the others are noise [default: 0, only the strongest].
+    #[arg(long)]
+    music_gate_db: Option<f32>,
 }
 
-impl PointCloudArgs {
+impl EstimatorArgs {
     fn settings(&self) -> Result<eval::Settings> {
         use mdrone_core::dsp::cfar::CfarAverage;
         let mut pc = mdrone_core::estimators::pointcloud::PointCloudConfig::default();
@@ -97,9 +110,32 @@ impl PointCloudArgs {
         if let Some(n) = self.dbscan_min_pts {
             pc.dbscan.min_pts = n.max(1);
         }
+        use mdrone_core::dsp::subspace::ModelOrder;
+        let mut music = mdrone_core::estimators::MusicConfig::default();
+        if let Some(o) = &self.music_order {
+            music.order = match o.as_str() {
+                "mdl" => ModelOrder::Mdl,
+                "aic" => ModelOrder::Aic,
+                k => match k.parse::<usize>() {
+                    Ok(k) if k >= 1 => ModelOrder::Fixed(k),
+                    _ => bail!("--music-order must be mdl, aic or a source count >= 1, not '{k}'"),
+                },
+            };
+        }
+        if let Some(n) = self.music_max_sources {
+            music.max_sources = n.max(1);
+        }
+        music.forward_backward &= !self.music_no_fb;
+        if let Some(g) = self.music_gate_db {
+            if !(g.is_finite() && g >= 0.0) {
+                bail!("--music-gate-db must be a non-negative number of dB");
+            }
+            music.gate_db = g;
+        }
         Ok(eval::Settings {
             processing: ProcessingConfig::default(),
             pointcloud: pc,
+            music,
         })
     }
 }
@@ -172,13 +208,17 @@ struct DemoArgs {
     #[arg(long)]
     tlv_out: Option<PathBuf>,
     #[command(flatten)]
-    pointcloud: PointCloudArgs,
+    pointcloud: EstimatorArgs,
 }
 
 #[derive(Args)]
 struct EvalArgs {
-    /// Comma-separated methods: pointcloud, fft2d, fft3d.
-    #[arg(long, default_value = "pointcloud,fft2d,fft3d", value_delimiter = ',')]
+    /// Comma-separated methods: pointcloud, fft2d, fft3d, music2d, music3d.
+    #[arg(
+        long,
+        default_value = "pointcloud,fft2d,fft3d,music2d,music3d",
+        value_delimiter = ','
+    )]
     methods: Vec<String>,
     /// Also evaluate the f32 reference of each method.
     #[arg(long)]
@@ -204,7 +244,7 @@ struct EvalArgs {
     #[arg(long, requires = "input")]
     tlv: bool,
     #[command(flatten)]
-    pointcloud: PointCloudArgs,
+    pointcloud: EstimatorArgs,
     #[command(flatten)]
     radar: RadarArgs,
 }

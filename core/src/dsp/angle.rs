@@ -256,6 +256,11 @@ impl<S: Sample> AngleProcessor<S> {
         };
         -(2.0 * ks as f32 / n as f32) * self.lambda_over_2d
     }
+    /// λ / 2d at the carrier: the steering phase of a channel at grid position (col, row)
+    /// towards direction cosines (u, w) is `exp(−jπ (col·u + row·w) / (λ/2d))`.
+    pub fn lambda_over_2d(&self) -> f32 {
+        self.lambda_over_2d
+    }
     /// `u = sin(az)·cos(el)` of azimuth bin `k`.
     pub fn u_of_bin(&self, k: usize) -> f32 {
         self.spatial_freq(k, self.na)

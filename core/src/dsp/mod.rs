@@ -82,6 +82,11 @@ pub enum SetupError {
     DopplerLoops(usize),
     /// A CFAR window or threshold is out of range.
     Cfar,
+    /// A MUSIC grid axis is not finite, empty, or too long, or a grid range's beams fall
+    /// outside the range window.
+    MusicGrid,
+    /// The virtual array lacks the subarray a MUSIC estimator needs (the ISK's layout).
+    MusicArray,
 }
 
 impl core::fmt::Display for SetupError {
@@ -99,6 +104,13 @@ impl core::fmt::Display for SetupError {
             ),
             Self::Cfar => f.write_str(
                 "CFAR: 1..=16 training cells, 0..=8 guard cells, a finite threshold, range not cyclic",
+            ),
+            Self::MusicGrid => f.write_str(
+                "MUSIC grid: finite axes with a positive step, at most 64 ranges, 181 azimuths, \
+                 61 elevations, every range inside the processing range window",
+            ),
+            Self::MusicArray => f.write_str(
+                "MUSIC needs the IWR6843ISK's virtual array (an 8-element row and a 4-element row)",
             ),
         }
     }

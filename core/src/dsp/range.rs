@@ -181,6 +181,10 @@ impl<S: Sample> RangeProcessor<S> {
             _sample: core::marker::PhantomData,
         }
     }
+    /// The range-FFT window.
+    pub fn window(&self) -> &Window {
+        &self.window
+    }
     /// Range-FFT size.
     pub fn nfft(&self) -> usize {
         self.nfft

@@ -56,14 +56,20 @@ pub struct Subspaces<const N: usize> {
     pub eigenvectors: CMatrix<N>,
 }
 
-/// The decomposition for the array sizes the estimators use (nalgebra's eigen solver needs
-/// concrete dimensions): rows of 4 and 8 elements, the ISK's and AOP's 12 channels.
+/// A bounded Hermitian eigendecomposition of an `N × N` matrix. nalgebra's solver needs
+/// concrete dimensions, so it is implemented for the sizes the estimators use: rows of 4 and 8
+/// elements, the ISK's and AOP's 12 channels, and the MUSIC beamspaces (3 range beams × 2, 6
+/// and 8 elements).
+pub trait HermitianEigen<const N: usize>: Sized {
+    /// The decomposition of Hermitian `r` (only its lower triangle is read), or `None` when `r`
+    /// is not finite or the iteration does not converge within [`MAX_SWEEPS`].
+    fn of(r: &CMatrix<N>) -> Option<Self>;
+}
+
 macro_rules! subspaces_of {
     ($($n:literal),+) => {$(
-        impl Subspaces<$n> {
-            /// The decomposition of Hermitian `r` (only its lower triangle is read), or `None`
-            /// when `r` is not finite or the iteration does not converge within [`MAX_SWEEPS`].
-            pub fn of(r: &CMatrix<$n>) -> Option<Self> {
+        impl HermitianEigen<$n> for Subspaces<$n> {
+            fn of(r: &CMatrix<$n>) -> Option<Self> {
                 if r.iter().any(|c| !(c.re.is_finite() && c.im.is_finite())) {
                     return None;
                 }
@@ -88,7 +94,7 @@ macro_rules! subspaces_of {
     )+};
 }
 
-subspaces_of!(4, 8, 12);
+subspaces_of!(4, 6, 8, 12, 18, 24);
 
 /// How the number of sources is chosen from the eigenvalues.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -7,10 +7,16 @@
 pub mod dbscan;
 pub mod fft2d;
 pub mod fft3d;
+pub mod music;
+pub mod music2d;
+pub mod music3d;
 pub mod pointcloud;
 
 pub use fft2d::Fft2d;
 pub use fft3d::Fft3d;
+pub use music::MusicConfig;
+pub use music2d::Music2d;
+pub use music3d::Music3d;
 pub use pointcloud::PointCloud;
 
 use crate::radar::AdcFrame;
@@ -25,17 +31,29 @@ pub enum Method {
     Fft3d,
     /// CFAR point cloud and DBSCAN (the paper's point-cloud baseline, TI's demo chain).
     PointCloud,
+    /// Maxima of the range-azimuth and range-elevation MUSIC pseudo-spectra ("2D MUSIC").
+    Music2d,
+    /// Maximum of the range × azimuth × elevation MUSIC pseudo-spectrum ("3D MUSIC").
+    Music3d,
 }
 
 impl Method {
     /// Every method, in table order.
-    pub const ALL: [Method; 3] = [Method::PointCloud, Method::Fft2d, Method::Fft3d];
+    pub const ALL: [Method; 5] = [
+        Method::PointCloud,
+        Method::Fft2d,
+        Method::Fft3d,
+        Method::Music2d,
+        Method::Music3d,
+    ];
     /// Short name used on the command line (`fft2d`).
     pub const fn name(self) -> &'static str {
         match self {
             Self::Fft2d => "fft2d",
             Self::Fft3d => "fft3d",
             Self::PointCloud => "pointcloud",
+            Self::Music2d => "music2d",
+            Self::Music3d => "music3d",
         }
     }
     /// Name as in the paper's tables (`2D FFT`).
@@ -44,6 +62,8 @@ impl Method {
             Self::Fft2d => "2D FFT",
             Self::Fft3d => "3D FFT",
             Self::PointCloud => "Point cloud",
+            Self::Music2d => "2D MUSIC",
+            Self::Music3d => "3D MUSIC",
         }
     }
     /// The method of a short name.

@@ -36,7 +36,7 @@ use core::sync::atomic::{compiler_fence, Ordering};
 
 use mdrone_core::dsp::fft::{fft, Scaling};
 use mdrone_core::dsp::{ProcessingConfig, SetupError};
-use mdrone_core::estimators::{Fft2d, Fft3d, PointCloud};
+use mdrone_core::estimators::{Fft2d, Fft3d, Music2d, Music3d, PointCloud};
 use mdrone_core::{AdcFrame, Cq15, Estimate, Estimator, Method, RadarConfig, Validity};
 
 use result::Status;
@@ -132,6 +132,8 @@ estimators! {
     mdrone_entry_fft2d => Fft2d: Fft2d,
     mdrone_entry_fft3d => Fft3d: Fft3d,
     mdrone_entry_pointcloud => PointCloud: PointCloud,
+    mdrone_entry_music2d => Music2d: Music2d,
+    mdrone_entry_music3d => Music3d: Music3d,
 }
 
 static mut ACTIVE: Active = Active::Idle;

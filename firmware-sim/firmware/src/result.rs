@@ -184,6 +184,8 @@ pub fn setup_error_code(e: &mdrone_core::dsp::SetupError) -> u32 {
         E::Storage { .. } => 4,
         E::DopplerLoops(_) => 5,
         E::Cfar => 6,
+        E::MusicGrid => 7,
+        E::MusicArray => 8,
     }
 }
 
