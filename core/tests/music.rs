@@ -5,6 +5,7 @@
 use mdrone_core::dsp::subspace::{covariance, HermitianEigen, ModelOrder, Subspaces};
 use mdrone_core::dsp::{Frontend, ProcessingConfig, SetupError};
 use mdrone_core::estimators::music::{self, Axis, Grid, Plan};
+use mdrone_core::estimators::{music2d, music3d};
 use mdrone_core::estimators::{Estimate, Estimator, Music2d, Music3d, MusicConfig, Validity};
 use mdrone_core::num::{Cf32, Cq15, Sample};
 use mdrone_core::radar::array::GridPos;
@@ -602,8 +603,8 @@ fn degenerate_covariances_are_refused_or_decomposed_without_panic() {
     let mut front = Frontend::<Cf32, _>::new(&cfg, &p, vec![Cf32::ZERO; 1 << 20]).unwrap();
     let grid = Grid::new(&front, &m).unwrap();
     let arr = mdrone_core::radar::VirtualArray::new(&cfg).unwrap();
-    let row0: Vec<GridPos> = (0..6).map(|c| at(c, 0)).collect();
-    let plan = Plan::<6>::new(&arr, row0.clone().try_into().unwrap(), &row0[..3], true).unwrap();
+    let plan = Plan::new(&arr, music2d::AZ_SUBARRAY, &music2d::AZ_TRANSLATES, true).unwrap();
+    let vol_plan = Plan::new(&arr, music3d::SUBARRAY, &music3d::TRANSLATES, false).unwrap();
     let beams = *grid.beams(10).unwrap();
 
     let zero = vec![Cq15::ZERO; cfg.frame_samples()];
@@ -628,27 +629,6 @@ fn degenerate_covariances_are_refused_or_decomposed_without_panic() {
             music::centre::<Cf32, 6, 18>(&cube, &beams, &plan, &m).is_none(),
             "{bad}"
         );
-        assert!(music::centre::<Cf32, 8, 24>(
-            &cube,
-            &beams,
-            &Plan::<8>::new(
-                &arr,
-                [
-                    at(0, 0),
-                    at(1, 0),
-                    at(2, 0),
-                    at(3, 0),
-                    at(4, 0),
-                    at(5, 0),
-                    at(2, 1),
-                    at(3, 1)
-                ],
-                &row0[..3],
-                false,
-            )
-            .unwrap(),
-            &m
-        )
-        .is_none());
+        assert!(music::centre::<Cf32, 8, 24>(&cube, &beams, &vol_plan, &m).is_none());
     }
 }

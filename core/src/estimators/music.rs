@@ -51,7 +51,7 @@ use crate::dsp::subspace::{model_order, CMatrix, Complex, HermitianEigen, ModelO
 use crate::dsp::{Frontend, SetupError};
 use crate::num::Sample;
 use crate::radar::array::GridPos;
-use crate::radar::{VirtualArray, MAX_VIRTUAL};
+use crate::radar::{AdcFrame, VirtualArray, MAX_VIRTUAL};
 
 type C = Complex<f32>;
 const ZERO: C = C::new(0.0, 0.0);
@@ -663,12 +663,37 @@ where
     best
 }
 
-/// The estimate of a range/azimuth peak and an elevation, flagged by the peak's source count
-/// and eigenvalue SNR.
-pub(crate) fn estimate_of(range_m: f32, u: f32, w: f32, peak: &Peak, min_snr_db: f32) -> Estimate {
-    let mut est = Estimate::from_range_dir(range_m, u, w, peak.snr_db, min_snr_db);
-    if peak.sources == 0 {
-        est.validity = Validity::NoTarget;
-    }
+/// A grid position, for the subarray tables.
+pub(crate) const fn at(col: i8, row: i8) -> GridPos {
+    GridPos { col, row }
+}
+
+/// Range-process `frame` in `front`, run `search` on the cube (the peak, and the elevation
+/// `w` to report with it) and make the estimate: [`Validity::BadFrame`] for a frame of the
+/// wrong shape, [`Validity::NoTarget`] when nothing is found or the peak's grid range holds
+/// no source or too little SNR; ADC clipping and saturation flagged in every case.
+pub(crate) fn locate<S: Sample, B: AsMut<[S]>>(
+    front: &mut Frontend<S, B>,
+    grid: &Grid,
+    frame: &AdcFrame<'_>,
+    search: impl FnOnce(&RangeCube<'_, S>, &Grid) -> Option<(Peak, f32)>,
+) -> Estimate {
+    let min_snr_db = front.processing.min_snr_db;
+    let Ok((cube, _, report)) = front.process(frame) else {
+        return Estimate::invalid(Validity::BadFrame);
+    };
+    let mut est = match search(&cube, grid) {
+        Some((peak, w)) => {
+            let (i, j, _) = peak.at;
+            let mut est =
+                Estimate::from_range_dir(grid.range_m(i), grid.u(j), w, peak.snr_db, min_snr_db);
+            if peak.sources == 0 {
+                est.validity = Validity::NoTarget;
+            }
+            est
+        }
+        None => Estimate::invalid(Validity::NoTarget),
+    };
+    est.saturated = report.saturated || report.clipped_adc_words > 0;
     est
 }

@@ -11,8 +11,8 @@
 //!
 //! The machinery (grid, beamspace, covariance, pseudo-spectrum) is in `music.rs`.
 
-use super::music::{estimate_of, scan, Dims, Grid, MusicConfig, Plan};
-use super::{Estimate, Estimator, Method, Validity};
+use super::music::{at, locate, scan, Dims, Grid, MusicConfig, Plan};
+use super::{Estimate, Estimator, Method};
 use crate::dsp::{Frontend, ProcessingConfig, SetupError};
 use crate::num::Sample;
 use crate::radar::array::GridPos;
@@ -25,6 +25,16 @@ const AZ_N: usize = 18;
 /// Covariance size of the range-elevation plane, beams × 2.
 const EL_N: usize = 6;
 
+/// The range-azimuth plane's subarray: 6 columns of row 0.
+pub const AZ_SUBARRAY: [GridPos; AZ_M] =
+    [at(0, 0), at(1, 0), at(2, 0), at(3, 0), at(4, 0), at(5, 0)];
+/// Its translates along the row (spatial smoothing).
+pub const AZ_TRANSLATES: [GridPos; 3] = [at(0, 0), at(1, 0), at(2, 0)];
+/// The range-elevation plane's subarray: a vertical pair.
+pub const EL_PAIR: [GridPos; 2] = [at(0, 0), at(0, 1)];
+/// Its translates: the columns that have both rows.
+pub const EL_TRANSLATES: [GridPos; 4] = [at(2, 0), at(3, 0), at(4, 0), at(5, 0)];
+
 /// 2-D MUSIC estimator; `B` lends the range cube's storage ([`crate::dsp::storage_len`]).
 #[derive(Debug)]
 pub struct Music2d<S: Sample, B> {
@@ -34,14 +44,11 @@ pub struct Music2d<S: Sample, B> {
     el: Plan<2>,
 }
 
-const fn at(col: i8, row: i8) -> GridPos {
-    GridPos { col, row }
-}
-
 impl<S: Sample, B: AsMut<[S]>> Music2d<S, B> {
-    /// The estimator over `storage` with `music`'s grids and choices. Fails when the array has no 8-element row with a
-    /// 4-column second row (the ISK's layout; [`SetupError::MusicArray`]) or the grid does not
-    /// fit the range window ([`SetupError::MusicGrid`]).
+    /// The estimator over `storage` with `music`'s grids and choices. Fails when the array
+    /// has no 8-element row with a 4-column second row (the ISK's layout;
+    /// [`SetupError::MusicArray`]) or the grid does not fit the range window
+    /// ([`SetupError::MusicGrid`]).
     #[inline(always)]
     pub fn with_config(
         radar: &RadarConfig,
@@ -52,18 +59,8 @@ impl<S: Sample, B: AsMut<[S]>> Music2d<S, B> {
         let front = Frontend::new(radar, p, storage)?;
         let grid = Grid::new(&front, music)?;
         let fb = music.forward_backward;
-        let az = Plan::new(
-            &front.array,
-            [at(0, 0), at(1, 0), at(2, 0), at(3, 0), at(4, 0), at(5, 0)],
-            &[at(0, 0), at(1, 0), at(2, 0)],
-            fb,
-        )?;
-        let el = Plan::new(
-            &front.array,
-            [at(0, 0), at(0, 1)],
-            &[at(2, 0), at(3, 0), at(4, 0), at(5, 0)],
-            fb,
-        )?;
+        let az = Plan::new(&front.array, AZ_SUBARRAY, &AZ_TRANSLATES, fb)?;
+        let el = Plan::new(&front.array, EL_PAIR, &EL_TRANSLATES, fb)?;
         Ok(Self {
             front,
             grid,
@@ -89,22 +86,13 @@ impl<S: Sample, B: AsMut<[S]>> Music2d<S, B> {
         range_az: Option<&mut [f32]>,
         range_el: Option<&mut [f32]>,
     ) -> Estimate {
-        let min_snr_db = self.front.processing.min_snr_db;
-        let Ok((cube, _, report)) = self.front.process(frame) else {
-            return Estimate::invalid(Validity::BadFrame);
-        };
-        let g = &self.grid;
-        let Some(az) = scan::<S, AZ_M, AZ_N>(&cube, g, &self.az, Dims::Azimuth, range_az) else {
-            let mut est = Estimate::invalid(Validity::NoTarget);
-            est.saturated = report.saturated || report.clipped_adc_words > 0;
-            return est;
-        };
-        let w = scan::<S, 2, EL_N>(&cube, g, &self.el, Dims::Elevation, range_el)
-            .map_or(0.0, |el| g.w(el.at.2));
-        let (i, j, _) = az.at;
-        let mut est = estimate_of(g.range_m(i), g.u(j), w, &az, min_snr_db);
-        est.saturated = report.saturated || report.clipped_adc_words > 0;
-        est
+        let (az, el) = (&self.az, &self.el);
+        locate(&mut self.front, &self.grid, frame, |cube, g| {
+            let peak = scan::<S, AZ_M, AZ_N>(cube, g, az, Dims::Azimuth, range_az)?;
+            let w = scan::<S, 2, EL_N>(cube, g, el, Dims::Elevation, range_el)
+                .map_or(0.0, |el| g.w(el.at.2));
+            Some((peak, w))
+        })
     }
 }
 

@@ -6,8 +6,8 @@
 //! covariance from loops × 3 snapshots. The subarray is not centro-symmetric, so there is no
 //! forward-backward averaging. The machinery is in `music.rs`.
 
-use super::music::{estimate_of, scan, Dims, Grid, MusicConfig, Plan};
-use super::{Estimate, Estimator, Method, Validity};
+use super::music::{at, locate, scan, Dims, Grid, MusicConfig, Plan};
+use super::{Estimate, Estimator, Method};
 use crate::dsp::{Frontend, ProcessingConfig, SetupError};
 use crate::num::Sample;
 use crate::radar::array::GridPos;
@@ -18,6 +18,21 @@ const M: usize = 8;
 /// Covariance size, beams × 8.
 const N: usize = 24;
 
+/// The subarray, in grid positions: row 0 columns 0..5 and row 1 columns 2..3, where the
+/// ISK's two rows overlap.
+pub const SUBARRAY: [GridPos; M] = [
+    at(0, 0),
+    at(1, 0),
+    at(2, 0),
+    at(3, 0),
+    at(4, 0),
+    at(5, 0),
+    at(2, 1),
+    at(3, 1),
+];
+/// Its translates along the rows (spatial smoothing).
+pub const TRANSLATES: [GridPos; 3] = [at(0, 0), at(1, 0), at(2, 0)];
+
 /// 3-D MUSIC estimator; `B` lends the range cube's storage ([`crate::dsp::storage_len`]).
 #[derive(Debug)]
 pub struct Music3d<S: Sample, B> {
@@ -26,14 +41,10 @@ pub struct Music3d<S: Sample, B> {
     plan: Plan<M>,
 }
 
-const fn at(col: i8, row: i8) -> GridPos {
-    GridPos { col, row }
-}
-
 impl<S: Sample, B: AsMut<[S]>> Music3d<S, B> {
-    /// The estimator over `storage` with `music`'s grids and choices. Fails when the array lacks the ISK's two-row layout
-    /// ([`SetupError::MusicArray`]) or the grid does not fit the range window
-    /// ([`SetupError::MusicGrid`]).
+    /// The estimator over `storage` with `music`'s grids and choices. Fails when the array
+    /// lacks the ISK's two-row layout ([`SetupError::MusicArray`]) or the grid does not fit
+    /// the range window ([`SetupError::MusicGrid`]).
     #[inline(always)]
     pub fn with_config(
         radar: &RadarConfig,
@@ -43,23 +54,7 @@ impl<S: Sample, B: AsMut<[S]>> Music3d<S, B> {
     ) -> Result<Self, SetupError> {
         let front = Frontend::new(radar, p, storage)?;
         let grid = Grid::new(&front, music)?;
-        let row0 = [at(0, 0), at(1, 0), at(2, 0), at(3, 0), at(4, 0), at(5, 0)];
-        let pos = [
-            row0[0],
-            row0[1],
-            row0[2],
-            row0[3],
-            row0[4],
-            row0[5],
-            at(2, 1),
-            at(3, 1),
-        ];
-        let plan = Plan::new(
-            &front.array,
-            pos,
-            &[at(0, 0), at(1, 0), at(2, 0)],
-            music.forward_backward,
-        )?;
+        let plan = Plan::new(&front.array, SUBARRAY, &TRANSLATES, music.forward_backward)?;
         Ok(Self { front, grid, plan })
     }
     /// The estimator with the paper's grids ([`MusicConfig::default`]).
@@ -74,20 +69,11 @@ impl<S: Sample, B: AsMut<[S]>> Music3d<S, B> {
     /// The estimate of `frame`, and its pseudo-spectrum `[range][azimuth][elevation]` if asked
     /// for (a short slice is filled as far as it goes).
     pub fn spectrum(&mut self, frame: &AdcFrame<'_>, out: Option<&mut [f32]>) -> Estimate {
-        let min_snr_db = self.front.processing.min_snr_db;
-        let Ok((cube, _, report)) = self.front.process(frame) else {
-            return Estimate::invalid(Validity::BadFrame);
-        };
-        let g = &self.grid;
-        let Some(peak) = scan::<S, M, N>(&cube, g, &self.plan, Dims::Both, out) else {
-            let mut est = Estimate::invalid(Validity::NoTarget);
-            est.saturated = report.saturated || report.clipped_adc_words > 0;
-            return est;
-        };
-        let (i, j, e) = peak.at;
-        let mut est = estimate_of(g.range_m(i), g.u(j), g.w(e), &peak, min_snr_db);
-        est.saturated = report.saturated || report.clipped_adc_words > 0;
-        est
+        let plan = &self.plan;
+        locate(&mut self.front, &self.grid, frame, |cube, g| {
+            let peak = scan::<S, M, N>(cube, g, plan, Dims::Both, out)?;
+            Some((peak, g.w(peak.at.2)))
+        })
     }
 }
 
