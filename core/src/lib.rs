@@ -13,6 +13,8 @@
 //!    removal, angle spectra and heatmaps, Doppler, CFAR, and the signal subspaces of MUSIC.
 //! 4. [`estimators`] — one trait, [`Estimator`]: a frame in, an [`Estimate`] with validity out:
 //!    the paper's five baselines (point cloud, 2D/3D FFT, 2D/3D MUSIC).
+//! 5. [`nn`] — int8 kernels for the mDrone network (TFLite Micro / CMSIS-NN conventions):
+//!    convolution, fully connected, sigmoid/tanh, the integer LSTM step, softmax.
 //!
 //! The fixed-point path (Q15) covers the radar front end; the MUSIC estimators switch to `f32`
 //! after the range FFT (the R4F has a single-precision FPU) for their covariances and
@@ -45,6 +47,7 @@
 
 pub mod dsp;
 pub mod estimators;
+pub mod nn;
 pub mod num;
 pub mod radar;
 
