@@ -14,6 +14,7 @@ pub mod angle;
 pub mod cfar;
 pub mod doppler;
 pub mod fft;
+pub mod heatmap;
 #[cfg(target_arch = "arm")]
 pub(crate) mod r4f;
 pub mod range;
@@ -87,6 +88,10 @@ pub enum SetupError {
     MusicGrid,
     /// The virtual array lacks the subarray a MUSIC estimator needs (the ISK's layout).
     MusicArray,
+    /// The network's heatmaps: chirps, angle bins, dynamic range or range window out of range.
+    HeatmapShape,
+    /// The network's heatmaps need the ISK's virtual array (two rows, vertical pairs).
+    HeatmapArray,
 }
 
 impl core::fmt::Display for SetupError {
@@ -112,6 +117,13 @@ impl core::fmt::Display for SetupError {
             Self::MusicArray => f.write_str(
                 "MUSIC needs the IWR6843ISK's virtual array (an 8-element row and a 4-element row)",
             ),
+            Self::HeatmapShape => f.write_str(
+                "heatmaps: 1..=32 chirps (at most the loops), a power-of-two 4..=32 angle bins, a \
+                 positive dynamic range, and a range window inside the processing range window",
+            ),
+            Self::HeatmapArray => {
+                f.write_str("the network's heatmaps need the IWR6843ISK's virtual array")
+            }
         }
     }
 }

@@ -186,6 +186,8 @@ pub fn setup_error_code(e: &mdrone_core::dsp::SetupError) -> u32 {
         E::Cfar => 6,
         E::MusicGrid => 7,
         E::MusicArray => 8,
+        E::HeatmapShape => 9,
+        E::HeatmapArray => 10,
     }
 }
 

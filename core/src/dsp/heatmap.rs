@@ -1,0 +1,307 @@
+//! The mDrone network's inputs: per selected chirp (loop), range-azimuth and range-elevation
+//! magnitude heatmaps after static clutter removal, as int8 log-magnitudes.
+//!
+//! Per chirp and range bin of the window:
+//! - 2 range-azimuth maps: the DFT over the 8-element row (ISK channels 0..7) and over the
+//!   4-element elevated row (channels 8..11), both zero-padded to `angle_bins`;
+//! - 4 range-elevation maps: the DFT over each vertical pair (channels 2/8, 3/9, 4/10, 5/11),
+//!   zero-padded to `angle_bins`.
+//!
+//! Angle bin `k` is the spatial frequency of [`super::angle`]'s convention (`u` or `w` =
+//! −(2k'/n)·λ/(2d), `k'` wrapped to ±n/2), shifted so that bin `n/2` is boresight and the
+//! axis runs from −u to +u: a picture, as a CNN wants it.
+//!
+//! The output of one chirp is the azimuth CNN's input `[range][angle][2]` followed by the
+//! elevation CNN's `[range][angle][4]` (NHWC, what [`crate::nn::conv`] reads); chirps follow
+//! each other.
+//!
+//! # Numbers
+//! The range FFT and clutter removal are the Q15 front end's. The angle DFTs over 2 to 8
+//! elements run in `f32` (the R4F has a single-precision FPU; a handful of products per cell,
+//! no scaling schedule needed, and with only +, −, × the host and the R4F agree to the bit).
+//! Powers become `10·log10` in steps of 1/8 dB from the `f32` exponent and a 64-entry mantissa
+//! table (integer work, no `log10f`), are referred to the frame's strongest cell, and a window
+//! of `dynamic_range_db` below it maps linearly onto int8 −128..=127 (`real = (q + 128)/255`,
+//! 0 = the window's floor, 1 = the frame's peak). Per-frame normalisation makes the input
+//! independent of range, RCS and receiver gain; the log keeps a small drone's rotors visible
+//! next to strong clutter residue.
+
+use super::{Frontend, SetupError};
+use crate::num::Sample;
+use crate::radar::array::GridPos;
+use crate::radar::MAX_VIRTUAL;
+
+use super::range::RangeCube;
+
+/// Range-azimuth maps per chirp.
+pub const AZ_MAPS: usize = 2;
+/// Range-elevation maps per chirp.
+pub const EL_MAPS: usize = 4;
+/// Most chirps a frame's input can have.
+pub const MAX_CHIRPS: usize = 32;
+/// Most angle bins.
+pub const MAX_ANGLE_BINS: usize = 32;
+
+/// The heatmaps' shape and normalisation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HeatmapConfig {
+    /// Chirps (loops) per frame, evenly spaced over the frame's loops. Default 8.
+    pub chirps: usize,
+    /// Nearest range, m (the window starts at the range bin at or below it). Default 0.9 m.
+    pub range_min_m: f32,
+    /// Range bins from there. Default 72 (0.9 m to 4.1 m on the ISK profile).
+    pub range_bins: usize,
+    /// Angle bins (a power of two, 4..=32). Default 16.
+    pub angle_bins: usize,
+    /// The window below the frame's peak that maps onto int8, dB. Default 40.
+    pub dynamic_range_db: f32,
+}
+
+impl Default for HeatmapConfig {
+    fn default() -> Self {
+        Self {
+            chirps: 8,
+            range_min_m: 0.9,
+            range_bins: 72,
+            angle_bins: 16,
+            dynamic_range_db: 40.0,
+        }
+    }
+}
+
+type C = crate::num::Cf32;
+
+/// The heatmap stage of a front end.
+#[derive(Clone, Debug)]
+pub struct Heatmaps {
+    cfg: HeatmapConfig,
+    /// Cube bin of the window's first range bin.
+    first: usize,
+    loops: [u8; MAX_CHIRPS],
+    /// Channels of the 8-element row, the 4-element row, and the vertical pairs.
+    row0: [u8; 8],
+    row1: [u8; 4],
+    pairs: [[u8; 2]; EL_MAPS],
+    /// `exp(−jπ c·u_k/(λ/2d))`-like twiddles: `W[k][c]` for column `c` at displayed bin `k`.
+    twiddle: [[C; 8]; MAX_ANGLE_BINS],
+}
+
+impl Heatmaps {
+    /// The stage for `front`'s cube. Fails with [`SetupError::HeatmapShape`] when the chirps,
+    /// angle bins or range window do not fit the configuration or the front end's range
+    /// window, and with [`SetupError::HeatmapArray`] when the array is not the ISK's.
+    pub fn new<S: Sample, B: AsMut<[S]>>(
+        front: &Frontend<S, B>,
+        cfg: &HeatmapConfig,
+    ) -> Result<Self, SetupError> {
+        let loops = front.radar.loops();
+        let n = cfg.angle_bins;
+        if cfg.chirps == 0
+            || cfg.chirps > MAX_CHIRPS
+            || cfg.chirps > loops
+            || !n.is_power_of_two()
+            || !(4..=MAX_ANGLE_BINS).contains(&n)
+            || !(cfg.dynamic_range_db.is_finite() && cfg.dynamic_range_db > 0.0)
+            || !(cfg.range_min_m.is_finite() && cfg.range_min_m >= 0.0)
+        {
+            return Err(SetupError::HeatmapShape);
+        }
+        let bin = libm::floorf(cfg.range_min_m / front.range_bin_m()) as usize;
+        let first_bin = front.range.first_bin();
+        if bin < first_bin || bin + cfg.range_bins > first_bin + front.range.bins() {
+            return Err(SetupError::HeatmapShape);
+        }
+        let ch = |col: i8, row: i8| {
+            front
+                .array
+                .elements()
+                .iter()
+                .position(|e| e.pos == GridPos { col, row })
+                .map(|c| c as u8)
+                .ok_or(SetupError::HeatmapArray)
+        };
+        let mut row0 = [0u8; 8];
+        for (c, v) in row0.iter_mut().enumerate() {
+            *v = ch(c as i8, 0)?;
+        }
+        let mut row1 = [0u8; 4];
+        for (c, v) in row1.iter_mut().enumerate() {
+            *v = ch(c as i8 + 2, 1)?;
+        }
+        let mut pairs = [[0u8; 2]; EL_MAPS];
+        for (c, p) in pairs.iter_mut().enumerate() {
+            *p = [ch(c as i8 + 2, 0)?, ch(c as i8 + 2, 1)?];
+        }
+        let mut sel = [0u8; MAX_CHIRPS];
+        for (i, s) in sel.iter_mut().take(cfg.chirps).enumerate() {
+            *s = (i * loops / cfg.chirps) as u8;
+        }
+        // Displayed bin k is FFT bin k − n/2 (wrapped): boresight in the middle.
+        let mut twiddle = [[C::new(0.0, 0.0); 8]; MAX_ANGLE_BINS];
+        for (k, row) in twiddle.iter_mut().take(n).enumerate() {
+            let f = k as i64 - (n / 2) as i64;
+            for (c, w) in row.iter_mut().enumerate() {
+                let m = (f * c as i64).rem_euclid(n as i64) as f32;
+                let ph = -2.0 * core::f32::consts::PI * m / n as f32;
+                *w = C::new(libm::cosf(ph), libm::sinf(ph));
+            }
+        }
+        Ok(Self {
+            cfg: *cfg,
+            first: bin - first_bin,
+            loops: sel,
+            row0,
+            row1,
+            pairs,
+            twiddle,
+        })
+    }
+    /// The configuration.
+    pub fn config(&self) -> &HeatmapConfig {
+        &self.cfg
+    }
+    /// int8 values of one chirp's input: `range_bins · angle_bins · (2 + 4)`.
+    pub fn chirp_len(&self) -> usize {
+        self.cfg.range_bins * self.cfg.angle_bins * (AZ_MAPS + EL_MAPS)
+    }
+    /// int8 values of a frame's input.
+    pub fn input_len(&self) -> usize {
+        self.cfg.chirps * self.chirp_len()
+    }
+    /// The frame's heatmaps into `out` ([`Self::input_len`] values). Returns the frame's peak
+    /// power in 1/8 dB (relative to one unit of the cube's scale squared), or `None` (and
+    /// `out` untouched) when `out`'s length or the cube's shape is wrong. An all-zero frame
+    /// gives all −128.
+    pub fn compute<S: Sample>(&self, cube: &RangeCube<'_, S>, out: &mut [i8]) -> Option<i32> {
+        if out.len() != self.input_len()
+            || cube.channels() != MAX_VIRTUAL
+            || self.first + self.cfg.range_bins > cube.bins()
+        {
+            return None;
+        }
+        // Pass 1: the frame's strongest cell; pass 2: every cell relative to it.
+        let mut peak = i32::MIN;
+        self.each_cell(cube, |_, p| peak = peak.max(p));
+        if peak <= NO_POWER {
+            out.fill(-128);
+            return Some(NO_POWER);
+        }
+        let span = libm::roundf(self.cfg.dynamic_range_db * 8.0) as i32;
+        let floor = peak.saturating_sub(span);
+        self.each_cell(cube, |at, p| {
+            if let Some(o) = out.get_mut(at) {
+                // (p − floor)/span onto 0..=255, rounded; below the floor is the floor.
+                let v =
+                    ((p.max(floor) - floor) as i64 * 255 + span as i64 / 2) / span.max(1) as i64;
+                *o = (v.min(255) - 128) as i8;
+            }
+        });
+        Some(peak)
+    }
+
+    /// Every cell's log-power (1/8 dB) with its index in the output.
+    fn each_cell<S: Sample>(&self, cube: &RangeCube<'_, S>, mut f: impl FnMut(usize, i32)) {
+        let n = self.cfg.angle_bins;
+        let (rb, chirp_len) = (self.cfg.range_bins, self.chirp_len());
+        let az_len = rb * n * AZ_MAPS;
+        let w = &self.twiddle[..n];
+        for (ci, &l) in self.loops[..self.cfg.chirps].iter().enumerate() {
+            let base = ci * chirp_len;
+            for r in 0..rb {
+                let b = self.first + r;
+                let x = |ch: u8| {
+                    cube.series(b, ch as usize)
+                        .get(l as usize)
+                        .map_or(C::new(0.0, 0.0), |v| v.to_cf32())
+                };
+                let mut a0 = [C::new(0.0, 0.0); 8];
+                for (v, &ch) in a0.iter_mut().zip(&self.row0) {
+                    *v = x(ch);
+                }
+                let mut a1 = [C::new(0.0, 0.0); 4];
+                for (v, &ch) in a1.iter_mut().zip(&self.row1) {
+                    *v = x(ch);
+                }
+                for (k, wk) in w.iter().enumerate() {
+                    let at = base + (r * n + k) * AZ_MAPS;
+                    f(at, log_power(dft(&a0, wk)));
+                    f(at + 1, log_power(dft(&a1, wk)));
+                }
+                for (m, p) in self.pairs.iter().enumerate() {
+                    let e = [x(p[0]), x(p[1])];
+                    for (k, wk) in w.iter().enumerate() {
+                        f(
+                            base + az_len + (r * n + k) * EL_MAPS + m,
+                            log_power(dft(&e, wk)),
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// `|Σ_c x_c · w_c|²`.
+#[inline]
+fn dft(x: &[C], w: &[C; 8]) -> f32 {
+    let (mut re, mut im) = (0.0f32, 0.0f32);
+    for (x, w) in x.iter().zip(w) {
+        re += x.re * w.re - x.im * w.im;
+        im += x.re * w.im + x.im * w.re;
+    }
+    re * re + im * im
+}
+
+/// `10·log10(p)` in 1/8 dB, from the `f32`'s exponent and the top 6 mantissa bits (error
+/// under 0.1 dB, well under the 0.16 dB int8 step of a 40 dB window); zero, subnormal and NaN
+/// powers are the lowest value.
+#[inline]
+pub fn log_power(p: f32) -> i32 {
+    if p.is_nan() || p < f32::MIN_POSITIVE {
+        return NO_POWER;
+    }
+    let bits = p.to_bits();
+    let e = ((bits >> 23) & 0xff) as i32 - 127;
+    let m = ((bits >> 17) & 0x3f) as usize;
+    // 10·log10(2) = 3.0103 dB per octave, in 1/8 dB: 24.082.
+    (e * 24082 + LOG2_MANTISSA_MILLI_EIGHTHS[m] + 500).div_euclid(1000)
+}
+
+/// The log-power of zero.
+const NO_POWER: i32 = -1 << 20;
+
+/// `1000 · 8 · 10·log10(1 + (i + 0.5)/64)`: the mantissa's share, at each 64th's midpoint.
+// const fn has no log; `mantissa_table_is_the_log` recomputes the values.
+const LOG2_MANTISSA_MILLI_EIGHTHS: [i32; 64] = [
+    270, 805, 1331, 1850, 2361, 2864, 3361, 3850, 4333, 4809, 5278, 5741, 6199, 6650, 7095, 7535,
+    7969, 8398, 8822, 9241, 9654, 10063, 10467, 10866, 11261, 11651, 12037, 12419, 12797, 13171,
+    13540, 13906, 14268, 14626, 14981, 15331, 15679, 16023, 16364, 16701, 17035, 17366, 17694,
+    18018, 18340, 18659, 18975, 19288, 19598, 19905, 20210, 20512, 20812, 21109, 21403, 21695,
+    21985, 22272, 22556, 22839, 23119, 23397, 23673, 23946,
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mantissa_table_is_the_log() {
+        for (i, &v) in LOG2_MANTISSA_MILLI_EIGHTHS.iter().enumerate() {
+            let want = 8000.0 * 10.0 * libm::log10(1.0 + (i as f64 + 0.5) / 64.0);
+            assert_eq!(v, libm::round(want) as i32, "entry {i}");
+        }
+    }
+
+    #[test]
+    fn log_power_is_ten_log10() {
+        let mut x = 1e-30f32;
+        while x < 1e30 {
+            let want = 80.0 * libm::log10(x as f64);
+            let got = log_power(x) as f64;
+            assert!((got - want).abs() <= 0.8, "{x}: {got} vs {want} (1/8 dB)");
+            x *= 1.37;
+        }
+        assert!(log_power(0.0) < log_power(f32::MIN_POSITIVE));
+        assert_eq!(log_power(f32::NAN), log_power(0.0));
+    }
+}
