@@ -8,5 +8,6 @@
 pub mod dataset;
 pub mod eval;
 pub mod io;
+pub mod net;
 pub mod sim;
 pub mod tiprofile;

@@ -10,6 +10,7 @@
 pub mod activation;
 pub mod conv;
 pub mod lstm;
+pub mod net;
 pub mod quant;
 pub mod softmax;
 

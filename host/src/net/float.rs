@@ -1,0 +1,365 @@
+//! The mDrone network in `f32`: the reference the int8 core network ([`mdrone_core::nn::net`])
+//! is quantised from and tested against, with exactly its layer semantics (NHWC convolutions,
+//! 3×3 / stride 2 / padding 1 with ReLU; single-head attention with a residual; an LSTM from a
+//! zero state with gates stacked input, forget, cell, output; a ReLU-ReLU-linear head).
+
+use mdrone_core::nn::conv::Conv2d;
+use rand::{Rng, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// The network's sizes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NetShape {
+    /// Chirps (tokens) per frame.
+    pub chirps: usize,
+    /// Heatmap range bins.
+    pub range_bins: usize,
+    /// Heatmap angle bins.
+    pub angle_bins: usize,
+    /// Output channels of the three convolutions (both CNNs).
+    pub conv: [usize; 3],
+    /// Token width (the embedding's outputs, the attention's d).
+    pub token: usize,
+    /// LSTM hidden units.
+    pub hidden: usize,
+    /// Widths of the head's two hidden layers.
+    pub head: [usize; 2],
+    /// Self-attention across the chirps.
+    pub attention: bool,
+}
+
+/// Where a calibration probe sits: the tensors whose ranges set the int8 scales.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Probe {
+    /// Azimuth CNN layer output (0..3).
+    Az(usize),
+    /// Elevation CNN layer output (0..3).
+    El(usize),
+    /// Embedded tokens.
+    Embed,
+    /// Attention queries.
+    Q,
+    /// Keys.
+    K,
+    /// Values.
+    V,
+    /// Scaled logits `QKᵀ/√d`.
+    Logits,
+    /// `softmax · V`.
+    Pv,
+    /// Output projection.
+    O,
+    /// Tokens after the residual.
+    Residual,
+    /// LSTM cell state.
+    Cell,
+    /// LSTM hidden state.
+    Hidden,
+    /// Head layers (0..3).
+    Head(usize),
+}
+
+/// A convolution (ReLU after).
+#[derive(Clone, Debug)]
+pub struct FConv {
+    /// Shape.
+    pub shape: Conv2d,
+    /// `[out][kh][kw][in]`.
+    pub w: Vec<f32>,
+    /// `[out]`.
+    pub b: Vec<f32>,
+}
+
+/// A dense layer.
+#[derive(Clone, Debug)]
+pub struct FDense {
+    /// `[out][in]`.
+    pub w: Vec<f32>,
+    /// `[out]`.
+    pub b: Vec<f32>,
+    /// ReLU after.
+    pub relu: bool,
+}
+
+/// Self-attention projections.
+#[derive(Clone, Debug)]
+pub struct FAttention {
+    /// Queries.
+    pub q: FDense,
+    /// Keys.
+    pub k: FDense,
+    /// Values.
+    pub v: FDense,
+    /// Output.
+    pub o: FDense,
+}
+
+/// LSTM weights, gates stacked input, forget, cell, output.
+#[derive(Clone, Debug)]
+pub struct FLstm {
+    /// `[4H][X]`.
+    pub wx: Vec<f32>,
+    /// `[4H][H]`.
+    pub wh: Vec<f32>,
+    /// `[4H]` (both biases summed).
+    pub b: Vec<f32>,
+}
+
+/// The float network.
+#[derive(Clone, Debug)]
+pub struct FloatNet {
+    /// Sizes.
+    pub shape: NetShape,
+    /// Azimuth CNN (2 input maps).
+    pub az: [FConv; 3],
+    /// Elevation CNN (4 input maps).
+    pub el: [FConv; 3],
+    /// Features → token.
+    pub embed: FDense,
+    /// Attention, if any.
+    pub attention: Option<FAttention>,
+    /// LSTM.
+    pub lstm: FLstm,
+    /// Head.
+    pub head: [FDense; 3],
+}
+
+/// The three convolutions of a CNN over `in_c` maps.
+pub fn cnn_shapes(s: &NetShape, in_c: usize) -> [Conv2d; 3] {
+    let mut h = s.range_bins;
+    let mut w = s.angle_bins;
+    let mut c = in_c;
+    core::array::from_fn(|i| {
+        let l = Conv2d {
+            in_h: h,
+            in_w: w,
+            in_c: c,
+            out_c: s.conv[i],
+            k_h: 3,
+            k_w: 3,
+            stride: 2,
+            pad_h: 1,
+            pad_w: 1,
+        };
+        (h, w, c) = (l.out_h(), l.out_w(), l.out_c);
+        l
+    })
+}
+
+impl FloatNet {
+    /// A network of `shape` with Kaiming-uniform-like random weights (deterministic in `seed`).
+    pub fn random(shape: &NetShape, seed: u64) -> Self {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let mut init = |fan_in: usize, n: usize| -> Vec<f32> {
+            let a = (3.0 / fan_in.max(1) as f32).sqrt();
+            (0..n).map(|_| rng.random_range(-a..a)).collect()
+        };
+        let conv = |l: Conv2d, init: &mut dyn FnMut(usize, usize) -> Vec<f32>| FConv {
+            w: init(l.k_h * l.k_w * l.in_c, l.weights_len()),
+            b: init(l.k_h * l.k_w * l.in_c, l.out_c)
+                .iter()
+                .map(|v| v * 0.1)
+                .collect(),
+            shape: l,
+        };
+        let dense =
+            |i: usize, o: usize, relu: bool, init: &mut dyn FnMut(usize, usize) -> Vec<f32>| {
+                FDense {
+                    w: init(i, i * o),
+                    b: init(i, o).iter().map(|v| v * 0.1).collect(),
+                    relu,
+                }
+            };
+        let [a0, a1, a2] = cnn_shapes(shape, 2);
+        let [e0, e1, e2] = cnn_shapes(shape, 4);
+        let az = [
+            conv(a0, &mut init),
+            conv(a1, &mut init),
+            conv(a2, &mut init),
+        ];
+        let el = [
+            conv(e0, &mut init),
+            conv(e1, &mut init),
+            conv(e2, &mut init),
+        ];
+        let features = a2.output_len() + e2.output_len();
+        let d = shape.token;
+        let embed = dense(features, d, true, &mut init);
+        let attention = shape.attention.then(|| FAttention {
+            q: dense(d, d, false, &mut init),
+            k: dense(d, d, false, &mut init),
+            v: dense(d, d, false, &mut init),
+            o: dense(d, d, false, &mut init),
+        });
+        let h = shape.hidden;
+        let lstm = FLstm {
+            wx: init(d, 4 * h * d),
+            wh: init(h, 4 * h * h),
+            b: init(h, 4 * h).iter().map(|v| v * 0.1).collect(),
+        };
+        let head = [
+            dense(h, shape.head[0], true, &mut init),
+            dense(shape.head[0], shape.head[1], true, &mut init),
+            dense(shape.head[1], 3, false, &mut init),
+        ];
+        Self {
+            shape: *shape,
+            az,
+            el,
+            embed,
+            attention,
+            lstm,
+            head,
+        }
+    }
+
+    /// int8-domain input values per chirp.
+    pub fn chirp_len(&self) -> usize {
+        self.az[0].shape.input_len() + self.el[0].shape.input_len()
+    }
+
+    /// The position of a frame's heatmaps (real values, `chirps · chirp_len`), reporting every
+    /// probed tensor to `probe`.
+    pub fn forward(&self, x: &[f32], probe: &mut dyn FnMut(Probe, &[f32])) -> [f32; 3] {
+        let d = self.shape.token;
+        let az_len = self.az[0].shape.input_len();
+        let mut tokens: Vec<Vec<f32>> = x
+            .chunks_exact(self.chirp_len())
+            .map(|chirp| {
+                let (az, el) = chirp.split_at(az_len);
+                let mut features = Vec::new();
+                for (cnn, input, tag) in [
+                    (&self.az, az, Probe::Az as fn(usize) -> Probe),
+                    (&self.el, el, Probe::El as fn(usize) -> Probe),
+                ] {
+                    let mut a = input.to_vec();
+                    for (i, l) in cnn.iter().enumerate() {
+                        a = conv(l, &a);
+                        probe(tag(i), &a);
+                    }
+                    features.extend(a);
+                }
+                let t = dense(&self.embed, &features);
+                probe(Probe::Embed, &t);
+                t
+            })
+            .collect();
+        if let Some(att) = &self.attention {
+            let q: Vec<_> = tokens.iter().map(|t| dense(&att.q, t)).collect();
+            let k: Vec<_> = tokens.iter().map(|t| dense(&att.k, t)).collect();
+            let v: Vec<_> = tokens.iter().map(|t| dense(&att.v, t)).collect();
+            for (p, t) in [(Probe::Q, &q), (Probe::K, &k), (Probe::V, &v)] {
+                for row in t {
+                    probe(p, row);
+                }
+            }
+            let scale = 1.0 / (d as f32).sqrt();
+            let mut out = Vec::new();
+            for qt in &q {
+                let logits: Vec<f32> = k
+                    .iter()
+                    .map(|kj| qt.iter().zip(kj).map(|(a, b)| a * b).sum::<f32>() * scale)
+                    .collect();
+                probe(Probe::Logits, &logits);
+                let m = logits.iter().copied().fold(f32::MIN, f32::max);
+                let e: Vec<f32> = logits.iter().map(|l| (l - m).exp()).collect();
+                let s: f32 = e.iter().sum();
+                let pv: Vec<f32> = (0..d)
+                    .map(|i| e.iter().zip(&v).map(|(p, vj)| p / s * vj[i]).sum())
+                    .collect();
+                probe(Probe::Pv, &pv);
+                let o = dense(&att.o, &pv);
+                probe(Probe::O, &o);
+                out.push(o);
+            }
+            for (t, o) in tokens.iter_mut().zip(&out) {
+                for (a, b) in t.iter_mut().zip(o) {
+                    *a += b;
+                }
+                probe(Probe::Residual, t);
+            }
+        }
+        let hn = self.shape.hidden;
+        let (mut h, mut c) = (vec![0.0f32; hn], vec![0.0f32; hn]);
+        let l = &self.lstm;
+        for t in &tokens {
+            let gate = |row: usize, h: &[f32]| {
+                let mut a = l.b[row];
+                a += t
+                    .iter()
+                    .zip(&l.wx[row * d..(row + 1) * d])
+                    .map(|(x, w)| x * w)
+                    .sum::<f32>();
+                a += h
+                    .iter()
+                    .zip(&l.wh[row * hn..(row + 1) * hn])
+                    .map(|(x, w)| x * w)
+                    .sum::<f32>();
+                a
+            };
+            let mut hn_new = vec![0.0; hn];
+            for k in 0..hn {
+                let i = sigmoid(gate(k, &h));
+                let f = sigmoid(gate(hn + k, &h));
+                let g = gate(2 * hn + k, &h).tanh();
+                let o = sigmoid(gate(3 * hn + k, &h));
+                c[k] = f * c[k] + i * g;
+                hn_new[k] = o * c[k].tanh();
+            }
+            probe(Probe::Cell, &c);
+            probe(Probe::Hidden, &hn_new);
+            h = hn_new;
+        }
+        let mut y = h;
+        for (i, layer) in self.head.iter().enumerate() {
+            y = dense(layer, &y);
+            probe(Probe::Head(i), &y);
+        }
+        [y[0], y[1], y[2]]
+    }
+}
+
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+/// NHWC convolution with zero padding, then ReLU.
+fn conv(l: &FConv, x: &[f32]) -> Vec<f32> {
+    let s = &l.shape;
+    let mut out = vec![0.0f32; s.output_len()];
+    for oy in 0..s.out_h() {
+        for ox in 0..s.out_w() {
+            for oc in 0..s.out_c {
+                let mut acc = l.b[oc];
+                for ky in 0..s.k_h {
+                    for kx in 0..s.k_w {
+                        let y = (oy * s.stride + ky) as isize - s.pad_h as isize;
+                        let xx = (ox * s.stride + kx) as isize - s.pad_w as isize;
+                        if y < 0 || xx < 0 || y >= s.in_h as isize || xx >= s.in_w as isize {
+                            continue;
+                        }
+                        let at = (y as usize * s.in_w + xx as usize) * s.in_c;
+                        let wk = ((oc * s.k_h + ky) * s.k_w + kx) * s.in_c;
+                        acc += (0..s.in_c).map(|i| x[at + i] * l.w[wk + i]).sum::<f32>();
+                    }
+                }
+                out[(oy * s.out_w() + ox) * s.out_c + oc] = acc.max(0.0);
+            }
+        }
+    }
+    out
+}
+
+fn dense(l: &FDense, x: &[f32]) -> Vec<f32> {
+    l.b.iter()
+        .zip(l.w.chunks_exact(x.len().max(1)))
+        .map(|(b, w)| {
+            let v = b + x.iter().zip(w).map(|(a, b)| a * b).sum::<f32>();
+            if l.relu {
+                v.max(0.0)
+            } else {
+                v
+            }
+        })
+        .collect()
+}

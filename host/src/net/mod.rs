@@ -1,0 +1,11 @@
+//! The mDrone network on the host: the `f32` reference ([`float`]) and its post-training
+//! quantisation to the core's int8 network ([`quantize`]).
+
+pub mod float;
+pub mod quantize;
+
+pub use float::{FloatNet, NetShape};
+pub use quantize::QuantNet;
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,323 @@
+//! Post-training quantisation of a [`FloatNet`] to the core's int8 [`Net`], the way TFLite
+//! quantises (../shared/research/nn_and_libs.md §1): symmetric per-output-channel int8 weights
+//! (one scale per gate matrix for the LSTM), asymmetric int8 activations whose ranges come
+//! from a calibration set, int32 biases at `s_in · s_w`, Q31 multipliers.
+
+use std::collections::BTreeMap;
+
+use anyhow::{bail, Context, Result};
+use mdrone_core::nn::conv::Conv2d;
+use mdrone_core::nn::lstm::{LstmQuant, LstmWeights, GATES};
+use mdrone_core::nn::net::{Add, Attention, ConvLayer, Dense, Net};
+use mdrone_core::nn::softmax::Softmax;
+use mdrone_core::nn::{Multiplier, QParams};
+
+use super::float::{FConv, FDense, FloatNet, Probe};
+
+/// The heatmaps' quantisation ([`mdrone_core::dsp::heatmap`]): `real = (q + 128)/255`.
+pub const INPUT: QParams = QParams {
+    scale: 1.0 / 255.0,
+    zero_point: -128,
+};
+
+/// An int8 dense or convolution layer's own storage.
+#[derive(Clone, Debug)]
+struct QLayer {
+    w: Vec<i8>,
+    b: Vec<i32>,
+    m: Vec<Multiplier>,
+    input: QParams,
+    output: QParams,
+    relu: bool,
+}
+
+impl QLayer {
+    fn dense(&self) -> Dense<'_> {
+        Dense {
+            weights: &self.w,
+            bias: &self.b,
+            multipliers: &self.m,
+            input_zero_point: self.input.zero_point,
+            output_zero_point: self.output.zero_point,
+            relu: self.relu,
+        }
+    }
+    fn conv(&self, shape: Conv2d) -> ConvLayer<'_> {
+        ConvLayer {
+            shape,
+            weights: &self.w,
+            bias: &self.b,
+            multipliers: &self.m,
+            input_zero_point: self.input.zero_point,
+            output_zero_point: self.output.zero_point,
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+struct QAttention {
+    q: QLayer,
+    k: QLayer,
+    v: QLayer,
+    o: QLayer,
+    logits: Multiplier,
+    logit_scale: f32,
+    pv: Multiplier,
+    pv_zero_point: i32,
+    residual: Add,
+}
+
+/// A quantised network, owning its tensors; [`QuantNet::net`] lends them to the core.
+#[derive(Clone, Debug)]
+pub struct QuantNet {
+    chirps: usize,
+    az_shapes: [Conv2d; 3],
+    el_shapes: [Conv2d; 3],
+    az: [QLayer; 3],
+    el: [QLayer; 3],
+    embed: QLayer,
+    attention: Option<QAttention>,
+    lstm_wx: Vec<i8>,
+    lstm_wh: Vec<i8>,
+    lstm_b: Vec<i32>,
+    lstm_quant: LstmQuant,
+    head: [QLayer; 3],
+    output: QParams,
+}
+
+/// The asymmetric int8 quantisation of a range (widened to include 0).
+pub fn activation_qparams(min: f32, max: f32) -> QParams {
+    let (lo, hi) = (min.min(0.0), max.max(0.0));
+    let scale = ((hi - lo) / 255.0).max(1e-8);
+    let zero_point = (-128.0 - lo / scale).round().clamp(-128.0, 127.0) as i32;
+    QParams { scale, zero_point }
+}
+
+fn multiplier(m: f64) -> Result<Multiplier> {
+    Multiplier::from_real(m).with_context(|| format!("multiplier {m} out of range"))
+}
+
+/// Symmetric int8 rows of `w` (`rows` of `cols`), one scale per group of `group` rows.
+fn quantize_rows(w: &[f32], cols: usize, group: usize) -> (Vec<i8>, Vec<f32>) {
+    let rows = w.len() / cols.max(1);
+    let groups = rows.div_ceil(group.max(1));
+    let mut scales = Vec::with_capacity(groups);
+    let mut q = vec![0i8; w.len()];
+    for g in 0..groups {
+        let span = g * group * cols..((g + 1) * group * cols).min(w.len());
+        let max = w[span.clone()].iter().fold(0.0f32, |a, v| a.max(v.abs()));
+        let s = (max / 127.0).max(1e-12);
+        for i in span {
+            q[i] = (w[i] / s).round().clamp(-127.0, 127.0) as i8;
+        }
+        scales.push(s);
+    }
+    (q, scales)
+}
+
+/// A dense/conv layer: per-output-channel weights, biases at `s_in·s_w`, multipliers.
+fn layer(
+    w: &[f32],
+    b: &[f32],
+    cols: usize,
+    input: QParams,
+    output: QParams,
+    relu: bool,
+) -> Result<QLayer> {
+    let (qw, sw) = quantize_rows(w, cols, 1);
+    let qb = b
+        .iter()
+        .zip(&sw)
+        .map(|(b, s)| (b / (input.scale * s)).round() as i32)
+        .collect();
+    let m = sw
+        .iter()
+        .map(|s| multiplier(input.scale as f64 * *s as f64 / output.scale as f64))
+        .collect::<Result<_>>()?;
+    Ok(QLayer {
+        w: qw,
+        b: qb,
+        m,
+        input,
+        output,
+        relu,
+    })
+}
+
+fn conv_layer(l: &FConv, input: QParams, output: QParams) -> Result<QLayer> {
+    let s = &l.shape;
+    layer(&l.w, &l.b, s.k_h * s.k_w * s.in_c, input, output, true)
+}
+
+fn dense_layer(l: &FDense, cols: usize, input: QParams, output: QParams) -> Result<QLayer> {
+    layer(&l.w, &l.b, cols, input, output, l.relu)
+}
+
+impl QuantNet {
+    /// Quantise `f` with activation ranges from running it on `calibration` (heatmap inputs
+    /// in real values, `chirps · chirp_len` each).
+    pub fn quantize(f: &FloatNet, calibration: &[Vec<f32>]) -> Result<Self> {
+        if calibration.is_empty() {
+            bail!("quantisation needs at least one calibration frame");
+        }
+        let mut ranges: BTreeMap<Probe, (f32, f32)> = BTreeMap::new();
+        for x in calibration {
+            f.forward(x, &mut |p, v| {
+                let r = ranges.entry(p).or_insert((f32::MAX, f32::MIN));
+                for &v in v {
+                    *r = (r.0.min(v), r.1.max(v));
+                }
+            });
+        }
+        let q = |p: Probe| {
+            ranges
+                .get(&p)
+                .map(|&(lo, hi)| activation_qparams(lo, hi))
+                .with_context(|| format!("no calibration values at {p:?}"))
+        };
+        // The two CNNs' features concatenate: one quantisation for both last layers.
+        let (a2, e2) = (ranges[&Probe::Az(2)], ranges[&Probe::El(2)]);
+        let features = activation_qparams(a2.0.min(e2.0), a2.1.max(e2.1));
+        let cnn = |layers: &[FConv; 3], tag: fn(usize) -> Probe| -> Result<[QLayer; 3]> {
+            let o0 = q(tag(0))?;
+            let o1 = q(tag(1))?;
+            Ok([
+                conv_layer(&layers[0], INPUT, o0)?,
+                conv_layer(&layers[1], o0, o1)?,
+                conv_layer(&layers[2], o1, features)?,
+            ])
+        };
+        let az = cnn(&f.az, Probe::Az)?;
+        let el = cnn(&f.el, Probe::El)?;
+        let d = f.shape.token;
+        let n_features = f.az[2].shape.output_len() + f.el[2].shape.output_len();
+        let tok = q(Probe::Embed)?;
+        let embed = dense_layer(&f.embed, n_features, features, tok)?;
+        let (attention, lstm_in) = match &f.attention {
+            None => (None, tok),
+            Some(a) => {
+                let (sq, sk, sv) = (q(Probe::Q)?, q(Probe::K)?, q(Probe::V)?);
+                let lr = ranges[&Probe::Logits];
+                let logit_scale = (lr.0.abs().max(lr.1.abs()) / 127.0).max(1e-6);
+                let pv = q(Probe::Pv)?;
+                let so = q(Probe::O)?;
+                let y = q(Probe::Residual)?;
+                let shift = (1u32 << Add::LEFT_SHIFT) as f64;
+                (
+                    Some(QAttention {
+                        q: dense_layer(&a.q, d, tok, sq)?,
+                        k: dense_layer(&a.k, d, tok, sk)?,
+                        v: dense_layer(&a.v, d, tok, sv)?,
+                        o: dense_layer(&a.o, d, pv, so)?,
+                        logits: multiplier(
+                            sq.scale as f64 * sk.scale as f64
+                                / ((d as f64).sqrt() * logit_scale as f64),
+                        )?,
+                        logit_scale,
+                        pv: multiplier(sv.scale as f64 / (256.0 * pv.scale as f64))?,
+                        pv_zero_point: pv.zero_point,
+                        residual: Add {
+                            a: multiplier(tok.scale as f64 / (shift * y.scale as f64))?,
+                            a_zero_point: tok.zero_point,
+                            b: multiplier(so.scale as f64 / (shift * y.scale as f64))?,
+                            b_zero_point: so.zero_point,
+                            output_zero_point: y.zero_point,
+                        },
+                    }),
+                    y,
+                )
+            }
+        };
+        let h = f.shape.hidden;
+        // The hidden state's range from calibration (|h| < 1, but usually far smaller: a fixed
+        // 1/128 scale would waste most of the int8 range).
+        let hidden = q(Probe::Hidden)?;
+        let (wx, sx) = quantize_rows(&f.lstm.wx, d, h);
+        let (wh, sh) = quantize_rows(&f.lstm.wh, h, h);
+        let lstm_b = f
+            .lstm
+            .b
+            .iter()
+            .enumerate()
+            .map(|(r, b)| (b / (lstm_in.scale * sx[r / h])).round() as i32)
+            .collect();
+        let cell = ranges.get(&Probe::Cell).copied().unwrap_or((-1.0, 1.0));
+        let cell_max = cell.0.abs().max(cell.1.abs()).max(1e-3);
+        // Integer bits the cell needs (its sign aside); the rest are fraction bits.
+        let int_bits = cell_max.log2().ceil().max(0.0) as u8;
+        let cell_power = 15u8.saturating_sub(int_bits).min(15);
+        // Pre-activations in Q3.12: the accumulators' scale over 2⁻¹².
+        let mut input_to_gate = [Multiplier::default(); GATES];
+        let mut hidden_to_gate = [Multiplier::default(); GATES];
+        for g in 0..GATES {
+            input_to_gate[g] = multiplier(lstm_in.scale as f64 * sx[g] as f64 * 4096.0)?;
+            hidden_to_gate[g] = multiplier(hidden.scale as f64 * sh[g] as f64 * 4096.0)?;
+        }
+        let lstm_quant = LstmQuant {
+            input_to_gate,
+            hidden_to_gate,
+            input_offset: -lstm_in.zero_point,
+            hidden_offset: -hidden.zero_point,
+            cell_power,
+            hidden_multiplier: multiplier(2f64.powi(-30) / hidden.scale as f64)?,
+            hidden_zero_point: hidden.zero_point,
+        };
+        let (o0, o1, o2) = (q(Probe::Head(0))?, q(Probe::Head(1))?, q(Probe::Head(2))?);
+        let head = [
+            dense_layer(&f.head[0], h, hidden, o0)?,
+            dense_layer(&f.head[1], f.shape.head[0], o0, o1)?,
+            dense_layer(&f.head[2], f.shape.head[1], o1, o2)?,
+        ];
+        Ok(Self {
+            chirps: f.shape.chirps,
+            az_shapes: [0, 1, 2].map(|i| f.az[i].shape),
+            el_shapes: [0, 1, 2].map(|i| f.el[i].shape),
+            az,
+            el,
+            embed,
+            attention,
+            lstm_wx: wx,
+            lstm_wh: wh,
+            lstm_b,
+            lstm_quant,
+            head,
+            output: o2,
+        })
+    }
+
+    /// The core network over these tensors.
+    pub fn net(&self) -> Result<Net<'_>> {
+        let attention = match &self.attention {
+            None => None,
+            Some(a) => Some(Attention {
+                q: a.q.dense(),
+                k: a.k.dense(),
+                v: a.v.dense(),
+                logits: a.logits,
+                softmax: Softmax::new(a.logit_scale, 1.0).context("logit scale")?,
+                pv: a.pv,
+                pv_zero_point: a.pv_zero_point,
+                o: a.o.dense(),
+                residual: a.residual,
+            }),
+        };
+        let net = Net {
+            chirps: self.chirps,
+            az: [0, 1, 2].map(|i| self.az[i].conv(self.az_shapes[i])),
+            el: [0, 1, 2].map(|i| self.el[i].conv(self.el_shapes[i])),
+            embed: self.embed.dense(),
+            attention,
+            lstm_quant: self.lstm_quant,
+            lstm: LstmWeights {
+                input: &self.lstm_wx,
+                recurrent: &self.lstm_wh,
+                bias: &self.lstm_b,
+            },
+            head: [0, 1, 2].map(|i| self.head[i].dense()),
+            output: self.output,
+        };
+        net.check()
+            .map_err(|e| anyhow::anyhow!("quantised network: {e}"))?;
+        Ok(net)
+    }
+}

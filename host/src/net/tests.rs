@@ -1,0 +1,80 @@
+//! The int8 core network against the float reference it was quantised from.
+
+use super::{FloatNet, NetShape, QuantNet};
+use rand::{Rng, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+fn small(attention: bool) -> NetShape {
+    NetShape {
+        chirps: 4,
+        range_bins: 16,
+        angle_bins: 8,
+        conv: [4, 8, 8],
+        token: 16,
+        hidden: 16,
+        head: [16, 8],
+        attention,
+    }
+}
+
+/// Heatmap-like inputs: int8 values in real units `(q + 128)/255`, and the int8 themselves.
+fn inputs(f: &FloatNet, n: usize, seed: u64) -> Vec<(Vec<i8>, Vec<f32>)> {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let len = f.shape.chirps * f.chirp_len();
+    (0..n)
+        .map(|_| {
+            let q: Vec<i8> = (0..len).map(|_| rng.random::<i8>()).collect();
+            let x = q.iter().map(|&v| (v as f32 + 128.0) / 255.0).collect();
+            (q, x)
+        })
+        .collect()
+}
+
+#[test]
+fn int8_network_follows_the_float_network() {
+    for attention in [true, false] {
+        let f = FloatNet::random(&small(attention), 3);
+        let cal: Vec<Vec<f32>> = inputs(&f, 48, 1).into_iter().map(|(_, x)| x).collect();
+        let q = QuantNet::quantize(&f, &cal).unwrap();
+        let net = q.net().unwrap();
+        assert_eq!(net.input_len(), f.shape.chirps * f.chirp_len());
+        let (mut worst, mut span) = (0.0f32, 0.0f32);
+        let test = inputs(&f, 24, 2);
+        let outs: Vec<[f32; 3]> = test
+            .iter()
+            .map(|(_, x)| f.forward(x, &mut |_, _| {}))
+            .collect();
+        for ((qi, _), want) in test.iter().zip(&outs) {
+            let got = net.forward(qi).unwrap();
+            for i in 0..3 {
+                worst = worst.max((got[i] - want[i]).abs());
+            }
+        }
+        for i in 0..3 {
+            let (lo, hi) = outs
+                .iter()
+                .fold((f32::MAX, f32::MIN), |a, o| (a.0.min(o[i]), a.1.max(o[i])));
+            span = span.max(hi - lo);
+        }
+        let lsb = net.output.scale;
+        eprintln!(
+            "attention {attention}: worst |int8 − float| {worst:.4} = {:.1} output LSB, output span {span:.4}",
+            worst / lsb
+        );
+        assert!(span > 2.0 * lsb, "outputs that vary: span {span}");
+        assert!(
+            worst <= 4.0 * lsb,
+            "attention {attention}: {worst} vs LSB {lsb}"
+        );
+    }
+}
+
+#[test]
+fn shapes_and_macs() {
+    let f = FloatNet::random(&small(true), 1);
+    let cal: Vec<Vec<f32>> = inputs(&f, 4, 1).into_iter().map(|(_, x)| x).collect();
+    let q = QuantNet::quantize(&f, &cal).unwrap();
+    let net = q.net().unwrap();
+    assert!(net.macs() > 0);
+    assert!(net.forward(&vec![0i8; net.input_len() - 1]).is_err());
+}
