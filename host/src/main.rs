@@ -35,6 +35,46 @@ enum Cmd {
     Sim(SimArgs),
     /// Print a radar profile's derived quantities.
     Info(RadarArgs),
+    /// Train the mDrone network (burn, CPU) on the simulated training split; resumable.
+    Train(TrainArgs),
+}
+
+#[derive(Args)]
+struct TrainArgs {
+    #[command(flatten)]
+    data: DatasetArgs,
+    /// Epochs (the paper: 20).
+    #[arg(long, default_value_t = 20)]
+    epochs: usize,
+    /// Frames per batch.
+    #[arg(long, default_value_t = 32)]
+    batch: usize,
+    /// Adam learning rate.
+    #[arg(long, default_value_t = 1e-3)]
+    lr: f64,
+    /// Seed of the initial weights and of the batch order.
+    #[arg(long, default_value_t = 1)]
+    train_seed: u64,
+    /// Use every N-th frame of each sequence.
+    #[arg(long, default_value_t = 1)]
+    stride: usize,
+    /// Chirps (loops) per frame the network sees.
+    #[arg(long, default_value_t = 8)]
+    chirps: usize,
+    /// Train without self-attention (the paper's ablation).
+    #[arg(long)]
+    no_attention: bool,
+    /// Checkpoints (best.json, last.json) and the training state.
+    #[arg(long, default_value = "out/train")]
+    out: PathBuf,
+    /// Cache of preprocessed heatmaps (rebuilt when missing).
+    #[arg(long, default_value = "out/cache")]
+    cache: PathBuf,
+    /// Continue from the last finished epoch in --out.
+    #[arg(long)]
+    resume: bool,
+    #[command(flatten)]
+    radar: RadarArgs,
 }
 
 /// The point-cloud estimator's choices (TI `cfarCfg`-like) and the MUSIC estimators'; each
@@ -302,7 +342,46 @@ fn main() -> Result<()> {
         Cmd::Eval(a) => eval_cmd(a),
         Cmd::Sim(a) => sim(a),
         Cmd::Info(a) => info(a),
+        Cmd::Train(a) => train(a),
     }
+}
+
+fn train(a: TrainArgs) -> Result<()> {
+    use mdrone::net::train::{default_shape, train, TrainConfig};
+    let spec = a.data.spec(&a.radar)?;
+    let heatmaps = mdrone_core::dsp::heatmap::HeatmapConfig {
+        chirps: a.chirps,
+        ..Default::default()
+    };
+    let mut shape = default_shape(&heatmaps);
+    shape.attention = !a.no_attention;
+    if a.epochs == 0 || a.batch == 0 || !(a.lr.is_finite() && a.lr > 0.0) {
+        bail!("--epochs and --batch must be at least 1 and --lr positive");
+    }
+    let cfg = TrainConfig {
+        shape,
+        heatmaps,
+        epochs: a.epochs,
+        batch: a.batch,
+        lr: a.lr,
+        seed: a.train_seed,
+        stride: a.stride.max(1),
+        out: a.out.clone(),
+        cache: a.cache.clone(),
+    };
+    let reports = train(&spec, &cfg, a.resume)?;
+    let best = reports
+        .iter()
+        .min_by(|x, y| x.val_mean_cm.total_cmp(&y.val_mean_cm));
+    if let Some(b) = best {
+        println!(
+            "best validation mean error {:.2} cm (epoch {}); weights in {}",
+            b.val_mean_cm,
+            b.epoch,
+            a.out.join("best.json").display()
+        );
+    }
+    Ok(())
 }
 
 fn demo(a: DemoArgs) -> Result<()> {

@@ -8,7 +8,7 @@ use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 /// The network's sizes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct NetShape {
     /// Chirps (tokens) per frame.
     pub chirps: usize,
@@ -213,6 +213,100 @@ impl FloatNet {
         }
     }
 
+    /// Every tensor with its name, in a fixed order.
+    fn tensors_mut(&mut self) -> Vec<(String, &mut Vec<f32>)> {
+        let mut t: Vec<(String, &mut Vec<f32>)> = Vec::new();
+        for (name, cnn) in [("az", &mut self.az), ("el", &mut self.el)] {
+            for (i, l) in cnn.iter_mut().enumerate() {
+                t.push((format!("{name}{i}.w"), &mut l.w));
+                t.push((format!("{name}{i}.b"), &mut l.b));
+            }
+        }
+        t.push(("embed.w".into(), &mut self.embed.w));
+        t.push(("embed.b".into(), &mut self.embed.b));
+        if let Some(a) = &mut self.attention {
+            for (name, l) in [
+                ("q", &mut a.q),
+                ("k", &mut a.k),
+                ("v", &mut a.v),
+                ("o", &mut a.o),
+            ] {
+                t.push((format!("attention.{name}.w"), &mut l.w));
+                t.push((format!("attention.{name}.b"), &mut l.b));
+            }
+        }
+        t.push(("lstm.wx".into(), &mut self.lstm.wx));
+        t.push(("lstm.wh".into(), &mut self.lstm.wh));
+        t.push(("lstm.b".into(), &mut self.lstm.b));
+        for (i, l) in self.head.iter_mut().enumerate() {
+            t.push((format!("head{i}.w"), &mut l.w));
+            t.push((format!("head{i}.b"), &mut l.b));
+        }
+        t
+    }
+    /// Parameters.
+    pub fn parameters(&self) -> usize {
+        self.clone()
+            .tensors_mut()
+            .iter()
+            .map(|(_, v)| v.len())
+            .sum()
+    }
+    /// Write the weights as JSON (the shape and every named tensor).
+    pub fn save_json(&self, path: &std::path::Path) -> anyhow::Result<()> {
+        let mut me = self.clone();
+        let tensors: Vec<(String, Vec<f32>)> = me
+            .tensors_mut()
+            .into_iter()
+            .map(|(n, v)| (n, v.clone()))
+            .collect();
+        let file = NetFile {
+            version: NET_FILE_VERSION,
+            shape: self.shape,
+            tensors,
+        };
+        let tmp = path.with_extension("tmp");
+        std::fs::write(&tmp, serde_json::to_string(&file)?)?;
+        std::fs::rename(&tmp, path)?;
+        Ok(())
+    }
+    /// Read weights written by [`Self::save_json`]; an error names what does not match.
+    pub fn load_json(path: &std::path::Path) -> anyhow::Result<Self> {
+        use anyhow::Context;
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let file: NetFile =
+            serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+        if file.version != NET_FILE_VERSION {
+            anyhow::bail!(
+                "{}: network file version {} (this build reads {NET_FILE_VERSION})",
+                path.display(),
+                file.version
+            );
+        }
+        let mut net = Self::random(&file.shape, 0);
+        let mut given: std::collections::BTreeMap<String, Vec<f32>> =
+            file.tensors.into_iter().collect();
+        for (name, slot) in net.tensors_mut() {
+            let v = given
+                .remove(&name)
+                .with_context(|| format!("{}: no tensor {name}", path.display()))?;
+            if v.len() != slot.len() {
+                anyhow::bail!(
+                    "{}: tensor {name} has {} values, the shape needs {}",
+                    path.display(),
+                    v.len(),
+                    slot.len()
+                );
+            }
+            *slot = v;
+        }
+        if let Some(extra) = given.keys().next() {
+            anyhow::bail!("{}: unexpected tensor {extra}", path.display());
+        }
+        Ok(net)
+    }
+
     /// int8-domain input values per chirp.
     pub fn chirp_len(&self) -> usize {
         self.az[0].shape.input_len() + self.el[0].shape.input_len()
@@ -317,6 +411,15 @@ impl FloatNet {
         }
         [y[0], y[1], y[2]]
     }
+}
+
+const NET_FILE_VERSION: u32 = 1;
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct NetFile {
+    version: u32,
+    shape: NetShape,
+    tensors: Vec<(String, Vec<f32>)>,
 }
 
 fn sigmoid(x: f32) -> f32 {

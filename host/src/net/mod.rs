@@ -1,8 +1,11 @@
 //! The mDrone network on the host: the `f32` reference ([`float`]) and its post-training
 //! quantisation to the core's int8 network ([`quantize`]).
 
+pub mod burn_net;
+pub mod data;
 pub mod float;
 pub mod quantize;
+pub mod train;
 
 pub use float::{FloatNet, NetShape};
 pub use quantize::QuantNet;

@@ -78,3 +78,36 @@ fn shapes_and_macs() {
     assert!(net.macs() > 0);
     assert!(net.forward(&vec![0i8; net.input_len() - 1]).is_err());
 }
+
+/// The burn module computes exactly the reference network (same layouts, gate order,
+/// scaling), and exporting it gives back the same weights.
+#[test]
+fn burn_module_is_the_float_network() {
+    use super::burn_net::{batch_tensors, BurnNet};
+    let dev = burn::tensor::Device::flex();
+    for attention in [true, false] {
+        let shape = small(attention);
+        let f = FloatNet::random(&shape, 9);
+        let m = BurnNet::from_float(&f, &dev);
+        let frames = inputs(&f, 3, 4);
+        let refs: Vec<&[i8]> = frames.iter().map(|(q, _)| q.as_slice()).collect();
+        let (az, el) = batch_tensors(&refs, &shape, &dev);
+        let out = m.forward(az, el, &shape);
+        let got: Vec<f32> = out.into_data().convert::<f32>().try_into_vec().unwrap();
+        for (i, (_, x)) in frames.iter().enumerate() {
+            let want = f.forward(x, &mut |_, _| {});
+            for k in 0..3 {
+                let g = got[i * 3 + k];
+                assert!(
+                    (g - want[k]).abs() <= 1e-4 + 1e-4 * want[k].abs(),
+                    "{g} vs {}",
+                    want[k]
+                );
+            }
+        }
+        let back = m.to_float(&shape);
+        assert_eq!(back.embed.w, f.embed.w);
+        assert_eq!(back.az[1].w, f.az[1].w);
+        assert_eq!(back.lstm.wh, f.lstm.wh);
+    }
+}

@@ -1,0 +1,247 @@
+//! The mDrone network as a burn module, for training: the same layers and semantics as
+//! [`FloatNet`] (tested: [`BurnNet::from_float`] then `forward` equals `FloatNet::forward`), so
+//! a trained model exports to the reference and from there to int8.
+//!
+//! Attention and the LSTM are written out from linear layers (not burn's MultiHeadAttention
+//! and Lstm) so their gate order, scaling and parameter layout are exactly the core's.
+
+use burn::module::{Module, Param};
+use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::nn::{Linear, LinearConfig, PaddingConfig2d};
+use burn::tensor::activation::{relu, sigmoid, softmax};
+use burn::tensor::{Device, Tensor, TensorData};
+
+use super::float::{cnn_shapes, FAttention, FConv, FDense, FLstm, FloatNet, NetShape};
+
+/// Single-head self-attention projections.
+#[derive(Module, Debug)]
+pub struct BurnAttention {
+    q: Linear,
+    k: Linear,
+    v: Linear,
+    o: Linear,
+}
+
+/// The trainable network.
+#[derive(Module, Debug)]
+pub struct BurnNet {
+    az0: Conv2d,
+    az1: Conv2d,
+    az2: Conv2d,
+    el0: Conv2d,
+    el1: Conv2d,
+    el2: Conv2d,
+    embed: Linear,
+    attention: Option<BurnAttention>,
+    lstm_x: Linear,
+    lstm_h: Linear,
+    head0: Linear,
+    head1: Linear,
+    head2: Linear,
+}
+
+fn tensor1(v: &[f32], dev: &Device) -> Tensor<1> {
+    Tensor::from_data(TensorData::new(v.to_vec(), [v.len()]), dev)
+}
+
+fn linear(l: &FDense, d_in: usize, dev: &Device) -> Linear {
+    let d_out = l.b.len();
+    let mut lin = LinearConfig::new(d_in, d_out).init(dev);
+    // Ours is [out][in]; burn's Row layout is [in][out].
+    let w: Tensor<2> = Tensor::from_data(TensorData::new(l.w.clone(), [d_out, d_in]), dev);
+    lin.weight = Param::from_tensor(w.transpose());
+    lin.bias = Some(Param::from_tensor(tensor1(&l.b, dev)));
+    lin
+}
+
+fn conv(l: &FConv, dev: &Device) -> Conv2d {
+    let s = &l.shape;
+    let mut c = Conv2dConfig::new([s.in_c, s.out_c], [s.k_h, s.k_w])
+        .with_stride([s.stride, s.stride])
+        .with_padding(PaddingConfig2d::Explicit(
+            s.pad_h, s.pad_w, s.pad_h, s.pad_w,
+        ))
+        .init(dev);
+    // Ours is [out][kh][kw][in]; burn's is [out][in][kh][kw].
+    let w: Tensor<4> = Tensor::from_data(
+        TensorData::new(l.w.clone(), [s.out_c, s.k_h, s.k_w, s.in_c]),
+        dev,
+    );
+    c.weight = Param::from_tensor(w.permute([0, 3, 1, 2]));
+    c.bias = Some(Param::from_tensor(tensor1(&l.b, dev)));
+    c
+}
+
+fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data()
+        .convert::<f32>()
+        .try_into_vec::<f32>()
+        .unwrap_or_default()
+}
+
+fn export_linear(l: &Linear, relu: bool) -> FDense {
+    let w = l.weight.val();
+    FDense {
+        w: values(w.transpose()),
+        b: l.bias.as_ref().map_or_else(Vec::new, |b| values(b.val())),
+        relu,
+    }
+}
+
+fn export_conv(c: &Conv2d, shape: mdrone_core::nn::conv::Conv2d) -> FConv {
+    FConv {
+        shape,
+        w: values(c.weight.val().permute([0, 2, 3, 1])),
+        b: c.bias.as_ref().map_or_else(Vec::new, |b| values(b.val())),
+    }
+}
+
+impl BurnNet {
+    /// The module holding `f`'s weights.
+    pub fn from_float(f: &FloatNet, dev: &Device) -> Self {
+        let s = &f.shape;
+        let features = f.az[2].shape.output_len() + f.el[2].shape.output_len();
+        let d = s.token;
+        let h = s.hidden;
+        let mut lstm_h = LinearConfig::new(h, 4 * h).with_bias(false).init(dev);
+        let wh: Tensor<2> = Tensor::from_data(TensorData::new(f.lstm.wh.clone(), [4 * h, h]), dev);
+        lstm_h.weight = Param::from_tensor(wh.transpose());
+        let lstm_x = linear(
+            &FDense {
+                w: f.lstm.wx.clone(),
+                b: f.lstm.b.clone(),
+                relu: false,
+            },
+            d,
+            dev,
+        );
+        Self {
+            az0: conv(&f.az[0], dev),
+            az1: conv(&f.az[1], dev),
+            az2: conv(&f.az[2], dev),
+            el0: conv(&f.el[0], dev),
+            el1: conv(&f.el[1], dev),
+            el2: conv(&f.el[2], dev),
+            embed: linear(&f.embed, features, dev),
+            attention: f.attention.as_ref().map(|a| BurnAttention {
+                q: linear(&a.q, d, dev),
+                k: linear(&a.k, d, dev),
+                v: linear(&a.v, d, dev),
+                o: linear(&a.o, d, dev),
+            }),
+            lstm_x,
+            lstm_h,
+            head0: linear(&f.head[0], h, dev),
+            head1: linear(&f.head[1], s.head[0], dev),
+            head2: linear(&f.head[2], s.head[1], dev),
+        }
+    }
+
+    /// The reference network with these weights.
+    pub fn to_float(&self, shape: &NetShape) -> FloatNet {
+        let a = cnn_shapes(shape, 2);
+        let e = cnn_shapes(shape, 4);
+        let lx = export_linear(&self.lstm_x, false);
+        FloatNet {
+            shape: *shape,
+            az: [
+                export_conv(&self.az0, a[0]),
+                export_conv(&self.az1, a[1]),
+                export_conv(&self.az2, a[2]),
+            ],
+            el: [
+                export_conv(&self.el0, e[0]),
+                export_conv(&self.el1, e[1]),
+                export_conv(&self.el2, e[2]),
+            ],
+            embed: export_linear(&self.embed, true),
+            attention: self.attention.as_ref().map(|at| FAttention {
+                q: export_linear(&at.q, false),
+                k: export_linear(&at.k, false),
+                v: export_linear(&at.v, false),
+                o: export_linear(&at.o, false),
+            }),
+            lstm: FLstm {
+                wx: lx.w,
+                wh: values(self.lstm_h.weight.val().transpose()),
+                b: lx.b,
+            },
+            head: [
+                export_linear(&self.head0, true),
+                export_linear(&self.head1, true),
+                export_linear(&self.head2, false),
+            ],
+        }
+    }
+
+    /// Positions `[batch, 3]` of `az` `[batch·chirps, 2, R, A]` and `el` `[batch·chirps, 4,
+    /// R, A]` (NCHW, chirps of one frame consecutive).
+    pub fn forward(&self, az: Tensor<4>, el: Tensor<4>, shape: &NetShape) -> Tensor<2> {
+        let [bn, _, _, _] = az.dims();
+        let n = shape.chirps;
+        let b = bn / n;
+        // NCHW → NHWC before flattening: the core's feature order.
+        let cnn = |x: Tensor<4>, l: [&Conv2d; 3]| {
+            let x = relu(l[0].forward(x));
+            let x = relu(l[1].forward(x));
+            let x = relu(l[2].forward(x));
+            let [bn, c, h, w] = x.dims();
+            x.permute([0, 2, 3, 1]).reshape([bn, h * w * c])
+        };
+        let fa = cnn(az, [&self.az0, &self.az1, &self.az2]);
+        let fe = cnn(el, [&self.el0, &self.el1, &self.el2]);
+        let d = shape.token;
+        let tokens = relu(self.embed.forward(Tensor::cat(vec![fa, fe], 1))).reshape([b, n, d]);
+        let tokens = match &self.attention {
+            None => tokens,
+            Some(a) => {
+                let q = a.q.forward(tokens.clone());
+                let k = a.k.forward(tokens.clone());
+                let v = a.v.forward(tokens.clone());
+                let p = softmax(q.matmul(k.swap_dims(1, 2)) / (d as f32).sqrt(), 2);
+                tokens + a.o.forward(p.matmul(v))
+            }
+        };
+        let hn = shape.hidden;
+        let dev = tokens.device();
+        let mut h = Tensor::<2>::zeros([b, hn], &dev);
+        let mut c = Tensor::<2>::zeros([b, hn], &dev);
+        for t in 0..n {
+            let x = tokens.clone().slice([0..b, t..t + 1, 0..d]).reshape([b, d]);
+            let g = self.lstm_x.forward(x) + self.lstm_h.forward(h.clone());
+            let gate = |k: usize| g.clone().slice([0..b, k * hn..(k + 1) * hn]);
+            let (i, f, gg, o) = (
+                sigmoid(gate(0)),
+                sigmoid(gate(1)),
+                gate(2).tanh(),
+                sigmoid(gate(3)),
+            );
+            c = f * c + i * gg;
+            h = o * c.clone().tanh();
+        }
+        let y = relu(self.head0.forward(h));
+        let y = relu(self.head1.forward(y));
+        self.head2.forward(y)
+    }
+}
+
+/// A batch of frames' int8 heatmaps (core layout, [`mdrone_core::dsp::heatmap`]) as the two
+/// NCHW input tensors, real values `(q + 128)/255`.
+pub fn batch_tensors(frames: &[&[i8]], shape: &NetShape, dev: &Device) -> (Tensor<4>, Tensor<4>) {
+    let (r, a) = (shape.range_bins, shape.angle_bins);
+    let (az_len, el_len) = (r * a * 2, r * a * 4);
+    let n = frames.len() * shape.chirps;
+    let mut az = Vec::with_capacity(n * az_len);
+    let mut el = Vec::with_capacity(n * el_len);
+    let real = |q: &i8| (*q as f32 + 128.0) / 255.0;
+    for f in frames {
+        for chirp in f.chunks_exact(az_len + el_len) {
+            az.extend(chirp[..az_len].iter().map(real));
+            el.extend(chirp[az_len..].iter().map(real));
+        }
+    }
+    let t = |v: Vec<f32>, c: usize| {
+        Tensor::<4>::from_data(TensorData::new(v, [n, r, a, c]), dev).permute([0, 3, 1, 2])
+    };
+    (t(az, 2), t(el, 4))
+}

@@ -1,0 +1,284 @@
+//! Training the mDrone network (burn, Flex CPU backend): Adam on the mean squared position
+//! error in metres over the simulated training split, the validation split's mean 3-D error
+//! after every epoch, the best-validation weights kept. Every epoch ends with a checkpoint,
+//! so an interrupted run resumes from its last finished epoch (`--resume`; the optimiser's
+//! moments restart). Seeded: the initial weights and the batch order come from one seed.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::tensor::{Device, Tensor, TensorData};
+use indicatif::{ProgressBar, ProgressStyle};
+use mdrone_core::dsp::heatmap::HeatmapConfig;
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use rayon::prelude::*;
+
+use super::burn_net::{batch_tensors, BurnNet};
+use super::data::{load_or_build, SequenceData};
+use super::float::{FloatNet, NetShape};
+use crate::dataset::{DatasetSpec, Split};
+
+/// Training choices.
+#[derive(Clone, Debug)]
+pub struct TrainConfig {
+    /// Network sizes.
+    pub shape: NetShape,
+    /// Heatmap preprocessing (must agree with `shape`).
+    pub heatmaps: HeatmapConfig,
+    /// Epochs (the paper: 20).
+    pub epochs: usize,
+    /// Frames per batch.
+    pub batch: usize,
+    /// Adam learning rate.
+    pub lr: f64,
+    /// Seed of the initial weights and the batch order.
+    pub seed: u64,
+    /// Use every `stride`-th frame of each sequence.
+    pub stride: usize,
+    /// Checkpoints and the training state.
+    pub out: PathBuf,
+    /// Preprocessed-frame cache.
+    pub cache: PathBuf,
+}
+
+/// One epoch's figures.
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
+pub struct EpochReport {
+    /// Epoch (1-based).
+    pub epoch: usize,
+    /// Mean training loss, m².
+    pub train_loss_m2: f64,
+    /// Validation mean 3-D error, cm.
+    pub val_mean_cm: f64,
+    /// Wall time of the epoch (training and validation), s.
+    pub seconds: f64,
+}
+
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+struct State {
+    epochs: Vec<EpochReport>,
+    best_val_cm: Option<f64>,
+}
+
+/// The default network for the default heatmaps.
+pub fn default_shape(hm: &HeatmapConfig) -> NetShape {
+    NetShape {
+        chirps: hm.chirps,
+        range_bins: hm.range_bins,
+        angle_bins: hm.angle_bins,
+        conv: [8, 16, 16],
+        token: 64,
+        hidden: 64,
+        head: [64, 32],
+        attention: true,
+    }
+}
+
+/// Preprocess (or read from the cache) the sequences of `split`, in parallel.
+pub fn split_data(
+    spec: &DatasetSpec,
+    split: Split,
+    hm: &HeatmapConfig,
+    stride: usize,
+    cache: &Path,
+) -> Result<Vec<SequenceData>> {
+    let ids = spec.ids(Some(split));
+    let bar = ProgressBar::new(ids.len() as u64).with_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} sequences {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_prefix(format!("{split:?} heatmaps"));
+    let out = ids
+        .par_iter()
+        .map(|&id| {
+            let d = load_or_build(spec, id, hm, stride, cache);
+            bar.inc(1);
+            d
+        })
+        .collect::<Result<Vec<_>>>();
+    bar.finish_and_clear();
+    out
+}
+
+fn frames(data: &[SequenceData]) -> Vec<(usize, usize)> {
+    data.iter()
+        .enumerate()
+        .flat_map(|(s, d)| (0..d.len()).filter(|&i| d.in_view[i]).map(move |i| (s, i)))
+        .collect()
+}
+
+fn targets(data: &[SequenceData], batch: &[(usize, usize)], dev: &Device) -> Tensor<2> {
+    let t: Vec<f32> = batch
+        .iter()
+        .flat_map(|&(s, i)| data[s].targets[i])
+        .collect();
+    Tensor::from_data(TensorData::new(t, [batch.len(), 3]), dev)
+}
+
+fn predict(
+    model: &BurnNet,
+    data: &[SequenceData],
+    batch: &[(usize, usize)],
+    shape: &NetShape,
+    dev: &Device,
+) -> Tensor<2> {
+    let inputs: Vec<&[i8]> = batch.iter().map(|&(s, i)| data[s].input(i)).collect();
+    let (az, el) = batch_tensors(&inputs, shape, dev);
+    model.forward(az, el, shape)
+}
+
+/// Mean 3-D error (cm) of `model` over the in-view frames of `data`.
+pub fn mean_error_cm(
+    model: &BurnNet,
+    data: &[SequenceData],
+    shape: &NetShape,
+    batch: usize,
+    dev: &Device,
+) -> f64 {
+    let all = frames(data);
+    let mut sum = 0.0f64;
+    for b in all.chunks(batch.max(1)) {
+        let p = predict(model, data, b, shape, dev);
+        let d = (p - targets(data, b, dev)).powi_scalar(2).sum_dim(1).sqrt();
+        let v: Vec<f32> = d
+            .into_data()
+            .convert::<f32>()
+            .try_into_vec()
+            .unwrap_or_default();
+        sum += v.iter().map(|&e| e as f64).sum::<f64>();
+    }
+    100.0 * sum / all.len().max(1) as f64
+}
+
+/// Train; returns every epoch's report (earlier ones too when resuming).
+pub fn train(spec: &DatasetSpec, cfg: &TrainConfig, resume: bool) -> Result<Vec<EpochReport>> {
+    let shape = cfg.shape;
+    if shape.chirps != cfg.heatmaps.chirps
+        || shape.range_bins != cfg.heatmaps.range_bins
+        || shape.angle_bins != cfg.heatmaps.angle_bins
+    {
+        bail!("the network's input shape must be the heatmaps'");
+    }
+    std::fs::create_dir_all(&cfg.out).with_context(|| format!("creating {}", cfg.out.display()))?;
+    let train_data = split_data(spec, Split::Train, &cfg.heatmaps, cfg.stride, &cfg.cache)?;
+    let val_data = split_data(
+        spec,
+        Split::Validation,
+        &cfg.heatmaps,
+        cfg.stride,
+        &cfg.cache,
+    )?;
+    let train_frames = frames(&train_data);
+    if train_frames.is_empty() {
+        bail!("no training frames with the drone in view");
+    }
+    let state_path = cfg.out.join("state.json");
+    let last_path = cfg.out.join("last.json");
+    let (mut state, start) = if resume && state_path.exists() && last_path.exists() {
+        let s: State = serde_json::from_str(&std::fs::read_to_string(&state_path)?)?;
+        let net = FloatNet::load_json(&last_path)?;
+        if net.shape != shape {
+            bail!(
+                "{}: a network of another shape; train afresh",
+                last_path.display()
+            );
+        }
+        (s, Some(net))
+    } else {
+        (State::default(), None)
+    };
+    let dev = Device::flex().autodiff();
+    let float = start.unwrap_or_else(|| {
+        let mut f = FloatNet::random(&shape, cfg.seed);
+        // Start the output at the mean training position: the head then learns offsets.
+        let mut mean = [0.0f64; 3];
+        for &(s, i) in &train_frames {
+            for (m, t) in mean.iter_mut().zip(train_data[s].targets[i]) {
+                *m += t as f64 / train_frames.len() as f64;
+            }
+        }
+        f.head[2].b = mean.map(|m| m as f32).to_vec();
+        f
+    });
+    let mut model = BurnNet::from_float(&float, &dev);
+    let mut opt = AdamConfig::new().init();
+    let done = state.epochs.len();
+    eprintln!(
+        "training: {} frames ({} sequences), validation: {} sequences, batch {}, {} epochs{}",
+        train_frames.len(),
+        train_data.len(),
+        val_data.len(),
+        cfg.batch,
+        cfg.epochs,
+        if done > 0 {
+            format!(", resuming after epoch {done}")
+        } else {
+            String::new()
+        }
+    );
+    for epoch in done + 1..=cfg.epochs {
+        let t0 = Instant::now();
+        let mut order = train_frames.clone();
+        order.shuffle(&mut Xoshiro256PlusPlus::seed_from_u64(
+            cfg.seed ^ (epoch as u64) << 32,
+        ));
+        let batches = order.len().div_ceil(cfg.batch.max(1));
+        let bar = ProgressBar::new(batches as u64).with_style(
+            ProgressStyle::with_template(
+                "epoch {prefix} [{bar:30}] {pos}/{len} batches, loss {msg} {eta}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        bar.set_prefix(format!("{epoch}/{}", cfg.epochs));
+        let mut loss_sum = 0.0f64;
+        for b in order.chunks(cfg.batch.max(1)) {
+            let p = predict(&model, &train_data, b, &shape, &dev);
+            let loss = (p - targets(&train_data, b, &dev))
+                .powi_scalar(2)
+                .sum_dim(1)
+                .mean();
+            let l: f64 = loss
+                .clone()
+                .into_data()
+                .convert::<f32>()
+                .try_into_vec::<f32>()
+                .unwrap_or_default()
+                .first()
+                .copied()
+                .unwrap_or(f32::NAN) as f64;
+            if !l.is_finite() {
+                bail!("epoch {epoch}: the loss diverged ({l})");
+            }
+            loss_sum += l * b.len() as f64;
+            let grads = GradientsParams::from_grads(loss.backward(), &model);
+            model = opt.step(cfg.lr, model, grads);
+            bar.set_message(format!("{l:.4} m²"));
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+        let val = mean_error_cm(&model, &val_data, &shape, 64, &dev);
+        let report = EpochReport {
+            epoch,
+            train_loss_m2: loss_sum / order.len() as f64,
+            val_mean_cm: val,
+            seconds: t0.elapsed().as_secs_f64(),
+        };
+        eprintln!(
+            "epoch {epoch}: train loss {:.4} m², validation mean error {:.2} cm, {:.0} s",
+            report.train_loss_m2, report.val_mean_cm, report.seconds
+        );
+        let net = model.to_float(&shape);
+        if state.best_val_cm.is_none_or(|b| val < b) {
+            state.best_val_cm = Some(val);
+            net.save_json(&cfg.out.join("best.json"))?;
+        }
+        net.save_json(&last_path)?;
+        state.epochs.push(report);
+        std::fs::write(&state_path, serde_json::to_string_pretty(&state)?)?;
+    }
+    Ok(state.epochs)
+}

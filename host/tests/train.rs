@@ -1,0 +1,146 @@
+//! The network's training pipeline end to end on a tiny dataset: the heatmap cache is
+//! rebuilt when missing or damaged and read back identically, checkpoints round-trip, a run
+//! trains and resumes, and the trained float network quantises to an int8 network that
+//! follows it.
+
+use mdrone::dataset::DatasetSpec;
+use mdrone::net::data::{cache_path, load_or_build};
+use mdrone::net::float::{FloatNet, NetShape};
+use mdrone::net::train::{train, TrainConfig};
+use mdrone::net::QuantNet;
+use mdrone_core::dsp::heatmap::HeatmapConfig;
+
+fn tiny() -> (DatasetSpec, HeatmapConfig, NetShape) {
+    let spec = DatasetSpec {
+        sequences: 10,
+        seconds: 0.6,
+        ..DatasetSpec::default()
+    };
+    let hm = HeatmapConfig {
+        chirps: 2,
+        range_bins: 32,
+        angle_bins: 8,
+        ..HeatmapConfig::default()
+    };
+    let shape = NetShape {
+        chirps: 2,
+        range_bins: 32,
+        angle_bins: 8,
+        conv: [4, 4, 4],
+        token: 8,
+        hidden: 8,
+        head: [8, 8],
+        attention: true,
+    };
+    (spec, hm, shape)
+}
+
+#[test]
+fn heatmap_cache_is_rebuilt_and_read_back_identically() {
+    let (spec, hm, _) = tiny();
+    let dir = tempfile::tempdir().unwrap();
+    let a = load_or_build(&spec, 3, &hm, 1, dir.path()).unwrap();
+    assert_eq!(a.len(), 6);
+    assert_eq!(a.frame_len, 2 * 32 * 8 * 6);
+    let path = cache_path(dir.path(), &spec, 3);
+    let b = load_or_build(&spec, 3, &hm, 1, dir.path()).unwrap();
+    assert_eq!(a, b, "read back");
+    // A truncated file is rebuilt, not trusted.
+    let bytes = std::fs::read(&path).unwrap();
+    std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+    assert_eq!(load_or_build(&spec, 3, &hm, 1, dir.path()).unwrap(), a);
+    // Other settings do not reuse it.
+    let other = HeatmapConfig {
+        dynamic_range_db: 30.0,
+        ..hm
+    };
+    assert_ne!(load_or_build(&spec, 3, &other, 1, dir.path()).unwrap(), a);
+}
+
+#[test]
+fn checkpoints_round_trip_and_refuse_a_mismatch() {
+    let (_, _, shape) = tiny();
+    let dir = tempfile::tempdir().unwrap();
+    let f = FloatNet::random(&shape, 5);
+    let p = dir.path().join("n.json");
+    f.save_json(&p).unwrap();
+    let g = FloatNet::load_json(&p).unwrap();
+    assert_eq!(g.head[2].w, f.head[2].w);
+    assert_eq!(g.lstm.wx, f.lstm.wx);
+    let text = std::fs::read_to_string(&p)
+        .unwrap()
+        .replace("\"lstm.wh\"", "\"lstm.wq\"");
+    std::fs::write(&p, text).unwrap();
+    let e = FloatNet::load_json(&p).unwrap_err().to_string();
+    assert!(e.contains("lstm.wh"), "{e}");
+}
+
+#[test]
+fn trains_resumes_and_quantises() {
+    let (spec, hm, shape) = tiny();
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = TrainConfig {
+        shape,
+        heatmaps: hm,
+        epochs: 2,
+        batch: 8,
+        lr: 3e-3,
+        seed: 1,
+        stride: 1,
+        out: dir.path().join("train"),
+        cache: dir.path().join("cache"),
+    };
+    let first = train(&spec, &cfg, false).unwrap();
+    assert_eq!(first.len(), 2);
+    assert!(first
+        .iter()
+        .all(|r| r.val_mean_cm.is_finite() && r.train_loss_m2.is_finite()));
+    cfg.epochs = 3;
+    let resumed = train(&spec, &cfg, true).unwrap();
+    assert_eq!(resumed.len(), 3, "epochs 1–2 kept, epoch 3 added");
+    assert_eq!(resumed[0].val_mean_cm, first[0].val_mean_cm);
+    // Seeded: the same run again gives the same first epoch.
+    let again = train(
+        &spec,
+        &TrainConfig {
+            out: dir.path().join("again"),
+            epochs: 1,
+            ..cfg.clone()
+        },
+        false,
+    )
+    .unwrap();
+    // (A tolerance, not equality: the CPU backend's threaded sums may group differently.)
+    let (a, b) = (again[0].train_loss_m2, first[0].train_loss_m2);
+    assert!((a - b).abs() <= 1e-5 * b.abs(), "{a} vs {b}");
+
+    let best = FloatNet::load_json(&cfg.out.join("best.json")).unwrap();
+    let data =
+        mdrone::net::train::split_data(&spec, mdrone::dataset::Split::Train, &hm, 1, &cfg.cache)
+            .unwrap();
+    let real = |q: &[i8]| {
+        q.iter()
+            .map(|&v| (v as f32 + 128.0) / 255.0)
+            .collect::<Vec<f32>>()
+    };
+    let cal: Vec<Vec<f32>> = data
+        .iter()
+        .flat_map(|d| (0..d.len()).map(|i| real(d.input(i))))
+        .collect();
+    let q = QuantNet::quantize(&best, &cal).unwrap();
+    let net = q.net().unwrap();
+    let mut worst = 0.0f32;
+    for d in &data {
+        for i in 0..d.len() {
+            let want = best.forward(&real(d.input(i)), &mut |_, _| {});
+            let got = net.forward(d.input(i)).unwrap();
+            for k in 0..3 {
+                worst = worst.max((got[k] - want[k]).abs());
+            }
+        }
+    }
+    assert!(
+        worst < 0.05,
+        "int8 vs float on the training frames: {worst} m"
+    );
+}
