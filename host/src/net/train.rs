@@ -154,6 +154,51 @@ pub fn mean_error_cm(
     100.0 * sum / all.len().max(1) as f64
 }
 
+/// Mean 3-D error (cm) over the in-view frames of `data` of `float` and of its post-training
+/// int8 quantisation (calibrated on `calibration` frames of `cal_data`, evenly spaced), as
+/// the core runs it: how much the quantisation costs.
+pub fn quantised_error_cm(
+    float: &FloatNet,
+    cal_data: &[SequenceData],
+    calibration: usize,
+    data: &[SequenceData],
+) -> Result<(f64, f64)> {
+    let real = |q: &[i8]| {
+        q.iter()
+            .map(|&v| (v as f32 + 128.0) / 255.0)
+            .collect::<Vec<f32>>()
+    };
+    let cal_frames = frames(cal_data);
+    let step = (cal_frames.len() / calibration.max(1)).max(1);
+    let cal: Vec<Vec<f32>> = cal_frames
+        .iter()
+        .step_by(step)
+        .map(|&(s, i)| real(cal_data[s].input(i)))
+        .collect();
+    let q = super::QuantNet::quantize(float, &cal)?;
+    let net = q.net()?;
+    let all = frames(data);
+    let errs: Vec<(f64, f64)> = all
+        .par_iter()
+        .map(|&(s, i)| {
+            let d = &data[s];
+            let t = d.targets[i];
+            let dist = |p: [f32; 3]| {
+                ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2) + (p[2] - t[2]).powi(2)).sqrt()
+                    as f64
+            };
+            let f = dist(float.forward(&real(d.input(i)), &mut |_, _| {}));
+            let q = net.forward(d.input(i)).map(dist).unwrap_or(f64::NAN);
+            (f, q)
+        })
+        .collect();
+    let n = errs.len().max(1) as f64;
+    Ok((
+        100.0 * errs.iter().map(|e| e.0).sum::<f64>() / n,
+        100.0 * errs.iter().map(|e| e.1).sum::<f64>() / n,
+    ))
+}
+
 /// Train; returns every epoch's report (earlier ones too when resuming).
 pub fn train(spec: &DatasetSpec, cfg: &TrainConfig, resume: bool) -> Result<Vec<EpochReport>> {
     let shape = cfg.shape;
@@ -279,6 +324,14 @@ pub fn train(spec: &DatasetSpec, cfg: &TrainConfig, resume: bool) -> Result<Vec<
         net.save_json(&last_path)?;
         state.epochs.push(report);
         std::fs::write(&state_path, serde_json::to_string_pretty(&state)?)?;
+    }
+    let best_path = cfg.out.join("best.json");
+    if best_path.exists() {
+        let best = FloatNet::load_json(&best_path)?;
+        let (f, q) = quantised_error_cm(&best, &train_data, 512, &val_data)?;
+        eprintln!(
+            "best network on the validation split: f32 {f:.2} cm, int8 (post-training, 512 calibration frames) {q:.2} cm"
+        );
     }
     Ok(state.epochs)
 }
