@@ -37,6 +37,31 @@ enum Cmd {
     Info(RadarArgs),
     /// Train the mDrone network (burn, CPU) on the simulated training split; resumable.
     Train(TrainArgs),
+    /// Quantise a trained network to int8 and write its model blob.
+    Quantize(QuantizeArgs),
+}
+
+#[derive(Args)]
+struct QuantizeArgs {
+    #[command(flatten)]
+    data: DatasetArgs,
+    /// The trained network (`mdrone train`'s best.json).
+    #[arg(long, default_value = "out/train/best.json")]
+    model: PathBuf,
+    /// Calibration frames, evenly spaced over the training split.
+    #[arg(long, default_value_t = 512)]
+    calibration: usize,
+    /// Use every N-th frame of each sequence (as the training did).
+    #[arg(long, default_value_t = 1)]
+    stride: usize,
+    /// Cache of preprocessed heatmaps.
+    #[arg(long, default_value = "out/cache")]
+    cache: PathBuf,
+    /// The model blob to write.
+    #[arg(long, default_value = "out/model.mdnn")]
+    out: PathBuf,
+    #[command(flatten)]
+    radar: RadarArgs,
 }
 
 #[derive(Args)]
@@ -343,7 +368,61 @@ fn main() -> Result<()> {
         Cmd::Sim(a) => sim(a),
         Cmd::Info(a) => info(a),
         Cmd::Train(a) => train(a),
+        Cmd::Quantize(a) => quantize(a),
     }
+}
+
+fn quantize(a: QuantizeArgs) -> Result<()> {
+    use mdrone::dataset::Split;
+    use mdrone::net::train::{quantised_error_cm, split_data};
+    let spec = a.data.spec(&a.radar)?;
+    let float = mdrone::net::FloatNet::load_json(&a.model)?;
+    let heatmaps = mdrone_core::dsp::heatmap::HeatmapConfig {
+        chirps: float.shape.chirps,
+        range_bins: float.shape.range_bins,
+        angle_bins: float.shape.angle_bins,
+        ..Default::default()
+    };
+    let train = split_data(&spec, Split::Train, &heatmaps, a.stride.max(1), &a.cache)?;
+    let val = split_data(
+        &spec,
+        Split::Validation,
+        &heatmaps,
+        a.stride.max(1),
+        &a.cache,
+    )?;
+    let real = |q: &[i8]| {
+        q.iter()
+            .map(|&v| (v as f32 + 128.0) / 255.0)
+            .collect::<Vec<f32>>()
+    };
+    let frames: Vec<(usize, usize)> = train
+        .iter()
+        .enumerate()
+        .flat_map(|(s, d)| (0..d.len()).filter(|&i| d.in_view[i]).map(move |i| (s, i)))
+        .collect();
+    let step = (frames.len() / a.calibration.max(1)).max(1);
+    let cal: Vec<Vec<f32>> = frames
+        .iter()
+        .step_by(step)
+        .map(|&(s, i)| real(train[s].input(i)))
+        .collect();
+    let q = mdrone::net::QuantNet::quantize(&float, &cal)?;
+    let blob = q.to_blob()?;
+    mdrone_core::nn::blob::Model::parse(&blob)
+        .map_err(|e| anyhow::anyhow!("the written blob does not parse back: {e}"))?;
+    if let Some(dir) = a.out.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    std::fs::write(&a.out, &blob).with_context(|| format!("writing {}", a.out.display()))?;
+    let (f, i) = quantised_error_cm(&float, &train, a.calibration, &val)?;
+    println!(
+        "{}: {} bytes, {} calibration frames; validation mean error f32 {f:.2} cm, int8 {i:.2} cm",
+        a.out.display(),
+        blob.len(),
+        cal.len()
+    );
+    Ok(())
 }
 
 fn train(a: TrainArgs) -> Result<()> {

@@ -8,6 +8,7 @@
 //! maps are NHWC (height, width, channel; one image), as CMSIS-NN's.
 
 pub mod activation;
+pub mod blob;
 pub mod conv;
 pub mod lstm;
 pub mod net;

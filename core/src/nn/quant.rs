@@ -11,7 +11,7 @@
 
 /// A real multiplier as a Q31 mantissa and a power-of-two exponent:
 /// `m ≈ mantissa · 2^(shift − 31)`, `mantissa` in [2³⁰, 2³¹) (or 0).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Multiplier {
     /// Q31 mantissa.

@@ -285,6 +285,106 @@ impl QuantNet {
         })
     }
 
+    /// The model blob ([`mdrone_core::nn::blob`]) of this network.
+    pub fn to_blob(&self) -> Result<Vec<u8>> {
+        use mdrone_core::nn::blob::{crc32, Header, LayerHeader, MAGIC, VERSION};
+        let lh = |l: &QLayer| LayerHeader {
+            input_zero_point: l.input.zero_point as i16,
+            output_zero_point: l.output.zero_point as i16,
+            relu: l.relu,
+        };
+        let none = LayerHeader {
+            input_zero_point: 0,
+            output_zero_point: 0,
+            relu: false,
+        };
+        let att = self.attention.as_ref();
+        let mut layers: Vec<Option<&QLayer>> = Vec::new();
+        layers.extend(self.az.iter().map(Some));
+        layers.extend(self.el.iter().map(Some));
+        layers.push(Some(&self.embed));
+        layers.push(att.map(|a| &a.q));
+        layers.push(att.map(|a| &a.k));
+        layers.push(att.map(|a| &a.v));
+        layers.push(att.map(|a| &a.o));
+        layers.extend(self.head.iter().map(Some));
+        let headers: Vec<LayerHeader> = layers.iter().map(|l| l.map_or(none, lh)).collect();
+        let m0 = Multiplier::default();
+        let header = Header {
+            chirps: self.chirps as u16,
+            range_bins: self.az_shapes[0].in_h as u16,
+            angle_bins: self.az_shapes[0].in_w as u16,
+            conv: [0, 1, 2].map(|i| self.az_shapes[i].out_c as u16),
+            token: self.embed.b.len() as u16,
+            hidden: (self.lstm_b.len() / GATES) as u16,
+            head: [self.head[0].b.len() as u16, self.head[1].b.len() as u16],
+            attention: att.is_some(),
+            layers: headers
+                .try_into()
+                .map_err(|_| anyhow::anyhow!("layer count"))?,
+            logits: att.map_or(m0, |a| a.logits),
+            logit_scale: att.map_or(1.0, |a| a.logit_scale),
+            pv: att.map_or(m0, |a| a.pv),
+            pv_zero_point: att.map_or(0, |a| a.pv_zero_point as i16),
+            residual: att.map_or([m0; 2], |a| [a.residual.a, a.residual.b]),
+            residual_zero_points: att.map_or([0; 3], |a| {
+                [
+                    a.residual.a_zero_point as i16,
+                    a.residual.b_zero_point as i16,
+                    a.residual.output_zero_point as i16,
+                ]
+            }),
+            lstm_input: self.lstm_quant.input_to_gate,
+            lstm_hidden: self.lstm_quant.hidden_to_gate,
+            lstm_zero_points: [
+                self.lstm_quant.input_offset as i16,
+                self.lstm_quant.hidden_offset as i16,
+                self.lstm_quant.hidden_zero_point as i16,
+            ],
+            cell_power: self.lstm_quant.cell_power,
+            lstm_output: self.lstm_quant.hidden_multiplier,
+            output: (self.output.scale, self.output.zero_point as i16),
+        };
+        let mut buf = [0u8; 4096];
+        let head = postcard::to_slice(&header, &mut buf)
+            .map_err(|e| anyhow::anyhow!("encoding the blob header: {e}"))?
+            .to_vec();
+        let mut payload = Vec::new();
+        let count = |p: &mut Vec<u8>, n: usize| p.extend((n as u32).to_le_bytes());
+        let weights = |p: &mut Vec<u8>, w: &[i8]| {
+            count(p, w.len());
+            p.extend(w.iter().map(|&v| v as u8));
+        };
+        let biases = |p: &mut Vec<u8>, b: &[i32]| {
+            count(p, b.len());
+            for v in b {
+                p.extend(v.to_le_bytes());
+            }
+        };
+        for l in layers.iter().flatten() {
+            weights(&mut payload, &l.w);
+            biases(&mut payload, &l.b);
+            count(&mut payload, l.m.len());
+            for m in &l.m {
+                payload.extend(m.mantissa.to_le_bytes());
+                payload.push(m.shift as u8);
+            }
+        }
+        weights(&mut payload, &self.lstm_wx);
+        weights(&mut payload, &self.lstm_wh);
+        biases(&mut payload, &self.lstm_b);
+        let mut blob = Vec::with_capacity(16 + head.len() + payload.len());
+        blob.extend(MAGIC);
+        blob.extend(VERSION.to_le_bytes());
+        blob.extend((head.len() as u16).to_le_bytes());
+        blob.extend((payload.len() as u32).to_le_bytes());
+        let mut body = head;
+        body.extend(payload);
+        blob.extend(crc32(&body).to_le_bytes());
+        blob.extend(body);
+        Ok(blob)
+    }
+
     /// The core network over these tensors.
     pub fn net(&self) -> Result<Net<'_>> {
         let attention = match &self.attention {

@@ -111,3 +111,48 @@ fn burn_module_is_the_float_network() {
         assert_eq!(back.lstm.wh, f.lstm.wh);
     }
 }
+
+/// The model blob: the parsed network is the quantised one, bit for bit; damage of every kind
+/// is an error, never a panic.
+#[test]
+fn model_blob_round_trips_and_refuses_damage() {
+    use mdrone_core::nn::blob::{BlobError, Model};
+    for attention in [true, false] {
+        let f = FloatNet::random(&small(attention), 6);
+        let cal: Vec<Vec<f32>> = inputs(&f, 16, 1).into_iter().map(|(_, x)| x).collect();
+        let q = QuantNet::quantize(&f, &cal).unwrap();
+        let blob = q.to_blob().unwrap();
+        let model = Model::parse(&blob).unwrap();
+        let (a, b) = (q.net().unwrap(), model.net().unwrap());
+        for (x, _) in inputs(&f, 8, 3) {
+            assert_eq!(a.forward(&x).unwrap(), b.forward(&x).unwrap());
+        }
+        let mut bad = blob.clone();
+        bad[blob.len() / 2] ^= 0x10;
+        assert_eq!(Model::parse(&bad).err(), Some(BlobError::Checksum));
+        assert_eq!(
+            Model::parse(&blob[..blob.len() - 1]).err(),
+            Some(BlobError::Truncated)
+        );
+        let mut v = blob.clone();
+        v[4] = 9;
+        assert_eq!(Model::parse(&v).err(), Some(BlobError::Version(9)));
+        assert_eq!(
+            Model::parse(b"not a model at all").err(),
+            Some(BlobError::Magic)
+        );
+        // Random damage anywhere, checksum fixed up so it reaches the decoder: no panic.
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        for _ in 0..300 {
+            let mut d = blob.clone();
+            let i = 16 + rng.random_range(0..d.len() - 16);
+            d[i] = rng.random();
+            let crc = mdrone_core::nn::blob::crc32(&d[16..]);
+            d[12..16].copy_from_slice(&crc.to_le_bytes());
+            if let Ok(m) = Model::parse(&d) {
+                let n = m.net().unwrap();
+                let _ = n.forward(&vec![0i8; n.input_len()]);
+            }
+        }
+    }
+}
