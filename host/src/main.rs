@@ -391,22 +391,7 @@ fn quantize(a: QuantizeArgs) -> Result<()> {
         a.stride.max(1),
         &a.cache,
     )?;
-    let real = |q: &[i8]| {
-        q.iter()
-            .map(|&v| (v as f32 + 128.0) / 255.0)
-            .collect::<Vec<f32>>()
-    };
-    let frames: Vec<(usize, usize)> = train
-        .iter()
-        .enumerate()
-        .flat_map(|(s, d)| (0..d.len()).filter(|&i| d.in_view[i]).map(move |i| (s, i)))
-        .collect();
-    let step = (frames.len() / a.calibration.max(1)).max(1);
-    let cal: Vec<Vec<f32>> = frames
-        .iter()
-        .step_by(step)
-        .map(|&(s, i)| real(train[s].input(i)))
-        .collect();
+    let cal = mdrone::net::train::calibration_set(&train, a.calibration);
     let q = mdrone::net::QuantNet::quantize(&float, &cal)?;
     let blob = q.to_blob()?;
     mdrone_core::nn::blob::Model::parse(&blob)

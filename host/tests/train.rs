@@ -118,15 +118,8 @@ fn trains_resumes_and_quantises() {
     let data =
         mdrone::net::train::split_data(&spec, mdrone::dataset::Split::Train, &hm, 1, &cfg.cache)
             .unwrap();
-    let real = |q: &[i8]| {
-        q.iter()
-            .map(|&v| (v as f32 + 128.0) / 255.0)
-            .collect::<Vec<f32>>()
-    };
-    let cal: Vec<Vec<f32>> = data
-        .iter()
-        .flat_map(|d| (0..d.len()).map(|i| real(d.input(i))))
-        .collect();
+    let real = mdrone::net::quantize::real_input;
+    let cal = mdrone::net::train::calibration_set(&data, 1000);
     let q = QuantNet::quantize(&best, &cal).unwrap();
     let net = q.net().unwrap();
     let mut worst = 0.0f32;

@@ -233,7 +233,7 @@ pub fn batch_tensors(frames: &[&[i8]], shape: &NetShape, dev: &Device) -> (Tenso
     let n = frames.len() * shape.chirps;
     let mut az = Vec::with_capacity(n * az_len);
     let mut el = Vec::with_capacity(n * el_len);
-    let real = |q: &i8| (*q as f32 + 128.0) / 255.0;
+    let real = |q: &i8| super::quantize::INPUT.dequantize(*q as i32);
     for f in frames {
         for chirp in f.chunks_exact(az_len + el_len) {
             az.extend(chirp[..az_len].iter().map(real));

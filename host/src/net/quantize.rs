@@ -20,6 +20,11 @@ pub const INPUT: QParams = QParams {
     zero_point: -128,
 };
 
+/// The real values of int8 heatmaps ([`INPUT`]).
+pub fn real_input(q: &[i8]) -> Vec<f32> {
+    q.iter().map(|&v| INPUT.dequantize(v as i32)).collect()
+}
+
 /// An int8 dense or convolution layer's own storage.
 #[derive(Clone, Debug)]
 struct QLayer {

@@ -20,6 +20,7 @@ use rayon::prelude::*;
 use super::burn_net::{batch_tensors, BurnNet};
 use super::data::{load_or_build, SequenceData};
 use super::float::{FloatNet, NetShape};
+use super::quantize::real_input;
 use crate::dataset::{DatasetSpec, Split};
 
 /// Training choices.
@@ -154,6 +155,16 @@ pub fn mean_error_cm(
     100.0 * sum / all.len().max(1) as f64
 }
 
+/// The real-valued inputs of `n` in-view frames of `data`, evenly spaced: a calibration set.
+pub fn calibration_set(data: &[SequenceData], n: usize) -> Vec<Vec<f32>> {
+    let all = frames(data);
+    let step = (all.len() / n.max(1)).max(1);
+    all.iter()
+        .step_by(step)
+        .map(|&(s, i)| real_input(data[s].input(i)))
+        .collect()
+}
+
 /// Mean 3-D error (cm) over the in-view frames of `data` of `float` and of its post-training
 /// int8 quantisation (calibrated on `calibration` frames of `cal_data`, evenly spaced), as
 /// the core runs it: how much the quantisation costs.
@@ -163,19 +174,7 @@ pub fn quantised_error_cm(
     calibration: usize,
     data: &[SequenceData],
 ) -> Result<(f64, f64)> {
-    let real = |q: &[i8]| {
-        q.iter()
-            .map(|&v| (v as f32 + 128.0) / 255.0)
-            .collect::<Vec<f32>>()
-    };
-    let cal_frames = frames(cal_data);
-    let step = (cal_frames.len() / calibration.max(1)).max(1);
-    let cal: Vec<Vec<f32>> = cal_frames
-        .iter()
-        .step_by(step)
-        .map(|&(s, i)| real(cal_data[s].input(i)))
-        .collect();
-    let q = super::QuantNet::quantize(float, &cal)?;
+    let q = super::QuantNet::quantize(float, &calibration_set(cal_data, calibration))?;
     let net = q.net()?;
     let all = frames(data);
     let errs: Vec<(f64, f64)> = all
@@ -187,7 +186,7 @@ pub fn quantised_error_cm(
                 ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2) + (p[2] - t[2]).powi(2)).sqrt()
                     as f64
             };
-            let f = dist(float.forward(&real(d.input(i)), &mut |_, _| {}));
+            let f = dist(float.forward(&real_input(d.input(i)), &mut |_, _| {}));
             let q = net.forward(d.input(i)).map(dist).unwrap_or(f64::NAN);
             (f, q)
         })
