@@ -18,7 +18,6 @@
 //! truncated, corrupt, of another version or inconsistent with its own shapes is a
 //! [`BlobError`], never a panic.
 
-use heapless::Vec;
 use serde::{Deserialize, Serialize};
 
 use super::conv::Conv2d;
@@ -198,8 +197,8 @@ pub struct Model<'a> {
     /// The header.
     pub header: Header,
     weights: [&'a [i8]; LAYERS + 2],
-    biases: Vec<i32, MAX_BIASES>,
-    multipliers: Vec<Multiplier, MAX_BIASES>,
+    biases: heapless::Vec<i32, MAX_BIASES>,
+    multipliers: heapless::Vec<Multiplier, MAX_BIASES>,
     /// Per layer and the LSTM: the span of its biases / multipliers.
     bias_spans: [(u16, u16); LAYERS + 1],
     mult_spans: [(u16, u16); LAYERS],
@@ -235,7 +234,7 @@ impl<'a> Reader<'a> {
     fn biases(
         &mut self,
         want: usize,
-        out: &mut Vec<i32, MAX_BIASES>,
+        out: &mut heapless::Vec<i32, MAX_BIASES>,
     ) -> Result<(u16, u16), BlobError> {
         let n = self.count(want)?;
         let start = out.len();
@@ -248,7 +247,7 @@ impl<'a> Reader<'a> {
     fn multipliers(
         &mut self,
         want: usize,
-        out: &mut Vec<Multiplier, MAX_BIASES>,
+        out: &mut heapless::Vec<Multiplier, MAX_BIASES>,
     ) -> Result<(u16, u16), BlobError> {
         let b = self.take(4)?;
         let n = u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize;
@@ -320,8 +319,8 @@ impl<'a> Model<'a> {
         let mut model = Model {
             header,
             weights: [&[]; LAYERS + 2],
-            biases: Vec::new(),
-            multipliers: Vec::new(),
+            biases: heapless::Vec::new(),
+            multipliers: heapless::Vec::new(),
             bias_spans: [(0, 0); LAYERS + 1],
             mult_spans: [(0, 0); LAYERS],
             softmax: None,
