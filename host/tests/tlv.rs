@@ -34,46 +34,18 @@ fn points(n: usize, side: bool) -> Vec<TlvPoint> {
         .collect()
 }
 
-/// Bit patterns of points, so that NaNs compare equal.
-type PointBits = (u32, u32, u32, u32, Option<u32>, Option<u32>);
-
-fn bits(points: &[TlvPoint]) -> Vec<PointBits> {
-    points
-        .iter()
-        .map(|p| {
-            (
-                p.x_m.to_bits(),
-                p.y_m.to_bits(),
-                p.z_m.to_bits(),
-                p.doppler_mps.to_bits(),
-                p.snr_db.map(f32::to_bits),
-                p.noise_db.map(f32::to_bits),
-            )
-        })
-        .collect()
-}
-
-/// The fuzz target's property for a decoded frame: re-encoding its points and decoding again
-/// gives the same points.
+/// The library's re-encoding invariant (what the fuzz target asserts too).
 fn check_reencode(f: &OobFrame) {
-    if f.points.len() > MAX_POINTS_PER_FRAME {
-        return;
+    if let Err(e) = tlv::check_reencode(f) {
+        panic!("frame {}: {e}", f.header.frame_number);
     }
-    let bytes = encode_frame(f.header.frame_number, &f.points, f.stats);
-    let (g, used) = decode_frame(&bytes).expect("a re-encoded frame decodes");
-    assert_eq!(used, bytes.len());
-    assert_eq!(bits(&g.points), bits(&f.points));
-    assert_eq!(g.stats, f.stats);
 }
 
-/// Every byte is in a returned frame or counted as skipped.
+/// Every byte is in a returned frame or counted as skipped, and every frame re-encodes.
 fn check_accounting(input_len: usize, frames: &[OobFrame], stats: &StreamStats) {
-    let in_frames: u64 = frames
-        .iter()
-        .map(|f| u64::from(f.header.total_packet_len))
-        .sum();
-    assert_eq!(in_frames + stats.bytes_skipped, input_len as u64);
-    assert_eq!(stats.frames, frames.len() as u64);
+    if let Err(e) = tlv::check_invariants(input_len, frames, stats) {
+        panic!("{e}");
+    }
 }
 
 /// Where the TLVs of an encoded frame end (the padding starts).

@@ -145,24 +145,14 @@ pub fn crc32(bytes: &[u8]) -> u32 {
     !c
 }
 
-/// The conv shapes of a CNN over `in_c` maps (3×3, stride 2, padding 1).
+/// The conv shapes of a CNN over `in_c` maps.
 pub fn cnn_shapes(h: &Header, in_c: usize) -> [Conv2d; 3] {
-    let (mut rows, mut cols, mut c) = (h.range_bins as usize, h.angle_bins as usize, in_c);
-    core::array::from_fn(|i| {
-        let l = Conv2d {
-            in_h: rows,
-            in_w: cols,
-            in_c: c,
-            out_c: h.conv[i] as usize,
-            k_h: 3,
-            k_w: 3,
-            stride: 2,
-            pad_h: 1,
-            pad_w: 1,
-        };
-        (rows, cols, c) = (l.out_h(), l.out_w(), l.out_c);
-        l
-    })
+    super::conv::cnn_shapes(
+        h.range_bins as usize,
+        h.angle_bins as usize,
+        in_c,
+        h.conv.map(|c| c as usize),
+    )
 }
 
 /// Per layer (in [`Header::layers`] order): (inputs, outputs).

@@ -54,6 +54,28 @@ impl Conv2d {
     }
 }
 
+/// The mDrone CNNs' three convolutions: 3×3, stride 2, padding 1, over a `rows × cols × in_c`
+/// input, with `channels` outputs each (one definition for the network, its blob and its
+/// reference).
+pub fn cnn_shapes(rows: usize, cols: usize, in_c: usize, channels: [usize; 3]) -> [Conv2d; 3] {
+    let (mut rows, mut cols, mut c) = (rows, cols, in_c);
+    core::array::from_fn(|i| {
+        let l = Conv2d {
+            in_h: rows,
+            in_w: cols,
+            in_c: c,
+            out_c: channels[i],
+            k_h: 3,
+            k_w: 3,
+            stride: 2,
+            pad_h: 1,
+            pad_w: 1,
+        };
+        (rows, cols, c) = (l.out_h(), l.out_w(), l.out_c);
+        l
+    })
+}
+
 const fn out_len(n: usize, k: usize, stride: usize, pad: usize) -> usize {
     let stride = if stride == 0 { 1 } else { stride };
     if n + 2 * pad < k || k == 0 {

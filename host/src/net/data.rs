@@ -130,11 +130,13 @@ pub fn load_or_build(
 
 fn read(path: &Path, key: &Key) -> Result<SequenceData> {
     let mut r = std::io::BufReader::new(std::fs::File::open(path)?);
+    // The header this key writes, less its last 8 bytes (frame length and count).
     let mut want = Vec::new();
-    let mut head = vec![0u8; 4 + 4 + 8 + 4 + 8 + 4 + 12 + 8];
-    r.read_exact(&mut head)?;
     write_header(&mut want, key, 0, 0)?;
-    if head[..] != want[..head.len()] {
+    want.truncate(want.len() - 8);
+    let mut head = vec![0u8; want.len()];
+    r.read_exact(&mut head)?;
+    if head != want {
         bail!("{}: made with other settings", path.display());
     }
     let mut n = [0u8; 8];

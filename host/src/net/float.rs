@@ -126,24 +126,7 @@ pub struct FloatNet {
 
 /// The three convolutions of a CNN over `in_c` maps.
 pub fn cnn_shapes(s: &NetShape, in_c: usize) -> [Conv2d; 3] {
-    let mut h = s.range_bins;
-    let mut w = s.angle_bins;
-    let mut c = in_c;
-    core::array::from_fn(|i| {
-        let l = Conv2d {
-            in_h: h,
-            in_w: w,
-            in_c: c,
-            out_c: s.conv[i],
-            k_h: 3,
-            k_w: 3,
-            stride: 2,
-            pad_h: 1,
-            pad_w: 1,
-        };
-        (h, w, c) = (l.out_h(), l.out_w(), l.out_c);
-        l
-    })
+    mdrone_core::nn::conv::cnn_shapes(s.range_bins, s.angle_bins, in_c, s.conv)
 }
 
 impl FloatNet {

@@ -75,7 +75,10 @@ fn shapes_and_macs() {
     let cal: Vec<Vec<f32>> = inputs(&f, 4, 1).into_iter().map(|(_, x)| x).collect();
     let q = QuantNet::quantize(&f, &cal).unwrap();
     let net = q.net().unwrap();
-    assert!(net.macs() > 0);
+    // By hand, per chirp: azimuth CNN 8·4·4·9·2 + 4·2·8·9·4 + 2·1·8·9·8 = 5 760, elevation
+    // 8·4·4·9·4 + 2 304 + 1 152 = 8 064, embedding 32·16 = 512, attention 4·16·16 + 2·4·16
+    // = 1 152, LSTM 4·16·(16 + 16) = 2 048; × 4 chirps, plus the head 16·16 + 16·8 + 8·3.
+    assert_eq!(net.macs(), 4 * (5760 + 8064 + 512 + 1152 + 2048) + 408);
     assert!(net.forward(&vec![0i8; net.input_len() - 1]).is_err());
 }
 
