@@ -1,6 +1,7 @@
 //! Per-frame costs on the host (single thread): one simulated frame, one Q15 256-point FFT,
 //! and each estimator on a simulated frame (MUSIC also with its whole pseudo-spectrum), in the
-//! Q15 product and the f32 reference.
+//! Q15 product and the f32 reference; the network (shipped model) whole, its heatmaps alone,
+//! its int8 inference alone, and the f32 reference network.
 //! `cargo bench -p mdrone-benches` prints the medians the README and the issue notes quote.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
@@ -107,9 +108,50 @@ fn bench_estimators(c: &mut Criterion) {
     estimator::<Cf32>(c, "f32");
 }
 
+fn bench_network(c: &mut Criterion) {
+    use mdrone::net::quantize::real_input;
+    use mdrone::net::NetModel;
+    use mdrone_core::estimators::net::HeatmapStage;
+    use mdrone_core::estimators::Network;
+    let (radar, frame) = simulated_frame();
+    let p = ProcessingConfig::default();
+    let view = AdcFrame::new(&radar, &frame).expect("frame");
+    let model = NetModel::shipped();
+    let n = mdrone_core::dsp::storage_len::<Cq15>(&radar, &p).expect("config");
+    let input_len = Network::<Cq15, Vec<Cq15>, Vec<i8>>::input_len(model.blob).expect("blob");
+    let mut g = c.benchmark_group("network");
+    let mut e = Network::new(
+        &radar,
+        &p,
+        model.blob,
+        vec![Cq15::ZERO; n],
+        vec![0i8; input_len],
+    )
+    .expect("setup");
+    g.bench_function("estimate_int8", |b| b.iter(|| e.estimate(black_box(&view))));
+    let hm = e.model().header.heatmap_config();
+    let mut stage = HeatmapStage::new(&radar, &p, &hm, vec![Cq15::ZERO; n], vec![0i8; input_len])
+        .expect("setup");
+    g.bench_function("heatmaps", |b| {
+        b.iter(|| stage.prepare(black_box(&view)).map(|x| x.snr_db))
+    });
+    let input = stage.prepare(&view).expect("frame").input.to_vec();
+    let net = e.model().net().expect("net");
+    g.bench_function("inference_int8", |b| {
+        b.iter(|| net.forward(black_box(&input)))
+    });
+    if let Some(f) = model.float {
+        let x = real_input(&input);
+        g.bench_function("inference_f32", |b| {
+            b.iter(|| f.forward(black_box(&x), &mut |_, _| {}))
+        });
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
-    targets = bench_fft, bench_sim, bench_estimators
+    targets = bench_fft, bench_sim, bench_estimators, bench_network
 }
 criterion_main!(benches);

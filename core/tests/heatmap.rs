@@ -14,9 +14,10 @@ fn heatmaps<S: Sample>(cfg: &RadarConfig, frame: &[Cq15], h: &HeatmapConfig) -> 
     let n = mdrone_core::dsp::storage_len::<S>(cfg, &p).unwrap();
     let mut front = Frontend::<S, _>::new(cfg, &p, vec![S::ZERO; n]).unwrap();
     let maps = Heatmaps::new(&front, h).unwrap();
-    let mut out = vec![0i8; maps.input_len()];
+    let mut out = vec![0i8; maps.buffer_len()];
     let (cube, _, _) = front.process(&AdcFrame::new(cfg, frame).unwrap()).unwrap();
     maps.compute(&cube, &mut out).expect("shapes match");
+    out.truncate(maps.input_len());
     out
 }
 
@@ -179,7 +180,7 @@ fn silence_and_bad_shapes() {
     let mut front = Frontend::<Cf32, _>::new(&cfg, &p, vec![Cf32::ZERO; 1 << 20]).unwrap();
     let maps = Heatmaps::new(&front, &h).unwrap();
     let (cube, _, _) = front.process(&AdcFrame::new(&cfg, &zero).unwrap()).unwrap();
-    let mut short = vec![5i8; maps.input_len() - 1];
+    let mut short = vec![5i8; maps.buffer_len() - 1];
     assert!(maps.compute(&cube, &mut short).is_none());
     assert!(short.iter().all(|&v| v == 5));
 }

@@ -102,7 +102,8 @@ fn conv2d_matches_an_exact_reference() {
             out_c: r(&mut rng, 1, 6),
             k_h: r(&mut rng, 1, 3),
             k_w: r(&mut rng, 1, 3),
-            stride: r(&mut rng, 1, 2),
+            stride_h: r(&mut rng, 1, 2),
+            stride_w: r(&mut rng, 1, 3),
             pad_h: r(&mut rng, 0, 1),
             pad_w: r(&mut rng, 0, 1),
         };
@@ -137,8 +138,8 @@ fn conv2d_matches_an_exact_reference() {
                     let mut acc = bias[oc] as i64;
                     for ky in 0..c.k_h {
                         for kx in 0..c.k_w {
-                            let y = (oy * c.stride + ky) as i64 - c.pad_h as i64;
-                            let x = (ox * c.stride + kx) as i64 - c.pad_w as i64;
+                            let y = (oy * c.stride_h + ky) as i64 - c.pad_h as i64;
+                            let x = (ox * c.stride_w + kx) as i64 - c.pad_w as i64;
                             for ic in 0..c.in_c {
                                 let v =
                                     if y < 0 || x < 0 || y >= c.in_h as i64 || x >= c.in_w as i64 {
@@ -210,7 +211,8 @@ fn fully_connected_matches_an_exact_reference_and_checks_shapes() {
         out_c: 3,
         k_h: 3,
         k_w: 3,
-        stride: 1,
+        stride_h: 1,
+        stride_w: 1,
         pad_h: 1,
         pad_w: 1,
     };

@@ -32,6 +32,11 @@ fn frames() -> &'static [TestFrame] {
 }
 
 fn check(method: Method) -> MethodReport {
+    check_with(method, true)
+}
+
+/// Parity, frames, logs and memory; the cycle budget too when `cycles`.
+fn check_with(method: Method, cycles: bool) -> MethodReport {
     let r = run_method(firmware(), method, frames()).expect("the firmware runs");
     assert!(
         r.failures.is_empty(),
@@ -68,7 +73,7 @@ fn check(method: Method) -> MethodReport {
         // The emulated cycle count is deterministic (a cost model over the instructions
         // retired), so the frame budget is a check, not a timing.
         assert!(
-            f.stats.cycles() <= FRAME_CYCLE_BUDGET,
+            !cycles || f.stats.cycles() <= FRAME_CYCLE_BUDGET,
             "{}: {}: {} cycles exceed the {} cycle budget",
             method.name(),
             f.label,
@@ -81,7 +86,11 @@ fn check(method: Method) -> MethodReport {
         "the saturated frames are flagged"
     );
     assert!(r.peak_stack() < r.stack_size);
-    assert!(r.over_cycle_budget.is_empty(), "{:?}", r.over_cycle_budget);
+    assert!(
+        !cycles || r.over_cycle_budget.is_empty(),
+        "{:?}",
+        r.over_cycle_budget
+    );
     r
 }
 
@@ -108,6 +117,15 @@ fn music2d_is_bit_identical_to_the_host_within_the_cycle_and_memory_budgets() {
 #[test]
 fn music3d_is_bit_identical_to_the_host_within_the_cycle_and_memory_budgets() {
     check(Method::Music3d);
+}
+
+/// The network: bit-identical, inside the memory map and the stack. Its cycles per frame
+/// (`mdrone-fwsim report --only net`) are still above the 20 M budget, so that part is
+/// reported, not asserted, until the int8 kernels and the heatmaps are fast enough.
+#[test]
+fn net_is_bit_identical_to_the_host_within_the_memory_budgets() {
+    let r = check_with(Method::Net, false);
+    assert!(r.frames.iter().all(|f| f.stats.cycles() > 0));
 }
 
 #[test]

@@ -11,7 +11,7 @@ use anyhow::Result;
 use mdrone_core::dsp::subspace::ModelOrder;
 use mdrone_core::dsp::ProcessingConfig;
 use mdrone_core::estimators::pointcloud::PointCloudConfig;
-use mdrone_core::estimators::{Fft2d, Fft3d, Music2d, Music3d, MusicConfig, PointCloud};
+use mdrone_core::estimators::{Fft2d, Fft3d, Music2d, Music3d, MusicConfig, Network, PointCloud};
 use mdrone_core::{AdcFrame, Cf32, Cq15, Estimate, Estimator, Method, RadarConfig, Sample};
 use rayon::prelude::*;
 
@@ -187,6 +187,8 @@ pub struct Settings {
     pub pointcloud: PointCloudConfig,
     /// Grids, model order and averaging (the MUSIC estimators).
     pub music: MusicConfig,
+    /// The network's model (default: the shipped one).
+    pub net: crate::net::NetModel,
 }
 
 impl Settings {
@@ -219,6 +221,14 @@ impl Settings {
                 if c.forward_backward { "" } else { "nofb" }
             );
         }
+        if self.net != crate::net::NetModel::default() {
+            // Another model: its checksum names it.
+            let crc = self.net.blob.get(12..16).unwrap_or_default();
+            tag += &format!(
+                "net{}",
+                crc.iter().map(|b| format!("{b:02x}")).collect::<String>()
+            );
+        }
         tag
     }
 }
@@ -242,9 +252,26 @@ pub fn make_estimator(
             Method::PointCloud => Box::new(PointCloud::with_config(r, p, &s.pointcloud, storage)?),
             Method::Music2d => Box::new(Music2d::with_config(r, p, &s.music, storage)?),
             Method::Music3d => Box::new(Music3d::with_config(r, p, &s.music, storage)?),
+            Method::Net => {
+                let input = vec![0i8; Network::<S, Vec<S>, Vec<i8>>::input_len(s.net.blob)?];
+                Box::new(Network::new(r, p, s.net.blob, storage, input)?)
+            }
         })
     }
     let (m, r) = (variant.method, radar);
+    if (m, variant.arith) == (Method::Net, Arith::F32) {
+        // The network's "f32" row is the float reference network on the int8 one's heatmaps
+        // (the Q15 front end), not the int8 network on an f32 front end.
+        let f = settings
+            .net
+            .float
+            .ok_or_else(|| anyhow::anyhow!("Network (f32): no f32 weights given"))?;
+        return Ok(Box::new(crate::net::FloatNetwork::new(
+            r,
+            &settings.processing,
+            f,
+        )?));
+    }
     match variant.arith {
         Arith::Q15 => build::<Cq15>(m, r, settings),
         Arith::F32 => build::<Cf32>(m, r, settings),
@@ -442,6 +469,7 @@ pub fn paper_mean_cm(m: Method) -> Option<f64> {
         Method::Fft3d => Some(33.73),
         Method::PointCloud => Some(31.85),
         Method::Music3d => Some(26.47),
+        Method::Net => Some(8.92),
         // The research notes do not carry the paper's 2D MUSIC row.
         Method::Music2d => None,
     }

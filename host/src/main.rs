@@ -39,6 +39,74 @@ enum Cmd {
     Train(TrainArgs),
     /// Quantise a trained network to int8 and write its model blob.
     Quantize(QuantizeArgs),
+    /// The paper's ablation (Fig. 11): train the network's variants and print their errors.
+    Ablation(AblationArgs),
+}
+
+/// The optimiser's choices, shared by `train` and `ablation`.
+#[derive(Args, Clone, Copy)]
+struct OptimArgs {
+    /// Frames per batch.
+    #[arg(long, default_value_t = 32)]
+    batch: usize,
+    /// Adam learning rate (the start of the cosine decay).
+    #[arg(long, default_value_t = 1e-3)]
+    lr: f64,
+    /// Seed of the initial weights and of the batch order.
+    #[arg(long, default_value_t = 1)]
+    train_seed: u64,
+}
+
+impl OptimArgs {
+    /// The default network's training configuration with these choices and the others given.
+    fn config(
+        &self,
+        heatmaps: mdrone_core::dsp::heatmap::HeatmapConfig,
+        epochs: usize,
+        stride: usize,
+        out: &std::path::Path,
+        cache: &std::path::Path,
+    ) -> Result<mdrone::net::train::TrainConfig> {
+        if epochs == 0 || self.batch == 0 || !(self.lr.is_finite() && self.lr > 0.0) {
+            bail!("--epochs and --batch must be at least 1 and --lr positive");
+        }
+        Ok(mdrone::net::train::TrainConfig {
+            shape: mdrone::net::train::default_shape(&heatmaps),
+            heatmaps,
+            epochs,
+            batch: self.batch,
+            lr: self.lr,
+            seed: self.train_seed,
+            stride: stride.max(1),
+            out: out.to_path_buf(),
+            cache: cache.to_path_buf(),
+            loss: mdrone::net::train::Loss::Distance,
+            init: None,
+            qat: false,
+        })
+    }
+}
+
+#[derive(Args)]
+struct AblationArgs {
+    #[command(flatten)]
+    data: DatasetArgs,
+    /// Epochs per variant (the paper's 20 are allowed; fewer are the default, and stated).
+    #[arg(long, default_value_t = 5)]
+    epochs: usize,
+    #[command(flatten)]
+    optim: OptimArgs,
+    /// Use every N-th frame of each sequence.
+    #[arg(long, default_value_t = 3)]
+    stride: usize,
+    /// Every variant's checkpoints, and ablation.md.
+    #[arg(long, default_value = "out/ablation")]
+    out: PathBuf,
+    /// Cache of preprocessed heatmaps (rebuilt when missing; shared with `mdrone train`).
+    #[arg(long, default_value = "out/cache")]
+    cache: PathBuf,
+    #[command(flatten)]
+    radar: RadarArgs,
 }
 
 #[derive(Args)]
@@ -71,15 +139,8 @@ struct TrainArgs {
     /// Epochs (the paper: 20).
     #[arg(long, default_value_t = 20)]
     epochs: usize,
-    /// Frames per batch.
-    #[arg(long, default_value_t = 32)]
-    batch: usize,
-    /// Adam learning rate.
-    #[arg(long, default_value_t = 1e-3)]
-    lr: f64,
-    /// Seed of the initial weights and of the batch order.
-    #[arg(long, default_value_t = 1)]
-    train_seed: u64,
+    #[command(flatten)]
+    optim: OptimArgs,
     /// Use every N-th frame of each sequence.
     #[arg(long, default_value_t = 1)]
     stride: usize,
@@ -89,6 +150,16 @@ struct TrainArgs {
     /// Train without self-attention (the paper's ablation).
     #[arg(long)]
     no_attention: bool,
+    /// Minimise the squared distance instead of the distance.
+    #[arg(long)]
+    squared_loss: bool,
+    /// Start from these weights (a best.json) instead of random ones: fine-tuning.
+    #[arg(long)]
+    init: Option<PathBuf>,
+    /// Quantisation-aware fine-tuning: activations on the int8 grids of the starting weights
+    /// (use with --init, a few epochs and a smaller --lr).
+    #[arg(long)]
+    qat: bool,
     /// Checkpoints (best.json, last.json) and the training state.
     #[arg(long, default_value = "out/train")]
     out: PathBuf,
@@ -137,6 +208,13 @@ struct EstimatorArgs {
     /// pseudo-spectra; the others are noise [default: 0, only the strongest].
     #[arg(long)]
     music_gate_db: Option<f32>,
+    /// The network's int8 model blob (`mdrone quantize`) [default: the shipped models/mdrone.mdnn].
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// The network's f32 weights (`mdrone train`'s best.json), for the "Network (f32)" row
+    /// [default: the shipped models/mdrone.json].
+    #[arg(long)]
+    model_f32: Option<PathBuf>,
 }
 
 impl EstimatorArgs {
@@ -197,10 +275,16 @@ impl EstimatorArgs {
             }
             music.gate_db = g;
         }
+        let net = match (&self.model, &self.model_f32) {
+            (None, None) => mdrone::net::NetModel::shipped(),
+            (Some(b), f) => mdrone::net::NetModel::load(b, f.as_deref())?,
+            (None, Some(_)) => bail!("--model-f32 needs --model (the blob quantised from it)"),
+        };
         Ok(eval::Settings {
             processing: ProcessingConfig::default(),
             pointcloud: pc,
             music,
+            net,
         })
     }
 }
@@ -278,10 +362,10 @@ struct DemoArgs {
 
 #[derive(Args)]
 struct EvalArgs {
-    /// Comma-separated methods: pointcloud, fft2d, fft3d, music2d, music3d.
+    /// Comma-separated methods: pointcloud, fft2d, fft3d, music2d, music3d, net.
     #[arg(
         long,
-        default_value = "pointcloud,fft2d,fft3d,music2d,music3d",
+        default_value = "pointcloud,fft2d,fft3d,music2d,music3d,net",
         value_delimiter = ','
     )]
     methods: Vec<String>,
@@ -369,6 +453,7 @@ fn main() -> Result<()> {
         Cmd::Info(a) => info(a),
         Cmd::Train(a) => train(a),
         Cmd::Quantize(a) => quantize(a),
+        Cmd::Ablation(a) => ablation(a),
     }
 }
 
@@ -377,12 +462,7 @@ fn quantize(a: QuantizeArgs) -> Result<()> {
     use mdrone::net::train::{quantised_error_cm, split_data};
     let spec = a.data.spec(&a.radar)?;
     let float = mdrone::net::FloatNet::load_json(&a.model)?;
-    let heatmaps = mdrone_core::dsp::heatmap::HeatmapConfig {
-        chirps: float.shape.chirps,
-        range_bins: float.shape.range_bins,
-        angle_bins: float.shape.angle_bins,
-        ..Default::default()
-    };
+    let heatmaps = mdrone::net::train::heatmaps_of(&float.shape);
     let train = split_data(&spec, Split::Train, &heatmaps, a.stride.max(1), &a.cache)?;
     let val = split_data(
         &spec,
@@ -393,7 +473,7 @@ fn quantize(a: QuantizeArgs) -> Result<()> {
     )?;
     let cal = mdrone::net::train::calibration_set(&train, a.calibration);
     let q = mdrone::net::QuantNet::quantize(&float, &cal)?;
-    let blob = q.to_blob()?;
+    let blob = q.to_blob(&heatmaps)?;
     mdrone_core::nn::blob::Model::parse(&blob)
         .map_err(|e| anyhow::anyhow!("the written blob does not parse back: {e}"))?;
     if let Some(dir) = a.out.parent() {
@@ -410,29 +490,42 @@ fn quantize(a: QuantizeArgs) -> Result<()> {
     Ok(())
 }
 
+fn ablation(a: AblationArgs) -> Result<()> {
+    let spec = a.data.spec(&a.radar)?;
+    let heatmaps = mdrone_core::dsp::heatmap::HeatmapConfig::default();
+    let cfg = a
+        .optim
+        .config(heatmaps, a.epochs, a.stride, &a.out, &a.cache)?;
+    let rows = mdrone::net::ablation::run(&spec, &cfg)?;
+    mdrone::net::ablation::write(&a.out, &rows)?;
+    println!(
+        "Ablation, {} epochs per variant, every {}. frame of {} sequences × {:.0} s (f32 networks):\n",
+        a.epochs,
+        a.stride.max(1),
+        spec.sequences,
+        spec.seconds
+    );
+    print!("{}", mdrone::net::ablation::markdown(&rows));
+    println!("\nwritten: {}", a.out.join("ablation.md").display());
+    Ok(())
+}
+
 fn train(a: TrainArgs) -> Result<()> {
-    use mdrone::net::train::{default_shape, train, TrainConfig};
+    use mdrone::net::train::{train, Loss};
     let spec = a.data.spec(&a.radar)?;
     let heatmaps = mdrone_core::dsp::heatmap::HeatmapConfig {
         chirps: a.chirps,
         ..Default::default()
     };
-    let mut shape = default_shape(&heatmaps);
-    shape.attention = !a.no_attention;
-    if a.epochs == 0 || a.batch == 0 || !(a.lr.is_finite() && a.lr > 0.0) {
-        bail!("--epochs and --batch must be at least 1 and --lr positive");
+    let mut cfg = a
+        .optim
+        .config(heatmaps, a.epochs, a.stride, &a.out, &a.cache)?;
+    cfg.shape.attention = !a.no_attention;
+    if a.squared_loss {
+        cfg.loss = Loss::Squared;
     }
-    let cfg = TrainConfig {
-        shape,
-        heatmaps,
-        epochs: a.epochs,
-        batch: a.batch,
-        lr: a.lr,
-        seed: a.train_seed,
-        stride: a.stride.max(1),
-        out: a.out.clone(),
-        cache: a.cache.clone(),
-    };
+    cfg.init = a.init.clone();
+    cfg.qat = a.qat;
     let reports = train(&spec, &cfg, a.resume)?;
     let best = reports
         .iter()

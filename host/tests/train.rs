@@ -6,7 +6,7 @@
 use mdrone::dataset::DatasetSpec;
 use mdrone::net::data::{cache_path, load_or_build};
 use mdrone::net::float::{FloatNet, NetShape};
-use mdrone::net::train::{train, TrainConfig};
+use mdrone::net::train::{train, Loss, TrainConfig};
 use mdrone::net::QuantNet;
 use mdrone_core::dsp::heatmap::HeatmapConfig;
 
@@ -27,12 +27,33 @@ fn tiny() -> (DatasetSpec, HeatmapConfig, NetShape) {
         range_bins: 32,
         angle_bins: 8,
         conv: [4, 4, 4],
+        angle_strides: [2, 2, 2],
         token: 8,
         hidden: 8,
         head: [8, 8],
         attention: true,
+        lstm: true,
     };
     (spec, hm, shape)
+}
+
+/// A quick training configuration of the tiny network, writing into `dir/out`.
+fn tiny_config(dir: &std::path::Path, out: &str, epochs: usize) -> TrainConfig {
+    let (_, hm, shape) = tiny();
+    TrainConfig {
+        shape,
+        heatmaps: hm,
+        epochs,
+        batch: 8,
+        lr: 3e-3,
+        seed: 1,
+        stride: 1,
+        out: dir.join(out),
+        cache: dir.join("cache"),
+        loss: Loss::Distance,
+        init: None,
+        qat: false,
+    }
 }
 
 #[test]
@@ -77,24 +98,14 @@ fn checkpoints_round_trip_and_refuse_a_mismatch() {
 
 #[test]
 fn trains_resumes_and_quantises() {
-    let (spec, hm, shape) = tiny();
+    let (spec, hm, _) = tiny();
     let dir = tempfile::tempdir().unwrap();
-    let mut cfg = TrainConfig {
-        shape,
-        heatmaps: hm,
-        epochs: 2,
-        batch: 8,
-        lr: 3e-3,
-        seed: 1,
-        stride: 1,
-        out: dir.path().join("train"),
-        cache: dir.path().join("cache"),
-    };
+    let mut cfg = tiny_config(dir.path(), "train", 2);
     let first = train(&spec, &cfg, false).unwrap();
     assert_eq!(first.len(), 2);
     assert!(first
         .iter()
-        .all(|r| r.val_mean_cm.is_finite() && r.train_loss_m2.is_finite()));
+        .all(|r| r.val_mean_cm.is_finite() && r.train_loss.is_finite()));
     cfg.epochs = 3;
     let resumed = train(&spec, &cfg, true).unwrap();
     assert_eq!(resumed.len(), 3, "epochs 1–2 kept, epoch 3 added");
@@ -104,14 +115,15 @@ fn trains_resumes_and_quantises() {
         &spec,
         &TrainConfig {
             out: dir.path().join("again"),
-            epochs: 1,
+            // The learning-rate schedule spans the run: the same length as `first`.
+            epochs: 2,
             ..cfg.clone()
         },
         false,
     )
     .unwrap();
     // (A tolerance, not equality: the CPU backend's threaded sums may group differently.)
-    let (a, b) = (again[0].train_loss_m2, first[0].train_loss_m2);
+    let (a, b) = (again[0].train_loss, first[0].train_loss);
     assert!((a - b).abs() <= 1e-5 * b.abs(), "{a} vs {b}");
 
     let best = FloatNet::load_json(&cfg.out.join("best.json")).unwrap();
@@ -136,4 +148,42 @@ fn trains_resumes_and_quantises() {
         worst < 0.05,
         "int8 vs float on the training frames: {worst} m"
     );
+}
+
+/// `mdrone ablation`'s variants on the tiny dataset: each trains, is scored on validation and
+/// test, and a second run resumes (trains nothing more) with the same table.
+#[test]
+fn ablation_trains_every_variant_and_resumes() {
+    let (spec, _, _) = tiny();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = tiny_config(dir.path(), "ablation", 1);
+    let rows = mdrone::net::ablation::run(&spec, &cfg).unwrap();
+    assert_eq!(rows.len(), mdrone::net::ablation::VARIANTS.len());
+    for r in &rows {
+        assert!(
+            r.val_mean_cm.is_finite() && r.test_mean_cm.is_finite(),
+            "{r:?}"
+        );
+        assert_eq!(r.epochs, 1);
+    }
+    // Without the LSTM the network sees one chirp and has fewer parameters.
+    assert_eq!(rows[3].shape.chirps, 1);
+    assert!(!rows[3].shape.lstm && !rows[3].shape.attention);
+    assert!(rows[3].parameters < rows[1].parameters);
+    assert!(
+        rows[0].parameters > rows[1].parameters,
+        "attention adds weights"
+    );
+    let table = mdrone::net::ablation::markdown(&rows);
+    for (name, _, _) in mdrone::net::ablation::VARIANTS {
+        assert!(table.contains(name), "{table}");
+    }
+    let again = mdrone::net::ablation::run(&spec, &cfg).unwrap();
+    for (a, b) in rows.iter().zip(&again) {
+        assert_eq!(a.val_mean_cm, b.val_mean_cm);
+        assert_eq!(a.test_mean_cm, b.test_mean_cm);
+    }
+    // A no-LSTM variant has no int8 form.
+    let best = FloatNet::load_json(&cfg.out.join("variant3/best.json")).unwrap();
+    assert!(QuantNet::quantize(&best, &[vec![0.5; best.chirp_len()]]).is_err());
 }

@@ -15,7 +15,12 @@ fn fft_baselines_err_by_tens_of_centimetres() {
         radar: RadarConfig::default(),
         ..DatasetSpec::default()
     };
-    let vs = eval::variants(&Method::ALL, false);
+    // The paper's baselines (the network is trained on this simulator: it cannot judge it).
+    let baselines: Vec<Method> = Method::ALL
+        .into_iter()
+        .filter(|&m| m != Method::Net)
+        .collect();
+    let vs = eval::variants(&baselines, false);
     let mut all = Vec::new();
     for id in spec.ids(Some(Split::Test)).into_iter().take(4) {
         let sim = spec.simulator(id);

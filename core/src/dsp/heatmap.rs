@@ -57,6 +57,16 @@ pub struct HeatmapConfig {
     pub dynamic_range_db: f32,
 }
 
+impl HeatmapConfig {
+    /// int8 values of a frame's input: `chirps · range_bins · angle_bins · 6` (saturating).
+    pub fn input_len(&self) -> usize {
+        self.chirps
+            .saturating_mul(self.range_bins)
+            .saturating_mul(self.angle_bins)
+            .saturating_mul(AZ_MAPS + EL_MAPS)
+    }
+}
+
 impl Default for HeatmapConfig {
     fn default() -> Self {
         Self {
@@ -84,7 +94,15 @@ pub struct Heatmaps {
     pairs: [[u8; 2]; EL_MAPS],
     /// `exp(−jπ c·u_k/(λ/2d))`-like twiddles: `W[k][c]` for column `c` at displayed bin `k`.
     twiddle: [[C; 8]; MAX_ANGLE_BINS],
+    /// The int8 level (+128) of each 1/8 dB above the window's floor, `0..=span`: the window's
+    /// rounded division, once per configuration instead of once per cell.
+    levels: [u8; MAX_SPAN + 1],
 }
+
+/// Most 1/8 dB steps in the window ([`MAX_DYNAMIC_RANGE_DB`] · 8).
+const MAX_SPAN: usize = 8 * 64;
+/// Largest dynamic range, dB.
+pub const MAX_DYNAMIC_RANGE_DB: f32 = 64.0;
 
 impl Heatmaps {
     /// The stage for `front`'s cube. Fails with [`SetupError::HeatmapShape`] when the chirps,
@@ -101,7 +119,9 @@ impl Heatmaps {
             || cfg.chirps > loops
             || !n.is_power_of_two()
             || !(4..=MAX_ANGLE_BINS).contains(&n)
-            || !(cfg.dynamic_range_db.is_finite() && cfg.dynamic_range_db > 0.0)
+            || !(cfg.dynamic_range_db.is_finite()
+                && cfg.dynamic_range_db >= 1.0
+                && cfg.dynamic_range_db <= MAX_DYNAMIC_RANGE_DB)
             || !(cfg.range_min_m.is_finite() && cfg.range_min_m >= 0.0)
         {
             return Err(SetupError::HeatmapShape);
@@ -146,6 +166,12 @@ impl Heatmaps {
                 *w = C::new(libm::cosf(ph), libm::sinf(ph));
             }
         }
+        // (d − floor)/span onto 0..=255, rounded.
+        let span = span_of(cfg);
+        let mut levels = [0u8; MAX_SPAN + 1];
+        for (d, l) in levels.iter_mut().take(span + 1).enumerate() {
+            *l = ((d * 255 + span / 2) / span).min(255) as u8;
+        }
         Ok(Self {
             cfg: *cfg,
             first: bin - first_bin,
@@ -154,6 +180,7 @@ impl Heatmaps {
             row1,
             pairs,
             twiddle,
+            levels,
         })
     }
     /// The configuration.
@@ -166,40 +193,58 @@ impl Heatmaps {
     }
     /// int8 values of a frame's input.
     pub fn input_len(&self) -> usize {
-        self.cfg.chirps * self.chirp_len()
+        self.cfg.input_len()
     }
-    /// The frame's heatmaps into `out` ([`Self::input_len`] values). Returns the frame's peak
-    /// power in 1/8 dB (relative to one unit of the cube's scale squared), or `None` (and
-    /// `out` untouched) when `out`'s length or the cube's shape is wrong. An all-zero frame
-    /// gives all −128.
-    pub fn compute<S: Sample>(&self, cube: &RangeCube<'_, S>, out: &mut [i8]) -> Option<i32> {
-        if out.len() != self.input_len()
+    /// Bytes [`Self::compute`] works in: twice the input, for each cell's log-power (an
+    /// `i16` in two bytes) before the frame's peak is known.
+    pub fn buffer_len(&self) -> usize {
+        2 * self.input_len()
+    }
+    /// The frame's heatmaps into `buf[..input_len]` (`buf`: [`Self::buffer_len`] bytes, the
+    /// rest is scratch). Returns the frame's peak power in 1/8 dB (relative to one unit of the
+    /// cube's scale squared), or `None` (and `buf` untouched) when `buf`'s length or the
+    /// cube's shape is wrong. An all-zero frame gives all −128.
+    ///
+    /// One pass of angle DFTs writes every cell's log-power and finds the peak; a second,
+    /// in place and front to back, refers them to it (cell `i` reads bytes `2i, 2i + 1` and
+    /// writes byte `i`, so nothing unread is overwritten).
+    pub fn compute<S: Sample>(&self, cube: &RangeCube<'_, S>, buf: &mut [i8]) -> Option<i32> {
+        let n = self.input_len();
+        if buf.len() != self.buffer_len()
             || cube.channels() != MAX_VIRTUAL
             || self.first + self.cfg.range_bins > cube.bins()
         {
             return None;
         }
-        // Pass 1: the frame's strongest cell; pass 2: every cell relative to it.
         let mut peak = i32::MIN;
-        self.each_cell(cube, |_, p| peak = peak.max(p));
-        if peak <= NO_POWER {
-            out.fill(-128);
-            return Some(NO_POWER);
-        }
-        let span = libm::roundf(self.cfg.dynamic_range_db * 8.0) as i32;
-        let floor = peak.saturating_sub(span);
         self.each_cell(cube, |at, p| {
-            if let Some(o) = out.get_mut(at) {
-                // (p − floor)/span onto 0..=255, rounded; below the floor is the floor.
-                let v =
-                    ((p.max(floor) - floor) as i64 * 255 + span as i64 / 2) / span.max(1) as i64;
-                *o = (v.min(255) - 128) as i8;
+            peak = peak.max(p);
+            // Every real power is within ±3100 (1/8 dB); none is `i16::MIN`.
+            let v = p.clamp(i16::MIN as i32, i16::MAX as i32) as i16;
+            if let Some(b) = buf.get_mut(2 * at..2 * at + 2) {
+                let [lo, hi] = v.to_le_bytes();
+                b[0] = lo as i8;
+                b[1] = hi as i8;
             }
         });
+        if peak <= NO_POWER {
+            buf[..n].fill(-128);
+            return Some(NO_POWER);
+        }
+        let span = span_of(&self.cfg);
+        let floor = peak.saturating_sub(span as i32);
+        for i in 0..n {
+            let p = i16::from_le_bytes([buf[2 * i] as u8, buf[2 * i + 1] as u8]) as i32;
+            // Below the floor is the floor; p ≤ peak, so the step is at most `span`.
+            let d = (p.max(floor) - floor) as usize;
+            buf[i] = (*self.levels.get(d).unwrap_or(&255) as i32 - 128) as i8;
+        }
         Some(peak)
     }
 
     /// Every cell's log-power (1/8 dB) with its index in the output.
+    // Out of line so that `mdrone-fwsim profile` names it (its cost dwarfs a call).
+    #[inline(never)]
     fn each_cell<S: Sample>(&self, cube: &RangeCube<'_, S>, mut f: impl FnMut(usize, i32)) {
         let n = self.cfg.angle_bins;
         let (rb, chirp_len) = (self.cfg.range_bins, self.chirp_len());
@@ -239,6 +284,11 @@ impl Heatmaps {
             }
         }
     }
+}
+
+/// The window in 1/8 dB steps (1..=[`MAX_SPAN`] for a configuration `new` accepts).
+fn span_of(cfg: &HeatmapConfig) -> usize {
+    (libm::roundf(cfg.dynamic_range_db * 8.0) as usize).clamp(1, MAX_SPAN)
 }
 
 /// `|Σ_c x_c · w_c|²`.

@@ -92,6 +92,8 @@ pub enum SetupError {
     HeatmapShape,
     /// The network's heatmaps need the ISK's virtual array (two rows, vertical pairs).
     HeatmapArray,
+    /// The network's model blob cannot be used.
+    Model(crate::nn::blob::BlobError),
 }
 
 impl core::fmt::Display for SetupError {
@@ -119,11 +121,12 @@ impl core::fmt::Display for SetupError {
             ),
             Self::HeatmapShape => f.write_str(
                 "heatmaps: 1..=32 chirps (at most the loops), a power-of-two 4..=32 angle bins, a \
-                 positive dynamic range, and a range window inside the processing range window",
+                 dynamic range of 1 to 64 dB, and a range window inside the processing range window",
             ),
             Self::HeatmapArray => {
                 f.write_str("the network's heatmaps need the IWR6843ISK's virtual array")
             }
+            Self::Model(e) => write!(f, "network: {e}"),
         }
     }
 }

@@ -10,6 +10,7 @@ pub mod fft3d;
 pub mod music;
 pub mod music2d;
 pub mod music3d;
+pub mod net;
 pub mod pointcloud;
 
 pub use fft2d::Fft2d;
@@ -17,6 +18,7 @@ pub use fft3d::Fft3d;
 pub use music::MusicConfig;
 pub use music2d::Music2d;
 pub use music3d::Music3d;
+pub use net::Network;
 pub use pointcloud::PointCloud;
 
 use crate::radar::AdcFrame;
@@ -35,16 +37,19 @@ pub enum Method {
     Music2d,
     /// Maximum of the range × azimuth × elevation MUSIC pseudo-spectrum ("3D MUSIC").
     Music3d,
+    /// The mDrone network: per-chirp heatmaps, two CNNs, self-attention, an LSTM, int8.
+    Net,
 }
 
 impl Method {
     /// Every method, in table order.
-    pub const ALL: [Method; 5] = [
+    pub const ALL: [Method; 6] = [
         Method::PointCloud,
         Method::Fft2d,
         Method::Fft3d,
         Method::Music2d,
         Method::Music3d,
+        Method::Net,
     ];
     /// Short name used on the command line (`fft2d`).
     pub const fn name(self) -> &'static str {
@@ -54,6 +59,7 @@ impl Method {
             Self::PointCloud => "pointcloud",
             Self::Music2d => "music2d",
             Self::Music3d => "music3d",
+            Self::Net => "net",
         }
     }
     /// Name as in the paper's tables (`2D FFT`).
@@ -64,6 +70,7 @@ impl Method {
             Self::PointCloud => "Point cloud",
             Self::Music2d => "2D MUSIC",
             Self::Music3d => "3D MUSIC",
+            Self::Net => "Network",
         }
     }
     /// The method of a short name.

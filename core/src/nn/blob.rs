@@ -23,17 +23,20 @@ use serde::{Deserialize, Serialize};
 use super::conv::Conv2d;
 use super::lstm::{LstmQuant, LstmWeights, GATES};
 use super::net::{Add, Attention, ConvLayer, Dense, Net};
-use super::quant::{Multiplier, QParams};
+use super::quant::Multiplier;
 use super::softmax::Softmax;
+use crate::dsp::heatmap::HeatmapConfig;
 
 /// Magic bytes.
 pub const MAGIC: [u8; 4] = *b"MDNN";
 /// The format version this build reads and writes.
-pub const VERSION: u16 = 1;
+pub const VERSION: u16 = 2;
 /// Fixed part before the header.
 pub const PREAMBLE: usize = 16;
-/// Most biases (and multipliers) a model may have.
-pub const MAX_BIASES: usize = 2048;
+/// Most biases, and most multipliers, a model carries (the default network has 755 and 499):
+/// they are copied into the [`Model`] (12 KB at this size), which the firmware keeps in TCMB
+/// and moves through its setup stack.
+pub const MAX_BIASES: usize = 1024;
 /// Dense and convolution layers: 3 + 3 CNN, embedding, 4 attention projections, 3 head.
 pub const LAYERS: usize = 14;
 
@@ -91,8 +94,14 @@ pub struct Header {
     pub range_bins: u16,
     /// Heatmap angle bins.
     pub angle_bins: u16,
+    /// Heatmap range window start, m ([`HeatmapConfig::range_min_m`]).
+    pub range_min_m: f32,
+    /// Heatmap dynamic range, dB ([`HeatmapConfig::dynamic_range_db`]).
+    pub dynamic_range_db: f32,
     /// The CNNs' channels.
     pub conv: [u16; 3],
+    /// The CNNs' strides along the angle axis ([`super::conv::cnn_shapes`]).
+    pub angle_strides: [u8; 3],
     /// Token width.
     pub token: u16,
     /// LSTM hidden units.
@@ -125,8 +134,22 @@ pub struct Header {
     pub cell_power: u8,
     /// LSTM output multiplier.
     pub lstm_output: Multiplier,
-    /// Output scale (metres per LSB) and zero point.
-    pub output: (f32, i16),
+    /// Metres per unit of the output layer's int32 sums, x, y, z ([`Net::output_scales`]; the
+    /// output layer's multipliers are not used).
+    pub output_scales: [f32; 3],
+}
+
+impl Header {
+    /// The heatmaps the network was trained on: the estimator computes exactly these.
+    pub fn heatmap_config(&self) -> HeatmapConfig {
+        HeatmapConfig {
+            chirps: self.chirps as usize,
+            range_min_m: self.range_min_m,
+            range_bins: self.range_bins as usize,
+            angle_bins: self.angle_bins as usize,
+            dynamic_range_db: self.dynamic_range_db,
+        }
+    }
 }
 
 /// CRC-32 (IEEE 802.3, reflected, as zlib's), bit by bit: run once at load.
@@ -152,6 +175,7 @@ pub fn cnn_shapes(h: &Header, in_c: usize) -> [Conv2d; 3] {
         h.angle_bins as usize,
         in_c,
         h.conv.map(|c| c as usize),
+        h.angle_strides.map(|c| c as usize),
     )
 }
 
@@ -425,10 +449,7 @@ impl<'a> Model<'a> {
                 bias: self.bias(LAYERS),
             },
             head: [self.dense(11), self.dense(12), self.dense(13)],
-            output: QParams {
-                scale: h.output.0,
-                zero_point: h.output.1 as i32,
-            },
+            output_scales: h.output_scales,
         })
     }
 }

@@ -1,9 +1,9 @@
 //! Int8 2-D convolution (NHWC, weights `[out][kh][kw][in]`) and fully connected layers, with
 //! int32 accumulators and per-output-channel requantisation.
 
-use super::{check, dot, Requant, ShapeError};
+use super::{check, Requant, ShapeError};
 
-/// The shape of a 2-D convolution: square stride, symmetric zero padding (padding is the
+/// The shape of a 2-D convolution: a stride per axis, symmetric zero padding (padding is the
 /// input's zero point, so it adds nothing to an accumulator).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Conv2d {
@@ -19,8 +19,10 @@ pub struct Conv2d {
     pub k_h: usize,
     /// Kernel width.
     pub k_w: usize,
-    /// Stride in both directions (≥ 1).
-    pub stride: usize,
+    /// Stride down the rows (≥ 1; 0 is read as 1).
+    pub stride_h: usize,
+    /// Stride along the columns (≥ 1; 0 is read as 1).
+    pub stride_w: usize,
     /// Zero padding on each side, rows.
     pub pad_h: usize,
     /// Zero padding on each side, columns.
@@ -30,11 +32,11 @@ pub struct Conv2d {
 impl Conv2d {
     /// Output height (0 when the kernel does not fit).
     pub const fn out_h(&self) -> usize {
-        out_len(self.in_h, self.k_h, self.stride, self.pad_h)
+        out_len(self.in_h, self.k_h, self.stride_h, self.pad_h)
     }
     /// Output width (0 when the kernel does not fit).
     pub const fn out_w(&self) -> usize {
-        out_len(self.in_w, self.k_w, self.stride, self.pad_w)
+        out_len(self.in_w, self.k_w, self.stride_w, self.pad_w)
     }
     /// Input elements.
     pub const fn input_len(&self) -> usize {
@@ -54,10 +56,18 @@ impl Conv2d {
     }
 }
 
-/// The mDrone CNNs' three convolutions: 3×3, stride 2, padding 1, over a `rows × cols × in_c`
-/// input, with `channels` outputs each (one definition for the network, its blob and its
-/// reference).
-pub fn cnn_shapes(rows: usize, cols: usize, in_c: usize, channels: [usize; 3]) -> [Conv2d; 3] {
+/// The mDrone CNNs' three convolutions: 3×3, padding 1, stride 2 down the range rows and
+/// `col_strides[i]` along the angle columns, over a `rows × cols × in_c` input, with
+/// `channels` outputs each (one definition for the network, its blob and its reference).
+/// Halving range at every layer and angle less often keeps the angle axis resolved to the
+/// flattened features: the position is read from where the drone lies in the map.
+pub fn cnn_shapes(
+    rows: usize,
+    cols: usize,
+    in_c: usize,
+    channels: [usize; 3],
+    col_strides: [usize; 3],
+) -> [Conv2d; 3] {
     let (mut rows, mut cols, mut c) = (rows, cols, in_c);
     core::array::from_fn(|i| {
         let l = Conv2d {
@@ -67,7 +77,8 @@ pub fn cnn_shapes(rows: usize, cols: usize, in_c: usize, channels: [usize; 3]) -
             out_c: channels[i],
             k_h: 3,
             k_w: 3,
-            stride: 2,
+            stride_h: 2,
+            stride_w: col_strides[i],
             pad_h: 1,
             pad_w: 1,
         };
@@ -85,10 +96,18 @@ const fn out_len(n: usize, k: usize, stride: usize, pad: usize) -> usize {
     }
 }
 
+/// Most weights per output channel (`k_h · k_w · in_c`) [`conv2d_s8`] takes: 3 × 3 × 64.
+pub const MAX_KERNEL: usize = 576;
+
 /// `out = requant(bias + Σ (x + input_offset)·w)` over each output pixel's window.
 ///
-/// Fails (writing nothing) when a buffer's length is not the shape's or there are neither 1
-/// nor `out_c` multipliers.
+/// Each output pixel's window is gathered once, offset applied and padding as zeros, into a
+/// contiguous `[kh][kw][in]` patch in the weights' order; every output channel is then one
+/// straight dot product of the patch with its weights (no index arithmetic or bounds tests
+/// in the inner loop: the R4F spends its cycles on multiply-accumulates).
+///
+/// Fails (writing nothing) when a buffer's length is not the shape's, the kernel is larger
+/// than [`MAX_KERNEL`], or there are neither 1 nor `out_c` multipliers.
 pub fn conv2d_s8(
     c: &Conv2d,
     input: &[i8],
@@ -101,47 +120,77 @@ pub fn conv2d_s8(
     check("conv2d weights", c.weights_len(), weights.len())?;
     check("conv2d bias", c.out_c, bias.len())?;
     check("conv2d output", c.output_len(), out.len())?;
-    q.check(c.out_c)?;
-    let stride = c.stride.max(1);
     let kernel = c.k_h * c.k_w * c.in_c;
+    if kernel > MAX_KERNEL {
+        return Err(ShapeError {
+            what: "conv2d kernel",
+            needed: MAX_KERNEL,
+            got: kernel,
+        });
+    }
+    q.check(c.out_c)?;
+    let (sh, sw) = (c.stride_h.max(1), c.stride_w.max(1));
     let (out_w, out_c) = (c.out_w(), c.out_c);
-    for (pix, o) in out.chunks_exact_mut(out_c).enumerate() {
-        let (oy, ox) = (pix / out_w, pix % out_w);
+    let mut patch = [0i16; MAX_KERNEL];
+    let patch = &mut patch[..kernel];
+    let row_len = c.k_w * c.in_c;
+    let (mut oy, mut ox) = (0usize, 0usize);
+    for o in out.chunks_exact_mut(out_c) {
         // The window's rows and columns inside the input (padding contributes zero).
-        let y0 = (oy * stride) as isize - c.pad_h as isize;
-        let x0 = (ox * stride) as isize - c.pad_w as isize;
+        let y0 = (oy * sh) as isize - c.pad_h as isize;
+        let x0 = (ox * sw) as isize - c.pad_w as isize;
+        for (ky, prow) in patch.chunks_exact_mut(row_len).enumerate() {
+            let y = y0 + ky as isize;
+            if y < 0 || y >= c.in_h as isize {
+                prow.fill(0);
+                continue;
+            }
+            let line = &input[y as usize * c.in_w * c.in_c..][..c.in_w * c.in_c];
+            for (kx, px) in prow.chunks_exact_mut(c.in_c).enumerate() {
+                let x = x0 + kx as isize;
+                if x < 0 || x >= c.in_w as isize {
+                    px.fill(0);
+                } else {
+                    let xs = &line[x as usize * c.in_c..][..c.in_c];
+                    for (p, &v) in px.iter_mut().zip(xs) {
+                        *p = (v as i32 + q.input_offset) as i16;
+                    }
+                }
+            }
+        }
         for (oc, (o, (w, &b))) in o
             .iter_mut()
             .zip(weights.chunks_exact(kernel).zip(bias))
             .enumerate()
         {
-            let mut acc = b;
-            for ky in 0..c.k_h {
-                let y = y0 + ky as isize;
-                if y < 0 || y >= c.in_h as isize {
-                    continue;
-                }
-                for kx in 0..c.k_w {
-                    let x = x0 + kx as isize;
-                    if x < 0 || x >= c.in_w as isize {
-                        continue;
-                    }
-                    let at = (y as usize * c.in_w + x as usize) * c.in_c;
-                    let wk = (ky * c.k_w + kx) * c.in_c;
-                    let xs = input.get(at..at + c.in_c).unwrap_or(&[]);
-                    let ws = w.get(wk..wk + c.in_c).unwrap_or(&[]);
-                    acc = acc.wrapping_add(dot(xs, ws, q.input_offset));
-                }
-            }
-            *o = q.output(acc, oc);
+            *o = q.output(b.wrapping_add(dot_i16(patch, w)), oc);
+        }
+        ox += 1;
+        if ox == out_w {
+            (ox, oy) = (0, oy + 1);
         }
     }
     Ok(())
 }
 
+/// `Σ p·w`: a patch of offset inputs (at most 255 + 128 in magnitude, so an i16) against
+/// int8 weights; i32 products cannot overflow for any kernel up to [`MAX_KERNEL`].
+#[inline(always)]
+fn dot_i16(p: &[i16], w: &[i8]) -> i32 {
+    let mut acc = 0i32;
+    for (&p, &w) in p.iter().zip(w) {
+        acc += p as i32 * w as i32;
+    }
+    acc
+}
+
+/// Most inputs [`fully_connected_s8`] takes.
+pub const MAX_FC_INPUT: usize = 2048;
+
 /// `out[o] = requant(bias[o] + Σ_i (x[i] + input_offset)·w[o][i])`, weights `[out][in]`.
 ///
-/// Fails (writing nothing) when the lengths disagree.
+/// Fails (writing nothing) when the lengths disagree or there are more than [`MAX_FC_INPUT`]
+/// inputs or [`MAX_FC_OUTPUT`] outputs.
 pub fn fully_connected_s8(
     input: &[i8],
     weights: &[i8],
@@ -149,25 +198,63 @@ pub fn fully_connected_s8(
     q: &Requant<'_>,
     out: &mut [i8],
 ) -> Result<(), ShapeError> {
+    q.check(out.len())?;
+    let mut acc = [0i32; MAX_FC_OUTPUT];
+    let acc = acc.get_mut(..out.len()).ok_or(ShapeError {
+        what: "fully connected outputs",
+        needed: MAX_FC_OUTPUT,
+        got: out.len(),
+    })?;
+    fully_connected_acc_s8(input, weights, bias, q.input_offset, acc)?;
+    for (c, (o, &a)) in out.iter_mut().zip(acc.iter()).enumerate() {
+        *o = q.output(a, c);
+    }
+    Ok(())
+}
+
+/// Most outputs [`fully_connected_s8`] takes.
+pub const MAX_FC_OUTPUT: usize = 512;
+
+/// The int32 sums `acc[o] = bias[o] + Σ_i (x[i] + input_offset)·w[o][i]` of a fully connected
+/// layer, not requantised (the network's output layer scales them to metres directly).
+///
+/// Fails (writing nothing) when the lengths disagree or there are more than [`MAX_FC_INPUT`]
+/// inputs.
+pub fn fully_connected_acc_s8(
+    input: &[i8],
+    weights: &[i8],
+    bias: &[i32],
+    input_offset: i32,
+    acc: &mut [i32],
+) -> Result<(), ShapeError> {
     check(
         "fully connected weights",
-        out.len() * input.len(),
+        acc.len() * input.len(),
         weights.len(),
     )?;
-    check("fully connected bias", out.len(), bias.len())?;
-    q.check(out.len())?;
+    check("fully connected bias", acc.len(), bias.len())?;
+    if input.len() > MAX_FC_INPUT {
+        return Err(ShapeError {
+            what: "fully connected input",
+            needed: MAX_FC_INPUT,
+            got: input.len(),
+        });
+    }
     if input.is_empty() {
-        for (c, (o, &b)) in out.iter_mut().zip(bias).enumerate() {
-            *o = q.output(b, c);
-        }
+        acc.copy_from_slice(bias);
         return Ok(());
     }
-    for (c, (o, (w, &b))) in out
+    // The offset once per input, not once per weight.
+    let mut x = [0i16; MAX_FC_INPUT];
+    let x = &mut x[..input.len()];
+    for (p, &v) in x.iter_mut().zip(input) {
+        *p = (v as i32 + input_offset) as i16;
+    }
+    for (a, (w, &b)) in acc
         .iter_mut()
         .zip(weights.chunks_exact(input.len()).zip(bias))
-        .enumerate()
     {
-        *o = q.output(b.wrapping_add(dot(input, w, q.input_offset)), c);
+        *a = b.wrapping_add(dot_i16(x, w));
     }
     Ok(())
 }

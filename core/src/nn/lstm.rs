@@ -46,6 +46,8 @@ pub struct LstmWeights<'a> {
 ///
 /// Fails (changing nothing) when a length does not match `h.len()` hidden units and
 /// `x.len()` inputs, or `cell_power > 15`.
+// Out of line so that `mdrone-fwsim profile` names it.
+#[inline(never)]
 pub fn lstm_step_s8(
     q: &LstmQuant,
     w: &LstmWeights<'_>,

@@ -19,9 +19,9 @@
 //!   state feeds the head; the head's last layer has no ReLU and its output quantisation gives
 //!   metres.
 
-use super::conv::{conv2d_s8, fully_connected_s8, Conv2d};
+use super::conv::{conv2d_s8, fully_connected_acc_s8, fully_connected_s8, Conv2d};
 use super::lstm::{lstm_step_s8, LstmQuant, LstmWeights, GATES};
-use super::quant::{Multiplier, QParams};
+use super::quant::Multiplier;
 use super::softmax::Softmax;
 use super::{check, Requant, ShapeError};
 
@@ -175,8 +175,10 @@ pub struct Net<'a> {
     pub lstm: LstmWeights<'a>,
     /// Head: two ReLU layers and the output layer.
     pub head: [Dense<'a>; 3],
-    /// Quantisation of the output (x, y, z in metres).
-    pub output: QParams,
+    /// Metres per unit of the output layer's int32 sums, per output (x, y, z): `s_in · s_w`.
+    /// The output layer is not requantised to int8, whose step over a 7 m span (2.7 cm)
+    /// would cost more than the rest of the quantisation.
+    pub output_scales: [f32; 3],
 }
 
 impl Net<'_> {
@@ -305,16 +307,27 @@ impl Net<'_> {
         let (mut x, mut y) = ([0i8; MAX_WIDTH], [0i8; MAX_WIDTH]);
         x[..h].copy_from_slice(&state[..h]);
         let mut width = h;
-        for layer in &self.head {
+        for layer in &self.head[..2] {
             layer.run(&x[..width], &mut y[..layer.outputs()])?;
             width = layer.outputs();
             x[..width].copy_from_slice(&y[..width]);
         }
-        Ok([0, 1, 2].map(|i| self.output.dequantize(x[i] as i32)))
+        let out = &self.head[2];
+        let mut acc = [0i32; 3];
+        fully_connected_acc_s8(
+            &x[..width],
+            out.weights,
+            out.bias,
+            -out.input_zero_point,
+            &mut acc,
+        )?;
+        Ok([0, 1, 2].map(|i| acc[i] as f32 * self.output_scales[i]))
     }
 }
 
 /// `tokens ← tokens + O(softmax(QKᵀ/√d)·V)`, in place.
+// Out of line so that `mdrone-fwsim profile` names it.
+#[inline(never)]
 fn attend(a: &Attention<'_>, tokens: &mut [[i8; MAX_WIDTH]], d: usize) -> Result<(), ShapeError> {
     let n = tokens.len();
     let mut q = [[0i8; MAX_WIDTH]; MAX_TOKENS];

@@ -21,8 +21,13 @@
 //!
 //! ## Adding an estimator
 //!
-//! One line in the [`estimators!`] list below: the entry's symbol, the [`Method`] variant and
-//! the estimator type (whose `new(&RadarConfig, &ProcessingConfig, storage)` builds it).
+//! One line in the [`estimators!`] list below: the entry's symbol, the [`Method`] variant, the
+//! estimator type and the expression that builds it from the L3 storage token.
+//!
+//! ## The network
+//!
+//! The shipped model blob (`models/mdrone.mdnn`) is linked into `.rodata` in TCMA and read in
+//! place; the network's int8 input (the heatmaps of one frame) lives in L3 beside the cubes.
 #![no_std]
 #![no_main]
 
@@ -36,7 +41,7 @@ use core::sync::atomic::{compiler_fence, Ordering};
 
 use mdrone_core::dsp::fft::{fft, Scaling};
 use mdrone_core::dsp::{ProcessingConfig, SetupError};
-use mdrone_core::estimators::{Fft2d, Fft3d, Music2d, Music3d, PointCloud};
+use mdrone_core::estimators::{Fft2d, Fft3d, Music2d, Music3d, Network, PointCloud};
 use mdrone_core::{AdcFrame, Cq15, Estimate, Estimator, Method, RadarConfig, Validity};
 
 use result::Status;
@@ -66,6 +71,33 @@ static mut MDRONE_ADC_CUBE: [Cq15; FRAME_SAMPLES] = [Cq15::new(0, 0); FRAME_SAMP
 #[unsafe(link_section = ".l3.range_cube")]
 static mut MDRONE_RANGE_CUBE: [Cq15; RANGE_CUBE_CAPACITY] = [Cq15::new(0, 0); RANGE_CUBE_CAPACITY];
 
+/// The shipped int8 model, read in place from TCMA.
+static MDRONE_MODEL: &[u8] = include_bytes!("../../../models/mdrone.mdnn");
+
+/// Bytes of the network's input buffer: the shipped model's heatmaps and their scratch,
+/// `2 · chirps · range_bins · angle_bins · 6` = 110 592, must fit (setup fails with a storage
+/// error otherwise).
+pub const NET_INPUT_CAPACITY: usize = 112 * 1024;
+
+/// The network's input (one frame's int8 heatmaps, and their scratch), in L3.
+#[unsafe(no_mangle)]
+#[unsafe(link_section = ".l3.net_input")]
+static mut MDRONE_NET_INPUT: [i8; NET_INPUT_CAPACITY] = [0; NET_INPUT_CAPACITY];
+
+/// Lends `MDRONE_NET_INPUT` to the network estimator; at most one exists at a time.
+pub struct NetInput(());
+
+impl AsMut<[i8]> for NetInput {
+    fn as_mut(&mut self) -> &mut [i8] {
+        // SAFETY: as for `L3Storage`: one token, made only in the network's setup after the
+        // previous estimator (and its token) was dropped; the borrow is tied to `&mut self`.
+        unsafe { &mut *addr_of_mut!(MDRONE_NET_INPUT) }
+    }
+}
+
+/// The network estimator as the firmware holds it.
+type Net = Network<'static, Cq15, L3Storage, NetInput>;
+
 /// The processing choices of every estimator.
 fn processing() -> ProcessingConfig {
     ProcessingConfig::default()
@@ -92,14 +124,14 @@ impl AsMut<[Cq15]> for L3Storage {
     }
 }
 
-/// The estimator list: `entry symbol => Method variant: estimator type`.
+/// The estimator list: `entry symbol => Method variant: estimator type = |storage| build`.
 macro_rules! estimators {
-    ($($entry:ident => $method:ident : $ty:ident),+ $(,)?) => {
+    ($($entry:ident => $method:ident : $ty:ty = $build:expr),+ $(,)?) => {
         /// The estimator that owns the range cube now.
         enum Active {
             /// None yet.
             Idle,
-            $($method($ty<Cq15, L3Storage>),)+
+            $($method($ty),)+
         }
 
         $(
@@ -109,7 +141,7 @@ macro_rules! estimators {
                 run(
                     op,
                     Method::$method,
-                    |s| $ty::new(&RADAR, &processing(), s).map(Active::$method),
+                    |s| ($build)(s).map(Active::$method),
                     |a| match a {
                         Active::$method(e) => Some(e as &mut dyn Estimator),
                         #[allow(unreachable_patterns)]
@@ -129,11 +161,18 @@ macro_rules! estimators {
 }
 
 estimators! {
-    mdrone_entry_fft2d => Fft2d: Fft2d,
-    mdrone_entry_fft3d => Fft3d: Fft3d,
-    mdrone_entry_pointcloud => PointCloud: PointCloud,
-    mdrone_entry_music2d => Music2d: Music2d,
-    mdrone_entry_music3d => Music3d: Music3d,
+    mdrone_entry_fft2d => Fft2d: Fft2d<Cq15, L3Storage> =
+        |s| Fft2d::new(&RADAR, &processing(), s),
+    mdrone_entry_fft3d => Fft3d: Fft3d<Cq15, L3Storage> =
+        |s| Fft3d::new(&RADAR, &processing(), s),
+    mdrone_entry_pointcloud => PointCloud: PointCloud<Cq15, L3Storage> =
+        |s| PointCloud::new(&RADAR, &processing(), s),
+    mdrone_entry_music2d => Music2d: Music2d<Cq15, L3Storage> =
+        |s| Music2d::new(&RADAR, &processing(), s),
+    mdrone_entry_music3d => Music3d: Music3d<Cq15, L3Storage> =
+        |s| Music3d::new(&RADAR, &processing(), s),
+    mdrone_entry_net => Net: Net =
+        |s| Net::new(&RADAR, &processing(), MDRONE_MODEL, s, NetInput(())),
 }
 
 static mut ACTIVE: Active = Active::Idle;

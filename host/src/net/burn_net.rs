@@ -11,7 +11,9 @@ use burn::nn::{Linear, LinearConfig, PaddingConfig2d};
 use burn::tensor::activation::{relu, sigmoid, softmax};
 use burn::tensor::{Device, Tensor, TensorData};
 
-use super::float::{cnn_shapes, FAttention, FConv, FDense, FLstm, FloatNet, NetShape};
+use mdrone_core::nn::QParams;
+
+use super::float::{cnn_shapes, FAttention, FConv, FDense, FLstm, FloatNet, NetShape, Probe};
 
 /// Single-head self-attention projections.
 #[derive(Module, Debug)]
@@ -33,8 +35,8 @@ pub struct BurnNet {
     el2: Conv2d,
     embed: Linear,
     attention: Option<BurnAttention>,
-    lstm_x: Linear,
-    lstm_h: Linear,
+    lstm_x: Option<Linear>,
+    lstm_h: Option<Linear>,
     head0: Linear,
     head1: Linear,
     head2: Linear,
@@ -57,7 +59,7 @@ fn linear(l: &FDense, d_in: usize, dev: &Device) -> Linear {
 fn conv(l: &FConv, dev: &Device) -> Conv2d {
     let s = &l.shape;
     let mut c = Conv2dConfig::new([s.in_c, s.out_c], [s.k_h, s.k_w])
-        .with_stride([s.stride, s.stride])
+        .with_stride([s.stride_h, s.stride_w])
         .with_padding(PaddingConfig2d::Explicit(
             s.pad_h, s.pad_w, s.pad_h, s.pad_w,
         ))
@@ -103,18 +105,24 @@ impl BurnNet {
         let features = f.az[2].shape.output_len() + f.el[2].shape.output_len();
         let d = s.token;
         let h = s.hidden;
-        let mut lstm_h = LinearConfig::new(h, 4 * h).with_bias(false).init(dev);
-        let wh: Tensor<2> = Tensor::from_data(TensorData::new(f.lstm.wh.clone(), [4 * h, h]), dev);
-        lstm_h.weight = Param::from_tensor(wh.transpose());
-        let lstm_x = linear(
-            &FDense {
-                w: f.lstm.wx.clone(),
-                b: f.lstm.b.clone(),
-                relu: false,
-            },
-            d,
-            dev,
-        );
+        let (lstm_x, lstm_h) = if s.lstm {
+            let mut lstm_h = LinearConfig::new(h, 4 * h).with_bias(false).init(dev);
+            let wh: Tensor<2> =
+                Tensor::from_data(TensorData::new(f.lstm.wh.clone(), [4 * h, h]), dev);
+            lstm_h.weight = Param::from_tensor(wh.transpose());
+            let lstm_x = linear(
+                &FDense {
+                    w: f.lstm.wx.clone(),
+                    b: f.lstm.b.clone(),
+                    relu: false,
+                },
+                d,
+                dev,
+            );
+            (Some(lstm_x), Some(lstm_h))
+        } else {
+            (None, None)
+        };
         Self {
             az0: conv(&f.az[0], dev),
             az1: conv(&f.az[1], dev),
@@ -131,7 +139,7 @@ impl BurnNet {
             }),
             lstm_x,
             lstm_h,
-            head0: linear(&f.head[0], h, dev),
+            head0: linear(&f.head[0], s.head_input(), dev),
             head1: linear(&f.head[1], s.head[0], dev),
             head2: linear(&f.head[2], s.head[1], dev),
         }
@@ -141,7 +149,7 @@ impl BurnNet {
     pub fn to_float(&self, shape: &NetShape) -> FloatNet {
         let a = cnn_shapes(shape, 2);
         let e = cnn_shapes(shape, 4);
-        let lx = export_linear(&self.lstm_x, false);
+        let lx = self.lstm_x.as_ref().map(|l| export_linear(l, false));
         FloatNet {
             shape: *shape,
             az: [
@@ -162,9 +170,12 @@ impl BurnNet {
                 o: export_linear(&at.o, false),
             }),
             lstm: FLstm {
-                wx: lx.w,
-                wh: values(self.lstm_h.weight.val().transpose()),
-                b: lx.b,
+                wh: self
+                    .lstm_h
+                    .as_ref()
+                    .map_or_else(Vec::new, |l| values(l.weight.val().transpose())),
+                wx: lx.as_ref().map_or_else(Vec::new, |l| l.w.clone()),
+                b: lx.map_or_else(Vec::new, |l| l.b),
             },
             head: [
                 export_linear(&self.head0, true),
@@ -177,38 +188,72 @@ impl BurnNet {
     /// Positions `[batch, 3]` of `az` `[batch·chirps, 2, R, A]` and `el` `[batch·chirps, 4,
     /// R, A]` (NCHW, chirps of one frame consecutive).
     pub fn forward(&self, az: Tensor<4>, el: Tensor<4>, shape: &NetShape) -> Tensor<2> {
+        self.forward_quantised(az, el, shape, None)
+    }
+
+    /// [`Self::forward`], with every activation the core quantises put on its int8 grid when
+    /// `fq` is given (quantisation-aware fine-tuning).
+    pub fn forward_quantised(
+        &self,
+        az: Tensor<4>,
+        el: Tensor<4>,
+        shape: &NetShape,
+        fq: Option<&FakeQuant>,
+    ) -> Tensor<2> {
+        let fq = |p: Probe, x: Tensor<4>| match fq {
+            Some(f) => f.apply(p, x),
+            None => x,
+        };
+        let fq2 = |p: Probe, x: Tensor<2>| fq(p, x.unsqueeze::<4>()).squeeze_dims::<2>(&[0, 1]);
+        let fq3 = |p: Probe, x: Tensor<3>| fq(p, x.unsqueeze::<4>()).squeeze_dim::<3>(0);
         let [bn, _, _, _] = az.dims();
         let n = shape.chirps;
         let b = bn / n;
         // NCHW → NHWC before flattening: the core's feature order.
-        let cnn = |x: Tensor<4>, l: [&Conv2d; 3]| {
-            let x = relu(l[0].forward(x));
-            let x = relu(l[1].forward(x));
-            let x = relu(l[2].forward(x));
+        let cnn = |x: Tensor<4>, l: [&Conv2d; 3], tag: fn(usize) -> Probe| {
+            let x = fq(tag(0), relu(l[0].forward(x)));
+            let x = fq(tag(1), relu(l[1].forward(x)));
+            let x = fq(tag(2), relu(l[2].forward(x)));
             let [bn, c, h, w] = x.dims();
             x.permute([0, 2, 3, 1]).reshape([bn, h * w * c])
         };
-        let fa = cnn(az, [&self.az0, &self.az1, &self.az2]);
-        let fe = cnn(el, [&self.el0, &self.el1, &self.el2]);
+        let fa = cnn(az, [&self.az0, &self.az1, &self.az2], Probe::Az);
+        let fe = cnn(el, [&self.el0, &self.el1, &self.el2], Probe::El);
         let d = shape.token;
-        let tokens = relu(self.embed.forward(Tensor::cat(vec![fa, fe], 1))).reshape([b, n, d]);
+        let tokens = fq2(
+            Probe::Embed,
+            relu(self.embed.forward(Tensor::cat(vec![fa, fe], 1))),
+        )
+        .reshape([b, n, d]);
         let tokens = match &self.attention {
             None => tokens,
             Some(a) => {
-                let q = a.q.forward(tokens.clone());
-                let k = a.k.forward(tokens.clone());
-                let v = a.v.forward(tokens.clone());
-                let p = softmax(q.matmul(k.swap_dims(1, 2)) / (d as f32).sqrt(), 2);
-                tokens + a.o.forward(p.matmul(v))
+                let q = fq3(Probe::Q, a.q.forward(tokens.clone()));
+                let k = fq3(Probe::K, a.k.forward(tokens.clone()));
+                let v = fq3(Probe::V, a.v.forward(tokens.clone()));
+                let logits = fq3(
+                    Probe::Logits,
+                    q.matmul(k.swap_dims(1, 2)) / (d as f32).sqrt(),
+                );
+                let pv = fq3(Probe::Pv, softmax(logits, 2).matmul(v));
+                let o = fq3(Probe::O, a.o.forward(pv));
+                fq3(Probe::Residual, tokens + o)
             }
         };
         let hn = shape.hidden;
         let dev = tokens.device();
+        let (Some(lstm_x), Some(lstm_h)) = (&self.lstm_x, &self.lstm_h) else {
+            // No LSTM: the head reads the last token.
+            let last = tokens.slice([0..b, n - 1..n, 0..d]).reshape([b, d]);
+            let y = fq2(Probe::Head(0), relu(self.head0.forward(last)));
+            let y = fq2(Probe::Head(1), relu(self.head1.forward(y)));
+            return self.head2.forward(y);
+        };
         let mut h = Tensor::<2>::zeros([b, hn], &dev);
         let mut c = Tensor::<2>::zeros([b, hn], &dev);
         for t in 0..n {
             let x = tokens.clone().slice([0..b, t..t + 1, 0..d]).reshape([b, d]);
-            let g = self.lstm_x.forward(x) + self.lstm_h.forward(h.clone());
+            let g = lstm_x.forward(x) + lstm_h.forward(h.clone());
             let gate = |k: usize| g.clone().slice([0..b, k * hn..(k + 1) * hn]);
             let (i, f, gg, o) = (
                 sigmoid(gate(0)),
@@ -217,11 +262,40 @@ impl BurnNet {
                 sigmoid(gate(3)),
             );
             c = f * c + i * gg;
-            h = o * c.clone().tanh();
+            h = fq2(Probe::Hidden, o * c.clone().tanh());
         }
-        let y = relu(self.head0.forward(h));
-        let y = relu(self.head1.forward(y));
+        let y = fq2(Probe::Head(0), relu(self.head0.forward(h)));
+        let y = fq2(Probe::Head(1), relu(self.head1.forward(y)));
         self.head2.forward(y)
+    }
+}
+
+/// Fixed int8 grids for quantisation-aware fine-tuning: each activation the core quantises is
+/// rounded onto its grid in the forward pass, with a straight-through gradient (the rounding
+/// is treated as the identity backwards), so the weights learn to live with the rounding.
+#[derive(Clone, Debug)]
+pub struct FakeQuant {
+    grids: std::collections::BTreeMap<Probe, QParams>,
+}
+
+impl FakeQuant {
+    /// The grids post-training quantisation of `f` would use on `calibration` frames.
+    pub fn calibrate(f: &FloatNet, calibration: &[Vec<f32>]) -> Self {
+        let ranges = super::quantize::calibration_ranges(f, calibration);
+        let mut grids = super::quantize::activation_grids(&ranges);
+        // The core scales the output layer's sums directly: no grid there.
+        grids.remove(&Probe::Head(2));
+        Self { grids }
+    }
+    fn apply<const D: usize>(&self, p: Probe, x: Tensor<D>) -> Tensor<D> {
+        let Some(g) = self.grids.get(&p) else {
+            return x;
+        };
+        let (s, z) = (g.scale, g.zero_point as f32);
+        let q = (x.clone() / s + z).round().clamp(-128.0, 127.0);
+        let y = (q - z) * s;
+        // Forward: y; backward: the gradient of x.
+        x.clone() + (y - x).detach()
     }
 }
 

@@ -175,7 +175,7 @@ fn build(spec: &DatasetSpec, id: u32, hm: &HeatmapConfig, stride: usize) -> Resu
         targets: Vec::new(),
         in_view: Vec::new(),
     };
-    let mut out = vec![0i8; maps.input_len()];
+    let mut out = vec![0i8; maps.buffer_len()];
     for i in (0..sim.num_frames()).step_by(stride) {
         let truth = sim.frame(i, &mut adc)?;
         let frame = AdcFrame::new(&radar, &adc).map_err(|e| anyhow::anyhow!("{e:?}"))?;
@@ -183,7 +183,7 @@ fn build(spec: &DatasetSpec, id: u32, hm: &HeatmapConfig, stride: usize) -> Resu
             .process(&frame)
             .map_err(|e| anyhow::anyhow!("frame {i}: {e:?}"))?;
         maps.compute(&cube, &mut out).context("heatmap shape")?;
-        d.inputs.extend_from_slice(&out);
+        d.inputs.extend_from_slice(&out[..maps.input_len()]);
         d.targets.push(truth.position_m.map(|v| v as f32));
         d.in_view.push(truth.in_view);
     }

@@ -18,6 +18,10 @@ pub struct NetShape {
     pub angle_bins: usize,
     /// Output channels of the three convolutions (both CNNs).
     pub conv: [usize; 3],
+    /// Strides of the three convolutions along the angle axis (range: always 2). Files from
+    /// before this field had 2, 2, 2.
+    #[serde(default = "old_angle_strides")]
+    pub angle_strides: [usize; 3],
     /// Token width (the embedding's outputs, the attention's d).
     pub token: usize,
     /// LSTM hidden units.
@@ -26,6 +30,29 @@ pub struct NetShape {
     pub head: [usize; 2],
     /// Self-attention across the chirps.
     pub attention: bool,
+    /// The LSTM over the chirps; without it (an ablation: one chirp, "2D CNN only") the head
+    /// reads the last token. The int8 core network always has it.
+    #[serde(default = "with_lstm")]
+    pub lstm: bool,
+}
+
+fn with_lstm() -> bool {
+    true
+}
+
+impl NetShape {
+    /// Width of the head's input: the LSTM's hidden state, or the token without an LSTM.
+    pub fn head_input(&self) -> usize {
+        if self.lstm {
+            self.hidden
+        } else {
+            self.token
+        }
+    }
+}
+
+fn old_angle_strides() -> [usize; 3] {
+    [2, 2, 2]
 }
 
 /// Where a calibration probe sits: the tensors whose ranges set the int8 scales.
@@ -126,19 +153,25 @@ pub struct FloatNet {
 
 /// The three convolutions of a CNN over `in_c` maps.
 pub fn cnn_shapes(s: &NetShape, in_c: usize) -> [Conv2d; 3] {
-    mdrone_core::nn::conv::cnn_shapes(s.range_bins, s.angle_bins, in_c, s.conv)
+    mdrone_core::nn::conv::cnn_shapes(s.range_bins, s.angle_bins, in_c, s.conv, s.angle_strides)
 }
 
 impl FloatNet {
-    /// A network of `shape` with Kaiming-uniform-like random weights (deterministic in `seed`).
+    /// A network of `shape` with uniform random weights (deterministic in `seed`): variance
+    /// 2/fan-in before a ReLU (He), 1/fan-in elsewhere, so activations keep their scale
+    /// through the layers.
     pub fn random(shape: &NetShape, seed: u64) -> Self {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
         let mut init = |fan_in: usize, n: usize| -> Vec<f32> {
             let a = (3.0 / fan_in.max(1) as f32).sqrt();
             (0..n).map(|_| rng.random_range(-a..a)).collect()
         };
+        let he = std::f32::consts::SQRT_2;
         let conv = |l: Conv2d, init: &mut dyn FnMut(usize, usize) -> Vec<f32>| FConv {
-            w: init(l.k_h * l.k_w * l.in_c, l.weights_len()),
+            w: init(l.k_h * l.k_w * l.in_c, l.weights_len())
+                .iter()
+                .map(|v| v * he)
+                .collect(),
             b: init(l.k_h * l.k_w * l.in_c, l.out_c)
                 .iter()
                 .map(|v| v * 0.1)
@@ -148,7 +181,10 @@ impl FloatNet {
         let dense =
             |i: usize, o: usize, relu: bool, init: &mut dyn FnMut(usize, usize) -> Vec<f32>| {
                 FDense {
-                    w: init(i, i * o),
+                    w: init(i, i * o)
+                        .iter()
+                        .map(|v| if relu { v * he } else { *v })
+                        .collect(),
                     b: init(i, o).iter().map(|v| v * 0.1).collect(),
                     relu,
                 }
@@ -175,13 +211,21 @@ impl FloatNet {
             o: dense(d, d, false, &mut init),
         });
         let h = shape.hidden;
-        let lstm = FLstm {
-            wx: init(d, 4 * h * d),
-            wh: init(h, 4 * h * h),
-            b: init(h, 4 * h).iter().map(|v| v * 0.1).collect(),
+        let lstm = if shape.lstm {
+            FLstm {
+                wx: init(d, 4 * h * d),
+                wh: init(h, 4 * h * h),
+                b: init(h, 4 * h).iter().map(|v| v * 0.1).collect(),
+            }
+        } else {
+            FLstm {
+                wx: Vec::new(),
+                wh: Vec::new(),
+                b: Vec::new(),
+            }
         };
         let head = [
-            dense(h, shape.head[0], true, &mut init),
+            dense(shape.head_input(), shape.head[0], true, &mut init),
             dense(shape.head[0], shape.head[1], true, &mut init),
             dense(shape.head[1], 3, false, &mut init),
         ];
@@ -258,12 +302,17 @@ impl FloatNet {
         use anyhow::Context;
         let text =
             std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        Self::from_json(&text, &path.display().to_string())
+    }
+
+    /// Parse weights in [`Self::save_json`]'s format; `origin` names the text in errors.
+    pub fn from_json(text: &str, origin: &str) -> anyhow::Result<Self> {
+        use anyhow::Context;
         let file: NetFile =
-            serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+            serde_json::from_str(text).with_context(|| format!("parsing {origin}"))?;
         if file.version != NET_FILE_VERSION {
             anyhow::bail!(
-                "{}: network file version {} (this build reads {NET_FILE_VERSION})",
-                path.display(),
+                "{origin}: network file version {} (this build reads {NET_FILE_VERSION})",
                 file.version
             );
         }
@@ -273,11 +322,10 @@ impl FloatNet {
         for (name, slot) in net.tensors_mut() {
             let v = given
                 .remove(&name)
-                .with_context(|| format!("{}: no tensor {name}", path.display()))?;
+                .with_context(|| format!("{origin}: no tensor {name}"))?;
             if v.len() != slot.len() {
                 anyhow::bail!(
-                    "{}: tensor {name} has {} values, the shape needs {}",
-                    path.display(),
+                    "{origin}: tensor {name} has {} values, the shape needs {}",
                     v.len(),
                     slot.len()
                 );
@@ -285,7 +333,7 @@ impl FloatNet {
             *slot = v;
         }
         if let Some(extra) = given.keys().next() {
-            anyhow::bail!("{}: unexpected tensor {extra}", path.display());
+            anyhow::bail!("{origin}: unexpected tensor {extra}");
         }
         Ok(net)
     }
@@ -296,8 +344,8 @@ impl FloatNet {
     }
 
     /// The position of a frame's heatmaps (real values, `chirps · chirp_len`), reporting every
-    /// probed tensor to `probe`.
-    pub fn forward(&self, x: &[f32], probe: &mut dyn FnMut(Probe, &[f32])) -> [f32; 3] {
+    /// probed tensor to `probe`, which may change it in place (to simulate its quantisation).
+    pub fn forward(&self, x: &[f32], probe: &mut dyn FnMut(Probe, &mut [f32])) -> [f32; 3] {
         let d = self.shape.token;
         let az_len = self.az[0].shape.input_len();
         let mut tokens: Vec<Vec<f32>> = x
@@ -312,41 +360,41 @@ impl FloatNet {
                     let mut a = input.to_vec();
                     for (i, l) in cnn.iter().enumerate() {
                         a = conv(l, &a);
-                        probe(tag(i), &a);
+                        probe(tag(i), &mut a);
                     }
                     features.extend(a);
                 }
-                let t = dense(&self.embed, &features);
-                probe(Probe::Embed, &t);
+                let mut t = dense(&self.embed, &features);
+                probe(Probe::Embed, &mut t);
                 t
             })
             .collect();
         if let Some(att) = &self.attention {
-            let q: Vec<_> = tokens.iter().map(|t| dense(&att.q, t)).collect();
-            let k: Vec<_> = tokens.iter().map(|t| dense(&att.k, t)).collect();
-            let v: Vec<_> = tokens.iter().map(|t| dense(&att.v, t)).collect();
-            for (p, t) in [(Probe::Q, &q), (Probe::K, &k), (Probe::V, &v)] {
-                for row in t {
+            let mut q: Vec<_> = tokens.iter().map(|t| dense(&att.q, t)).collect();
+            let mut k: Vec<_> = tokens.iter().map(|t| dense(&att.k, t)).collect();
+            let mut v: Vec<_> = tokens.iter().map(|t| dense(&att.v, t)).collect();
+            for (p, t) in [(Probe::Q, &mut q), (Probe::K, &mut k), (Probe::V, &mut v)] {
+                for row in t.iter_mut() {
                     probe(p, row);
                 }
             }
             let scale = 1.0 / (d as f32).sqrt();
             let mut out = Vec::new();
             for qt in &q {
-                let logits: Vec<f32> = k
+                let mut logits: Vec<f32> = k
                     .iter()
                     .map(|kj| qt.iter().zip(kj).map(|(a, b)| a * b).sum::<f32>() * scale)
                     .collect();
-                probe(Probe::Logits, &logits);
+                probe(Probe::Logits, &mut logits);
                 let m = logits.iter().copied().fold(f32::MIN, f32::max);
                 let e: Vec<f32> = logits.iter().map(|l| (l - m).exp()).collect();
                 let s: f32 = e.iter().sum();
-                let pv: Vec<f32> = (0..d)
+                let mut pv: Vec<f32> = (0..d)
                     .map(|i| e.iter().zip(&v).map(|(p, vj)| p / s * vj[i]).sum())
                     .collect();
-                probe(Probe::Pv, &pv);
-                let o = dense(&att.o, &pv);
-                probe(Probe::O, &o);
+                probe(Probe::Pv, &mut pv);
+                let mut o = dense(&att.o, &pv);
+                probe(Probe::O, &mut o);
                 out.push(o);
             }
             for (t, o) in tokens.iter_mut().zip(&out) {
@@ -358,6 +406,10 @@ impl FloatNet {
         }
         let hn = self.shape.hidden;
         let (mut h, mut c) = (vec![0.0f32; hn], vec![0.0f32; hn]);
+        if !self.shape.lstm {
+            h = tokens.last().cloned().unwrap_or_default();
+            tokens.clear();
+        }
         let l = &self.lstm;
         for t in &tokens {
             let gate = |row: usize, h: &[f32]| {
@@ -383,14 +435,14 @@ impl FloatNet {
                 c[k] = f * c[k] + i * g;
                 hn_new[k] = o * c[k].tanh();
             }
-            probe(Probe::Cell, &c);
-            probe(Probe::Hidden, &hn_new);
+            probe(Probe::Cell, &mut c);
+            probe(Probe::Hidden, &mut hn_new);
             h = hn_new;
         }
         let mut y = h;
         for (i, layer) in self.head.iter().enumerate() {
             y = dense(layer, &y);
-            probe(Probe::Head(i), &y);
+            probe(Probe::Head(i), &mut y);
         }
         [y[0], y[1], y[2]]
     }
@@ -419,8 +471,8 @@ fn conv(l: &FConv, x: &[f32]) -> Vec<f32> {
                 let mut acc = l.b[oc];
                 for ky in 0..s.k_h {
                     for kx in 0..s.k_w {
-                        let y = (oy * s.stride + ky) as isize - s.pad_h as isize;
-                        let xx = (ox * s.stride + kx) as isize - s.pad_w as isize;
+                        let y = (oy * s.stride_h + ky) as isize - s.pad_h as isize;
+                        let xx = (ox * s.stride_w + kx) as isize - s.pad_w as isize;
                         if y < 0 || xx < 0 || y >= s.in_h as isize || xx >= s.in_w as isize {
                             continue;
                         }

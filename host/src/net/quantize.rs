@@ -6,6 +6,7 @@
 use std::collections::BTreeMap;
 
 use anyhow::{bail, Context, Result};
+use mdrone_core::dsp::heatmap::HeatmapConfig;
 use mdrone_core::nn::conv::Conv2d;
 use mdrone_core::nn::lstm::{LstmQuant, LstmWeights, GATES};
 use mdrone_core::nn::net::{Add, Attention, ConvLayer, Dense, Net};
@@ -87,7 +88,50 @@ pub struct QuantNet {
     lstm_b: Vec<i32>,
     lstm_quant: LstmQuant,
     head: [QLayer; 3],
-    output: QParams,
+    output_scales: [f32; 3],
+}
+
+/// Every probed tensor's value range over `calibration` frames: what the int8 grids are set
+/// from, in post-training quantisation and in quantisation-aware fine-tuning alike.
+pub fn calibration_ranges(f: &FloatNet, calibration: &[Vec<f32>]) -> BTreeMap<Probe, (f32, f32)> {
+    let mut ranges: BTreeMap<Probe, (f32, f32)> = BTreeMap::new();
+    for x in calibration {
+        f.forward(x, &mut |p, v| {
+            let r = ranges.entry(p).or_insert((f32::MAX, f32::MIN));
+            for &v in v.iter() {
+                *r = (r.0.min(v), r.1.max(v));
+            }
+        });
+    }
+    ranges
+}
+
+/// The int8 grid of each activation the core network quantises, as [`QuantNet::quantize`]
+/// sets it from `ranges`: asymmetric from the range, the two CNNs' last layers on one grid
+/// (their features concatenate), the attention logits symmetric. The LSTM cell (int16) has
+/// none; the output layer's (`Head(2)`) only sets its unused multipliers, the core scales its
+/// int32 sums to metres.
+pub fn activation_grids(ranges: &BTreeMap<Probe, (f32, f32)>) -> BTreeMap<Probe, QParams> {
+    let mut g: BTreeMap<Probe, QParams> = ranges
+        .iter()
+        .filter(|(p, _)| **p != Probe::Cell)
+        .map(|(&p, &(lo, hi))| (p, activation_qparams(lo, hi)))
+        .collect();
+    if let (Some(a), Some(e)) = (ranges.get(&Probe::Az(2)), ranges.get(&Probe::El(2))) {
+        let features = activation_qparams(a.0.min(e.0), a.1.max(e.1));
+        g.insert(Probe::Az(2), features);
+        g.insert(Probe::El(2), features);
+    }
+    if let Some(&(lo, hi)) = ranges.get(&Probe::Logits) {
+        g.insert(
+            Probe::Logits,
+            QParams {
+                scale: (lo.abs().max(hi.abs()) / 127.0).max(1e-6),
+                zero_point: 0,
+            },
+        );
+    }
+    g
 }
 
 /// The asymmetric int8 quantisation of a range (widened to include 0).
@@ -165,24 +209,19 @@ impl QuantNet {
         if calibration.is_empty() {
             bail!("quantisation needs at least one calibration frame");
         }
-        let mut ranges: BTreeMap<Probe, (f32, f32)> = BTreeMap::new();
-        for x in calibration {
-            f.forward(x, &mut |p, v| {
-                let r = ranges.entry(p).or_insert((f32::MAX, f32::MIN));
-                for &v in v {
-                    *r = (r.0.min(v), r.1.max(v));
-                }
-            });
+        if !f.shape.lstm {
+            bail!("the int8 core network has an LSTM; this network (an ablation) has none");
         }
+        let ranges = calibration_ranges(f, calibration);
+        let grids = activation_grids(&ranges);
         let q = |p: Probe| {
-            ranges
+            grids
                 .get(&p)
-                .map(|&(lo, hi)| activation_qparams(lo, hi))
+                .copied()
                 .with_context(|| format!("no calibration values at {p:?}"))
         };
-        // The two CNNs' features concatenate: one quantisation for both last layers.
-        let (a2, e2) = (ranges[&Probe::Az(2)], ranges[&Probe::El(2)]);
-        let features = activation_qparams(a2.0.min(e2.0), a2.1.max(e2.1));
+        // The two CNNs' features concatenate: one grid for both last layers.
+        let features = q(Probe::Az(2))?;
         let cnn = |layers: &[FConv; 3], tag: fn(usize) -> Probe| -> Result<[QLayer; 3]> {
             let o0 = q(tag(0))?;
             let o1 = q(tag(1))?;
@@ -202,8 +241,7 @@ impl QuantNet {
             None => (None, tok),
             Some(a) => {
                 let (sq, sk, sv) = (q(Probe::Q)?, q(Probe::K)?, q(Probe::V)?);
-                let lr = ranges[&Probe::Logits];
-                let logit_scale = (lr.0.abs().max(lr.1.abs()) / 127.0).max(1e-6);
+                let logit_scale = q(Probe::Logits)?.scale;
                 let pv = q(Probe::Pv)?;
                 let so = q(Probe::O)?;
                 let y = q(Probe::Residual)?;
@@ -273,6 +311,14 @@ impl QuantNet {
             dense_layer(&f.head[1], f.shape.head[0], o0, o1)?,
             dense_layer(&f.head[2], f.shape.head[1], o1, o2)?,
         ];
+        // The output layer's sums are scaled to metres directly: s_in · s_w per output.
+        let (_, sw) = quantize_rows(&f.head[2].w, f.shape.head[1], 1);
+        let output_scales: [f32; 3] = sw
+            .iter()
+            .map(|s| o1.scale * s)
+            .collect::<Vec<_>>()
+            .try_into()
+            .map_err(|_| anyhow::anyhow!("the output layer must have 3 outputs"))?;
         Ok(Self {
             chirps: f.shape.chirps,
             az_shapes: [0, 1, 2].map(|i| f.az[i].shape),
@@ -286,12 +332,19 @@ impl QuantNet {
             lstm_b,
             lstm_quant,
             head,
-            output: o2,
+            output_scales,
         })
     }
 
-    /// The model blob ([`mdrone_core::nn::blob`]) of this network.
-    pub fn to_blob(&self) -> Result<Vec<u8>> {
+    /// The model blob ([`mdrone_core::nn::blob`]) of this network, trained on heatmaps `hm`
+    /// (recorded in the blob so the estimator computes the same).
+    pub fn to_blob(&self, hm: &HeatmapConfig) -> Result<Vec<u8>> {
+        if hm.chirps != self.chirps
+            || hm.range_bins != self.az_shapes[0].in_h
+            || hm.angle_bins != self.az_shapes[0].in_w
+        {
+            bail!("the heatmap configuration is not the network's input shape");
+        }
         use mdrone_core::nn::blob::{crc32, Header, LayerHeader, MAGIC, VERSION};
         let lh = |l: &QLayer| LayerHeader {
             input_zero_point: l.input.zero_point as i16,
@@ -319,7 +372,10 @@ impl QuantNet {
             chirps: self.chirps as u16,
             range_bins: self.az_shapes[0].in_h as u16,
             angle_bins: self.az_shapes[0].in_w as u16,
+            range_min_m: hm.range_min_m,
+            dynamic_range_db: hm.dynamic_range_db,
             conv: [0, 1, 2].map(|i| self.az_shapes[i].out_c as u16),
+            angle_strides: [0, 1, 2].map(|i| self.az_shapes[i].stride_w as u8),
             token: self.embed.b.len() as u16,
             hidden: (self.lstm_b.len() / GATES) as u16,
             head: [self.head[0].b.len() as u16, self.head[1].b.len() as u16],
@@ -348,7 +404,7 @@ impl QuantNet {
             ],
             cell_power: self.lstm_quant.cell_power,
             lstm_output: self.lstm_quant.hidden_multiplier,
-            output: (self.output.scale, self.output.zero_point as i16),
+            output_scales: self.output_scales,
         };
         let mut buf = [0u8; 4096];
         let head = postcard::to_slice(&header, &mut buf)
@@ -419,7 +475,7 @@ impl QuantNet {
                 bias: &self.lstm_b,
             },
             head: [0, 1, 2].map(|i| self.head[i].dense()),
-            output: self.output,
+            output_scales: self.output_scales,
         };
         net.check()
             .map_err(|e| anyhow::anyhow!("quantised network: {e}"))?;

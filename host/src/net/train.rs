@@ -17,7 +17,7 @@ use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 
-use super::burn_net::{batch_tensors, BurnNet};
+use super::burn_net::{batch_tensors, BurnNet, FakeQuant};
 use super::data::{load_or_build, SequenceData};
 use super::float::{FloatNet, NetShape};
 use super::quantize::real_input;
@@ -44,6 +44,43 @@ pub struct TrainConfig {
     pub out: PathBuf,
     /// Preprocessed-frame cache.
     pub cache: PathBuf,
+    /// What the optimiser minimises.
+    pub loss: Loss,
+    /// Start from these weights instead of random ones (fine-tuning).
+    pub init: Option<PathBuf>,
+    /// Quantisation-aware: train (and validate) with every activation on the int8 grid
+    /// post-training quantisation gives the starting weights ([`FakeQuant`]).
+    pub qat: bool,
+}
+
+/// The training loss, in metres.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Loss {
+    /// Mean 3-D distance ‖p − t‖: the evaluation's metric. A frame whose drone is hidden by a
+    /// ghost pulls with unit force, not with its squared error, so the network is not drawn
+    /// towards the mean position of the flight volume.
+    Distance,
+    /// Mean squared 3-D distance.
+    Squared,
+}
+
+impl Loss {
+    /// The loss of predictions `p` against targets `t`, both `[batch, 3]`.
+    fn of(self, p: Tensor<2>, t: Tensor<2>) -> Tensor<1> {
+        let sq = (p - t).powi_scalar(2).sum_dim(1);
+        match self {
+            // The ε keeps the gradient finite at a perfect prediction.
+            Loss::Distance => (sq + 1e-8).sqrt().mean(),
+            Loss::Squared => sq.mean(),
+        }
+    }
+}
+
+/// The learning rate at `progress` (0..1 through the run): a cosine from `lr` to `lr`/20, so
+/// the last epochs fine-tune instead of hopping between minima.
+pub fn learning_rate(lr: f64, progress: f64) -> f64 {
+    let p = progress.clamp(0.0, 1.0);
+    lr * (0.05 + 0.95 * 0.5 * (1.0 + (std::f64::consts::PI * p).cos()))
 }
 
 /// One epoch's figures.
@@ -51,8 +88,9 @@ pub struct TrainConfig {
 pub struct EpochReport {
     /// Epoch (1-based).
     pub epoch: usize,
-    /// Mean training loss, m².
-    pub train_loss_m2: f64,
+    #[serde(alias = "train_loss_m2")]
+    /// Mean training loss (m for [`Loss::Distance`], m² for [`Loss::Squared`]).
+    pub train_loss: f64,
     /// Validation mean 3-D error, cm.
     pub val_mean_cm: f64,
     /// Wall time of the epoch (training and validation), s.
@@ -65,6 +103,17 @@ struct State {
     best_val_cm: Option<f64>,
 }
 
+/// The heatmaps a network of `shape` reads: its input shape, the default range window start
+/// and dynamic range.
+pub fn heatmaps_of(shape: &NetShape) -> HeatmapConfig {
+    HeatmapConfig {
+        chirps: shape.chirps,
+        range_bins: shape.range_bins,
+        angle_bins: shape.angle_bins,
+        ..Default::default()
+    }
+}
+
 /// The default network for the default heatmaps.
 pub fn default_shape(hm: &HeatmapConfig) -> NetShape {
     NetShape {
@@ -72,10 +121,12 @@ pub fn default_shape(hm: &HeatmapConfig) -> NetShape {
         range_bins: hm.range_bins,
         angle_bins: hm.angle_bins,
         conv: [8, 16, 16],
+        angle_strides: [2, 2, 2],
         token: 64,
         hidden: 64,
         head: [64, 32],
         attention: true,
+        lstm: true,
     }
 }
 
@@ -125,25 +176,28 @@ fn predict(
     data: &[SequenceData],
     batch: &[(usize, usize)],
     shape: &NetShape,
+    fq: Option<&FakeQuant>,
     dev: &Device,
 ) -> Tensor<2> {
     let inputs: Vec<&[i8]> = batch.iter().map(|&(s, i)| data[s].input(i)).collect();
     let (az, el) = batch_tensors(&inputs, shape, dev);
-    model.forward(az, el, shape)
+    model.forward_quantised(az, el, shape, fq)
 }
 
-/// Mean 3-D error (cm) of `model` over the in-view frames of `data`.
+/// Mean 3-D error (cm) of `model` (with activations on the `fq` grids, if any) over the
+/// in-view frames of `data`.
 pub fn mean_error_cm(
     model: &BurnNet,
     data: &[SequenceData],
     shape: &NetShape,
+    fq: Option<&FakeQuant>,
     batch: usize,
     dev: &Device,
 ) -> f64 {
     let all = frames(data);
     let mut sum = 0.0f64;
     for b in all.chunks(batch.max(1)) {
-        let p = predict(model, data, b, shape, dev);
+        let p = predict(model, data, b, shape, fq, dev);
         let d = (p - targets(data, b, dev)).powi_scalar(2).sum_dim(1).sqrt();
         let v: Vec<f32> = d
             .into_data()
@@ -165,6 +219,23 @@ pub fn calibration_set(data: &[SequenceData], n: usize) -> Vec<Vec<f32>> {
         .collect()
 }
 
+/// Mean 3-D error (cm) of the `f32` network `float` over the in-view frames of `data`.
+pub fn float_error_cm(float: &FloatNet, data: &[SequenceData]) -> f64 {
+    let all = frames(data);
+    let sum: f64 = all
+        .par_iter()
+        .map(|&(s, i)| {
+            let p = float.forward(&real_input(data[s].input(i)), &mut |_, _| {});
+            distance_m(p, data[s].targets[i])
+        })
+        .sum();
+    100.0 * sum / all.len().max(1) as f64
+}
+
+fn distance_m(p: [f32; 3], t: [f32; 3]) -> f64 {
+    ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2) + (p[2] - t[2]).powi(2)).sqrt() as f64
+}
+
 /// Mean 3-D error (cm) over the in-view frames of `data` of `float` and of its post-training
 /// int8 quantisation (calibrated on `calibration` frames of `cal_data`, evenly spaced), as
 /// the core runs it: how much the quantisation costs.
@@ -182,10 +253,7 @@ pub fn quantised_error_cm(
         .map(|&(s, i)| {
             let d = &data[s];
             let t = d.targets[i];
-            let dist = |p: [f32; 3]| {
-                ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2) + (p[2] - t[2]).powi(2)).sqrt()
-                    as f64
-            };
+            let dist = |p: [f32; 3]| distance_m(p, t);
             let f = dist(float.forward(&real_input(d.input(i)), &mut |_, _| {}));
             let q = net.forward(d.input(i)).map(dist).unwrap_or(f64::NAN);
             (f, q)
@@ -200,14 +268,7 @@ pub fn quantised_error_cm(
 
 /// Train; returns every epoch's report (earlier ones too when resuming).
 pub fn train(spec: &DatasetSpec, cfg: &TrainConfig, resume: bool) -> Result<Vec<EpochReport>> {
-    let shape = cfg.shape;
-    if shape.chirps != cfg.heatmaps.chirps
-        || shape.range_bins != cfg.heatmaps.range_bins
-        || shape.angle_bins != cfg.heatmaps.angle_bins
-    {
-        bail!("the network's input shape must be the heatmaps'");
-    }
-    std::fs::create_dir_all(&cfg.out).with_context(|| format!("creating {}", cfg.out.display()))?;
+    check_shape(cfg)?;
     let train_data = split_data(spec, Split::Train, &cfg.heatmaps, cfg.stride, &cfg.cache)?;
     let val_data = split_data(
         spec,
@@ -216,7 +277,32 @@ pub fn train(spec: &DatasetSpec, cfg: &TrainConfig, resume: bool) -> Result<Vec<
         cfg.stride,
         &cfg.cache,
     )?;
-    let train_frames = frames(&train_data);
+    train_on(cfg, &train_data, &val_data, resume)
+}
+
+fn check_shape(cfg: &TrainConfig) -> Result<()> {
+    let shape = cfg.shape;
+    if shape.chirps != cfg.heatmaps.chirps
+        || shape.range_bins != cfg.heatmaps.range_bins
+        || shape.angle_bins != cfg.heatmaps.angle_bins
+    {
+        bail!("the network's input shape must be the heatmaps'");
+    }
+    Ok(())
+}
+
+/// [`train`] on preprocessed data (`cfg.heatmaps`' shape; `cfg.stride` and `cfg.cache` are
+/// not used).
+pub fn train_on(
+    cfg: &TrainConfig,
+    train_data: &[SequenceData],
+    val_data: &[SequenceData],
+    resume: bool,
+) -> Result<Vec<EpochReport>> {
+    check_shape(cfg)?;
+    let shape = cfg.shape;
+    std::fs::create_dir_all(&cfg.out).with_context(|| format!("creating {}", cfg.out.display()))?;
+    let train_frames = frames(train_data);
     if train_frames.is_empty() {
         bail!("no training frames with the drone in view");
     }
@@ -236,7 +322,13 @@ pub fn train(spec: &DatasetSpec, cfg: &TrainConfig, resume: bool) -> Result<Vec<
         (State::default(), None)
     };
     let dev = Device::flex().autodiff();
-    let float = start.unwrap_or_else(|| {
+    let init = cfg.init.as_deref().map(FloatNet::load_json).transpose()?;
+    if let Some(f) = &init {
+        if f.shape != shape {
+            bail!("--init: a network of another shape");
+        }
+    }
+    let float = start.or(init).unwrap_or_else(|| {
         let mut f = FloatNet::random(&shape, cfg.seed);
         // Start the output at the mean training position: the head then learns offsets.
         let mut mean = [0.0f64; 3];
@@ -248,6 +340,10 @@ pub fn train(spec: &DatasetSpec, cfg: &TrainConfig, resume: bool) -> Result<Vec<
         f.head[2].b = mean.map(|m| m as f32).to_vec();
         f
     });
+    // The int8 grids of the starting weights, fixed for the run.
+    let fq = cfg
+        .qat
+        .then(|| FakeQuant::calibrate(&float, &calibration_set(train_data, 512)));
     let mut model = BurnNet::from_float(&float, &dev);
     let mut opt = AdamConfig::new().init();
     let done = state.epochs.len();
@@ -279,12 +375,9 @@ pub fn train(spec: &DatasetSpec, cfg: &TrainConfig, resume: bool) -> Result<Vec<
         );
         bar.set_prefix(format!("{epoch}/{}", cfg.epochs));
         let mut loss_sum = 0.0f64;
-        for b in order.chunks(cfg.batch.max(1)) {
-            let p = predict(&model, &train_data, b, &shape, &dev);
-            let loss = (p - targets(&train_data, b, &dev))
-                .powi_scalar(2)
-                .sum_dim(1)
-                .mean();
+        for (bi, b) in order.chunks(cfg.batch.max(1)).enumerate() {
+            let p = predict(&model, train_data, b, &shape, fq.as_ref(), &dev);
+            let loss = cfg.loss.of(p, targets(train_data, b, &dev));
             let l: f64 = loss
                 .clone()
                 .into_data()
@@ -299,21 +392,23 @@ pub fn train(spec: &DatasetSpec, cfg: &TrainConfig, resume: bool) -> Result<Vec<
             }
             loss_sum += l * b.len() as f64;
             let grads = GradientsParams::from_grads(loss.backward(), &model);
-            model = opt.step(cfg.lr, model, grads);
-            bar.set_message(format!("{l:.4} m²"));
+            let progress =
+                (epoch - 1) as f64 / cfg.epochs as f64 + bi as f64 / (batches * cfg.epochs) as f64;
+            model = opt.step(learning_rate(cfg.lr, progress), model, grads);
+            bar.set_message(format!("{l:.4}"));
             bar.inc(1);
         }
         bar.finish_and_clear();
-        let val = mean_error_cm(&model, &val_data, &shape, 64, &dev);
+        let val = mean_error_cm(&model, val_data, &shape, fq.as_ref(), 64, &dev);
         let report = EpochReport {
             epoch,
-            train_loss_m2: loss_sum / order.len() as f64,
+            train_loss: loss_sum / order.len() as f64,
             val_mean_cm: val,
             seconds: t0.elapsed().as_secs_f64(),
         };
         eprintln!(
-            "epoch {epoch}: train loss {:.4} m², validation mean error {:.2} cm, {:.0} s",
-            report.train_loss_m2, report.val_mean_cm, report.seconds
+            "epoch {epoch}: train loss {:.4}, validation mean error {:.2} cm, {:.0} s",
+            report.train_loss, report.val_mean_cm, report.seconds
         );
         let net = model.to_float(&shape);
         if state.best_val_cm.is_none_or(|b| val < b) {
@@ -325,9 +420,9 @@ pub fn train(spec: &DatasetSpec, cfg: &TrainConfig, resume: bool) -> Result<Vec<
         std::fs::write(&state_path, serde_json::to_string_pretty(&state)?)?;
     }
     let best_path = cfg.out.join("best.json");
-    if best_path.exists() {
+    if best_path.exists() && shape.lstm {
         let best = FloatNet::load_json(&best_path)?;
-        let (f, q) = quantised_error_cm(&best, &train_data, 512, &val_data)?;
+        let (f, q) = quantised_error_cm(&best, train_data, 512, val_data)?;
         eprintln!(
             "best network on the validation split: f32 {f:.2} cm, int8 (post-training, 512 calibration frames) {q:.2} cm"
         );

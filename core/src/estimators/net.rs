@@ -1,0 +1,185 @@
+//! The mDrone network as an estimator: the Q15 front end, the per-chirp heatmaps
+//! ([`crate::dsp::heatmap`]) and the int8 network ([`crate::nn::net`]) of a model blob.
+//!
+//! The heatmap stage ([`HeatmapStage`]) is separate from the network so that the host's `f32`
+//! reference network runs on exactly the inputs the int8 one sees: one front end, two
+//! regressors.
+//!
+//! # Validity
+//! The network always answers with a position; it cannot say "no drone". The estimate is
+//! flagged [`Validity::NoTarget`] when the heatmaps' peak stands less than
+//! [`ProcessingConfig::min_snr_db`] above their mean log-power (`snr_db`, from the int8 input:
+//! `dynamic_range_db · (127 − mean)/255`), or when the frame has no power at all, and
+//! [`Validity::BadFrame`] when the frame's shape is wrong.
+
+use super::{Estimate, Estimator, Method, Validity};
+use crate::dsp::heatmap::{HeatmapConfig, Heatmaps};
+use crate::dsp::{Frontend, ProcessingConfig, SetupError};
+use crate::nn::blob::Model;
+use crate::num::Sample;
+use crate::radar::{AdcFrame, RadarConfig};
+
+/// The range front end and the heatmaps of one frame into a caller-supplied input buffer.
+#[derive(Debug)]
+pub struct HeatmapStage<S: Sample, B, I> {
+    front: Frontend<S, B>,
+    maps: Heatmaps,
+    input: I,
+}
+
+/// One frame's prepared input.
+#[derive(Clone, Copy, Debug)]
+pub struct Prepared<'a> {
+    /// The network's int8 input ([`Heatmaps::input_len`] values).
+    pub input: &'a [i8],
+    /// Peak above the mean log-power of the heatmaps, dB.
+    pub snr_db: f32,
+    /// The ADC clipped or the range FFT saturated.
+    pub saturated: bool,
+}
+
+impl<S: Sample, B: AsMut<[S]>, I: AsMut<[i8]>> HeatmapStage<S, B, I> {
+    /// The stage for heatmaps `hm` over `storage` (the range cube, [`crate::dsp::storage_len`])
+    /// and `input` (at least [`HeatmapConfig::input_len`] · 2 bytes, [`Heatmaps::buffer_len`]:
+    /// the input and its scratch). Fails as [`Heatmaps::new`] does, and with
+    /// [`SetupError::Storage`] when `input` is too short.
+    #[inline(always)]
+    pub fn new(
+        radar: &RadarConfig,
+        p: &ProcessingConfig,
+        hm: &HeatmapConfig,
+        storage: B,
+        mut input: I,
+    ) -> Result<Self, SetupError> {
+        let front = Frontend::new(radar, p, storage)?;
+        let maps = Heatmaps::new(&front, hm)?;
+        let (needed, got) = (maps.buffer_len(), input.as_mut().len());
+        if got < needed {
+            return Err(SetupError::Storage { needed, got });
+        }
+        Ok(Self { front, maps, input })
+    }
+    /// The heatmaps' configuration.
+    pub fn config(&self) -> &HeatmapConfig {
+        self.maps.config()
+    }
+    /// The processing choices.
+    pub fn processing(&self) -> &ProcessingConfig {
+        &self.front.processing
+    }
+    /// Range-process `frame` and compute its heatmaps. `Err` when the frame's shape is wrong
+    /// ([`Validity::BadFrame`]).
+    pub fn prepare(&mut self, frame: &AdcFrame<'_>) -> Result<Prepared<'_>, Validity> {
+        let n = self.maps.input_len();
+        let buf = &mut self.input.as_mut()[..2 * n];
+        let Ok((cube, _, report)) = self.front.process(frame) else {
+            return Err(Validity::BadFrame);
+        };
+        self.maps.compute(&cube, buf).ok_or(Validity::BadFrame)?;
+        let input = &buf[..n];
+        // Integer sum of the int8 values: exact on every target.
+        let sum: i64 = input.iter().map(|&v| v as i64).sum();
+        let mean = sum as f32 / n.max(1) as f32;
+        let snr_db = self.maps.config().dynamic_range_db * (127.0 - mean) / 255.0;
+        Ok(Prepared {
+            input,
+            snr_db,
+            saturated: report.saturated || report.clipped_adc_words > 0,
+        })
+    }
+}
+
+/// The estimate of a network's position for a prepared frame: range and angles derived from
+/// the position, validity as the module documents. A non-finite position is `NoTarget` at
+/// the origin.
+pub fn estimate_of(position_m: [f32; 3], prepared: &Prepared<'_>, min_snr_db: f32) -> Estimate {
+    let [x, y, z] = position_m;
+    if !(x.is_finite() && y.is_finite() && z.is_finite()) {
+        let mut e = Estimate::invalid(Validity::NoTarget);
+        e.saturated = prepared.saturated;
+        return e;
+    }
+    let range_m = libm::sqrtf(x * x + y * y + z * z);
+    let deg = 180.0 / core::f32::consts::PI;
+    // Every input cell at the floor: the frame had no power, whatever the network says.
+    let silent = prepared.input.iter().all(|&v| v == -128);
+    Estimate {
+        position_m,
+        range_m,
+        az_deg: libm::atan2f(x, y) * deg,
+        el_deg: libm::atan2f(z, libm::sqrtf(x * x + y * y)) * deg,
+        snr_db: prepared.snr_db,
+        validity: if !silent && prepared.snr_db >= min_snr_db {
+            Validity::Valid
+        } else {
+            Validity::NoTarget
+        },
+        saturated: prepared.saturated,
+    }
+}
+
+/// The int8 mDrone network of a model blob, as an [`Estimator`].
+///
+/// `B` lends the range cube's storage ([`crate::dsp::storage_len`]), `I` the network's input
+/// and its scratch ([`Self::input_len`]: 110 592 bytes for the shipped model),
+/// and the blob (`'m`) stays borrowed: on the MCU its weights are read in place from flash or
+/// TCM.
+#[derive(Debug)]
+pub struct Network<'m, S: Sample, B, I> {
+    stage: HeatmapStage<S, B, I>,
+    model: Model<'m>,
+}
+
+impl<'m, S: Sample, B: AsMut<[S]>, I: AsMut<[i8]>> Network<'m, S, B, I> {
+    /// The estimator of `blob`'s network. Fails with [`SetupError::Model`] when the blob is
+    /// corrupt, of another version or inconsistent, and as [`HeatmapStage::new`] when its
+    /// heatmaps do not fit the radar configuration or the buffers are too short.
+    #[inline(always)]
+    pub fn new(
+        radar: &RadarConfig,
+        p: &ProcessingConfig,
+        blob: &'m [u8],
+        storage: B,
+        input: I,
+    ) -> Result<Self, SetupError> {
+        let model = Model::parse(blob).map_err(SetupError::Model)?;
+        model.net().map_err(SetupError::Model)?;
+        let hm = model.header.heatmap_config();
+        Ok(Self {
+            stage: HeatmapStage::new(radar, p, &hm, storage, input)?,
+            model,
+        })
+    }
+    /// The input buffer `blob`'s network needs, bytes: twice its input (the heatmaps and
+    /// their scratch, [`Heatmaps::buffer_len`]). Fails as [`Self::new`] does on a bad blob.
+    pub fn input_len(blob: &[u8]) -> Result<usize, SetupError> {
+        let h = Model::parse(blob).map_err(SetupError::Model)?.header;
+        Ok(2 * h.heatmap_config().input_len())
+    }
+    /// The parsed model.
+    pub fn model(&self) -> &Model<'m> {
+        &self.model
+    }
+}
+
+impl<S: Sample, B: AsMut<[S]>, I: AsMut<[i8]>> Estimator for Network<'_, S, B, I> {
+    fn method(&self) -> Method {
+        Method::Net
+    }
+
+    fn estimate(&mut self, frame: &AdcFrame<'_>) -> Estimate {
+        let min_snr_db = self.stage.processing().min_snr_db;
+        // Checked in `new`; a failure here would be a bug, reported as a bad frame.
+        let Ok(net) = self.model.net() else {
+            return Estimate::invalid(Validity::BadFrame);
+        };
+        let prepared = match self.stage.prepare(frame) {
+            Ok(p) => p,
+            Err(v) => return Estimate::invalid(v),
+        };
+        match net.forward(prepared.input) {
+            Ok(p) => estimate_of(p, &prepared, min_snr_db),
+            Err(_) => Estimate::invalid(Validity::BadFrame),
+        }
+    }
+}
