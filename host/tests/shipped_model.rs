@@ -64,7 +64,7 @@ fn int8_follows_f32_within_a_centimetre_on_test_flights() {
     assert!(n >= 100, "{n} in-view frames");
     let mean = diff_cm / n as f64;
     eprintln!("int8 vs f32 over {n} test frames: mean {mean:.3} cm, worst {worst_cm:.2} cm");
-    // The goal is 1 cm; the shipped model measures 1.37 cm here (the int8 attention
+    // The goal is 1 cm; the shipped model measures 1.23 cm here (the int8 attention
     // output and residual are the largest shares, see the README), so the bound guards that
     // figure against regressions until the goal is met.
     assert!(mean <= 1.5, "mean int8-f32 difference {mean:.3} cm");

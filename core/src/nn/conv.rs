@@ -158,12 +158,21 @@ pub fn conv2d_s8(
                 }
             }
         }
-        for (oc, (o, (w, &b))) in o
-            .iter_mut()
-            .zip(weights.chunks_exact(kernel).zip(bias))
-            .enumerate()
-        {
-            *o = q.output(b.wrapping_add(dot_i16(patch, w)), oc);
+        // Two output channels per pass over the patch: each patch value is loaded once for
+        // both (the R4F is load-bound here).
+        let mut ws = weights.chunks_exact(kernel);
+        let mut oc = 0;
+        while oc + 1 < out_c {
+            let (Some(w0), Some(w1)) = (ws.next(), ws.next()) else {
+                break;
+            };
+            let (a0, a1) = dot2_i16(patch, w0, w1);
+            o[oc] = q.output(bias[oc].wrapping_add(a0), oc);
+            o[oc + 1] = q.output(bias[oc + 1].wrapping_add(a1), oc + 1);
+            oc += 2;
+        }
+        if let (Some(w), true) = (ws.next(), oc < out_c) {
+            o[oc] = q.output(bias[oc].wrapping_add(dot_i16(patch, w)), oc);
         }
         ox += 1;
         if ox == out_w {
@@ -171,6 +180,18 @@ pub fn conv2d_s8(
         }
     }
     Ok(())
+}
+
+/// [`dot_i16`] of one patch with two weight rows.
+#[inline(always)]
+fn dot2_i16(p: &[i16], w0: &[i8], w1: &[i8]) -> (i32, i32) {
+    let (mut a0, mut a1) = (0i32, 0i32);
+    for ((&p, &w0), &w1) in p.iter().zip(w0).zip(w1) {
+        let p = p as i32;
+        a0 += p * w0 as i32;
+        a1 += p * w1 as i32;
+    }
+    (a0, a1)
 }
 
 /// `Σ p·w`: a patch of offset inputs (at most 255 + 128 in magnitude, so an i16) against
