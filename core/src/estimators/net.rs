@@ -94,7 +94,12 @@ impl<S: Sample, B: AsMut<[S]>, I: AsMut<[i8]>> HeatmapStage<S, B, I> {
     /// ([`Validity::BadFrame`]).
     pub fn prepare(&mut self, frame: &AdcFrame<'_>) -> Result<Prepared<'_>, Validity> {
         let n = self.maps.input_len();
-        let buf = &mut self.input.as_mut()[..2 * n];
+        // `new` checked the length; a lender that shrank since is a bad frame, not a panic.
+        let buf = self
+            .input
+            .as_mut()
+            .get_mut(..2 * n)
+            .ok_or(Validity::BadFrame)?;
         let Ok((cube, _, report)) = self.front.process(frame) else {
             return Err(Validity::BadFrame);
         };
