@@ -14,8 +14,13 @@ use crate::Error;
 
 /// Word the stack is filled with before each call; the peak is the lowest word changed.
 pub const STACK_FILL: u32 = 0x5AA5_C33C;
-/// Wall-clock limit of one call, µs (a hang in the firmware becomes an error).
-const CALL_TIMEOUT_US: u64 = 300_000_000;
+/// Most instructions one call may retire (50 times a frame budget's worth): a hang in the
+/// firmware becomes a violation. Counted in the cost model's block hook, so the limit is
+/// deterministic; unicorn's own wall-clock timeout (a timer thread calling `emu_stop`) once
+/// stopped a normal frame early under load, so it is not used.
+const CALL_INSTRUCTION_LIMIT: u64 = 1_000_000_000;
+/// No wall-clock timeout (see [`CALL_INSTRUCTION_LIMIT`]).
+const NO_TIMEOUT: u64 = 0;
 
 /// An access outside the mapped regions (or another emulation fault).
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -72,6 +77,8 @@ struct State {
     tracker: Tracker,
     violations: Vec<Violation>,
     halted: bool,
+    /// The instruction count at which the current call is stopped.
+    stop_at_instructions: u64,
 }
 
 /// Addresses the host uses.
@@ -114,7 +121,18 @@ fn install_cost_hooks(uc: &mut Unicorn<'static, State>) -> Result<(), Error> {
                 uc.get_data_mut().tracker.insert(addr, size, b)
             }
         };
-        uc.get_data_mut().tracker.enter(addr, &b);
+        let s = uc.get_data_mut();
+        s.tracker.enter(addr, &b);
+        if s.tracker.counts.instructions >= s.stop_at_instructions {
+            s.violations.push(Violation {
+                kind: format!(
+                    "more than {CALL_INSTRUCTION_LIMIT} instructions in one call (a hang?)"
+                ),
+                address: addr,
+                pc: addr,
+            });
+            let _ = uc.emu_stop();
+        }
     })
     .map_err(uc_err("block hook"))?;
     // L3 wait states: count the accesses there.
@@ -139,6 +157,7 @@ pub fn run_a32_snippet(code: &[u8], until: u64) -> Result<Counts, Error> {
         tracker: Tracker::default(),
         violations: Vec::new(),
         halted: false,
+        stop_at_instructions: CALL_INSTRUCTION_LIMIT,
     };
     let mut uc = Unicorn::new_with_data(Arch::ARM, Mode::ARM, state).map_err(uc_err("create"))?;
     uc.ctl_set_cpu_model(ArmCpuModel::CORTEX_R5F as i32)
@@ -153,7 +172,7 @@ pub fn run_a32_snippet(code: &[u8], until: u64) -> Result<Counts, Error> {
     uc.reg_write(RegisterARM::SP, abi::TCMB.base + abi::TCMB.size)
         .map_err(uc_err("sp"))?;
     install_cost_hooks(&mut uc)?;
-    uc.emu_start(abi::TCMA.base, until, CALL_TIMEOUT_US, 0)
+    uc.emu_start(abi::TCMA.base, until, NO_TIMEOUT, 0)
         .map_err(uc_err("run"))?;
     let pc = uc.pc_read().map_err(uc_err("pc"))?;
     let t = &mut uc.get_data_mut().tracker;
@@ -172,6 +191,7 @@ impl Machine {
             tracker: Tracker::default(),
             violations: Vec::new(),
             halted: false,
+            stop_at_instructions: CALL_INSTRUCTION_LIMIT,
         };
         let mut uc =
             Unicorn::new_with_data(Arch::ARM, Mode::ARM, state).map_err(uc_err("create"))?;
@@ -314,10 +334,11 @@ impl Machine {
             s.tracker.restart();
             s.violations.clear();
             s.halted = false;
+            s.stop_at_instructions = s.tracker.counts.instructions + CALL_INSTRUCTION_LIMIT;
             s.tracker.counts.clone()
         };
         let t0 = Instant::now();
-        let res = self.uc.emu_start(begin, a.idle, CALL_TIMEOUT_US, 0);
+        let res = self.uc.emu_start(begin, a.idle, NO_TIMEOUT, 0);
         let wall = t0.elapsed();
         let pc = self.uc.pc_read().unwrap_or(0);
         let s = self.uc.get_data_mut();
@@ -335,7 +356,7 @@ impl Machine {
             }
         } else if !halted && pc != a.idle {
             violations.push(Violation {
-                kind: "did not return to the idle loop (timeout?)".into(),
+                kind: "did not return to the idle loop".into(),
                 address: pc,
                 pc,
             });
