@@ -317,8 +317,8 @@ pub fn log_power(p: f32) -> i32 {
     (e * 24082 + LOG2_MANTISSA_MILLI_EIGHTHS[m] + 500).div_euclid(1000)
 }
 
-/// The log-power of zero.
-const NO_POWER: i32 = -1 << 20;
+/// The log-power of zero: what [`Heatmaps::compute`] returns for a frame without power.
+pub const NO_POWER: i32 = -1 << 20;
 
 /// `1000 · 8 · 10·log10(1 + (i + 0.5)/64)`: the mantissa's share, at each 64th's midpoint.
 // const fn has no log; `mantissa_table_is_the_log` recomputes the values.

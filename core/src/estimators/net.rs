@@ -15,7 +15,7 @@
 //! frames below 6 dB err by 1.4 m on average, the 70 % above 11 dB by 8 to 22 cm.
 
 use super::{Estimate, Estimator, Method, Validity};
-use crate::dsp::heatmap::{HeatmapConfig, Heatmaps, AZ_MAPS};
+use crate::dsp::heatmap::{HeatmapConfig, Heatmaps, AZ_MAPS, NO_POWER};
 use crate::dsp::{Frontend, ProcessingConfig, SetupError};
 use crate::nn::blob::Model;
 use crate::num::Sample;
@@ -43,6 +43,8 @@ pub struct Prepared<'a> {
     pub snr_db: f32,
     /// The ADC clipped or the range FFT saturated.
     pub saturated: bool,
+    /// The frame had no power at all (every input at the floor).
+    pub silent: bool,
 }
 
 impl<S: Sample, B: AsMut<[S]>, I: AsMut<[i8]>> HeatmapStage<S, B, I> {
@@ -103,13 +105,14 @@ impl<S: Sample, B: AsMut<[S]>, I: AsMut<[i8]>> HeatmapStage<S, B, I> {
         let Ok((cube, _, report)) = self.front.process(frame) else {
             return Err(Validity::BadFrame);
         };
-        self.maps.compute(&cube, buf).ok_or(Validity::BadFrame)?;
+        let peak = self.maps.compute(&cube, buf).ok_or(Validity::BadFrame)?;
         let input = &buf[..n];
         let snr_db = snr_db(&self.maps, &self.power, input);
         Ok(Prepared {
             input,
             snr_db,
             saturated: report.saturated || report.clipped_adc_words > 0,
+            silent: peak <= NO_POWER,
         })
     }
 }
@@ -146,15 +149,14 @@ pub fn estimate_of(position_m: [f32; 3], prepared: &Prepared<'_>, min_snr_db: f3
     }
     let range_m = libm::sqrtf(x * x + y * y + z * z);
     let deg = 180.0 / core::f32::consts::PI;
-    // Every input cell at the floor: the frame had no power, whatever the network says.
-    let silent = prepared.input.iter().all(|&v| v == -128);
     Estimate {
         position_m,
         range_m,
         az_deg: libm::atan2f(x, y) * deg,
         el_deg: libm::atan2f(z, libm::sqrtf(x * x + y * y)) * deg,
         snr_db: prepared.snr_db,
-        validity: if !silent && prepared.snr_db >= min_snr_db {
+        // A frame without power has no target, whatever the network says.
+        validity: if !prepared.silent && prepared.snr_db >= min_snr_db {
             Validity::Valid
         } else {
             Validity::NoTarget

@@ -160,19 +160,18 @@ pub fn conv2d_s8(
         }
         // Two output channels per pass over the patch: each patch value is loaded once for
         // both (the R4F is load-bound here).
-        let mut ws = weights.chunks_exact(kernel);
+        let mut rows = o.iter_mut().zip(weights.chunks_exact(kernel).zip(bias));
         let mut oc = 0;
-        while oc + 1 < out_c {
-            let (Some(w0), Some(w1)) = (ws.next(), ws.next()) else {
-                break;
-            };
-            let (a0, a1) = dot2_i16(patch, w0, w1);
-            o[oc] = q.output(bias[oc].wrapping_add(a0), oc);
-            o[oc + 1] = q.output(bias[oc + 1].wrapping_add(a1), oc + 1);
+        while let Some((o0, (w0, &b0))) = rows.next() {
+            match rows.next() {
+                Some((o1, (w1, &b1))) => {
+                    let (a0, a1) = dot2_i16(patch, w0, w1);
+                    *o0 = q.output(b0.wrapping_add(a0), oc);
+                    *o1 = q.output(b1.wrapping_add(a1), oc + 1);
+                }
+                None => *o0 = q.output(b0.wrapping_add(dot_i16(patch, w0)), oc),
+            }
             oc += 2;
-        }
-        if let (Some(w), true) = (ws.next(), oc < out_c) {
-            o[oc] = q.output(bias[oc].wrapping_add(dot_i16(patch, w)), oc);
         }
         ox += 1;
         if ox == out_w {
@@ -226,7 +225,9 @@ pub fn fully_connected_s8(
         needed: MAX_FC_OUTPUT,
         got: out.len(),
     })?;
-    fully_connected_acc_s8(input, weights, bias, q.input_offset, acc)?;
+    check("fully connected bias", acc.len(), bias.len())?;
+    acc.copy_from_slice(bias);
+    fully_connected_add_s8(input, weights, q.input_offset, acc)?;
     for (c, (o, &a)) in out.iter_mut().zip(acc.iter()).enumerate() {
         *o = q.output(a, c);
     }
@@ -236,15 +237,15 @@ pub fn fully_connected_s8(
 /// Most outputs [`fully_connected_s8`] takes.
 pub const MAX_FC_OUTPUT: usize = 512;
 
-/// The int32 sums `acc[o] = bias[o] + Σ_i (x[i] + input_offset)·w[o][i]` of a fully connected
-/// layer, not requantised (the network's output layer scales them to metres directly).
+/// Adds a fully connected layer's int32 sums to `acc`: `acc[o] += Σ_i (x[i] + input_offset)·w[o][i]`
+/// (wrapping), not requantised. Start `acc` at the biases for a layer (the network's output
+/// layer scales the sums to metres directly), at zero for the LSTM's recurrent half.
 ///
-/// Fails (writing nothing) when the lengths disagree or there are more than [`MAX_FC_INPUT`]
-/// inputs.
-pub fn fully_connected_acc_s8(
+/// Fails (changing nothing) when the lengths disagree or there are more than
+/// [`MAX_FC_INPUT`] inputs.
+pub fn fully_connected_add_s8(
     input: &[i8],
     weights: &[i8],
-    bias: &[i32],
     input_offset: i32,
     acc: &mut [i32],
 ) -> Result<(), ShapeError> {
@@ -253,7 +254,6 @@ pub fn fully_connected_acc_s8(
         acc.len() * input.len(),
         weights.len(),
     )?;
-    check("fully connected bias", acc.len(), bias.len())?;
     if input.len() > MAX_FC_INPUT {
         return Err(ShapeError {
             what: "fully connected input",
@@ -262,7 +262,6 @@ pub fn fully_connected_acc_s8(
         });
     }
     if input.is_empty() {
-        acc.copy_from_slice(bias);
         return Ok(());
     }
     // The offset once per input, not once per weight.
@@ -271,11 +270,8 @@ pub fn fully_connected_acc_s8(
     for (p, &v) in x.iter_mut().zip(input) {
         *p = (v as i32 + input_offset) as i16;
     }
-    for (a, (w, &b)) in acc
-        .iter_mut()
-        .zip(weights.chunks_exact(input.len()).zip(bias))
-    {
-        *a = b.wrapping_add(dot_i16(x, w));
+    for (a, w) in acc.iter_mut().zip(weights.chunks_exact(input.len())) {
+        *a = a.wrapping_add(dot_i16(x, w));
     }
     Ok(())
 }

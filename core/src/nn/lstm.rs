@@ -6,11 +6,14 @@
 //! Gates are stacked `[input, forget, cell, output]`, each `hidden` rows.
 
 use super::activation::{sigmoid_s16, tanh_s16};
+use super::conv::fully_connected_add_s8;
 use super::quant::{rounding_divide_by_pot, Multiplier};
-use super::{check, dot, ShapeError};
+use super::{check, ShapeError};
 
 /// Gate order in the stacked weights.
 pub const GATES: usize = 4;
+/// Most gate rows (`4 · hidden`) a step takes: the network's widest layer, four times.
+const MAX_GATE_ROWS: usize = GATES * super::net::MAX_WIDTH;
 
 /// The quantisation of one LSTM layer.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -45,7 +48,8 @@ pub struct LstmWeights<'a> {
 /// Advance the state `(h, c)` by input `x`; `scratch` holds the four gates (`4·hidden` int16).
 ///
 /// Fails (changing nothing) when a length does not match `h.len()` hidden units and
-/// `x.len()` inputs, or `cell_power > 15`.
+/// `x.len()` inputs, there are more than [`super::net::MAX_WIDTH`] hidden units or
+/// [`super::conv::MAX_FC_INPUT`] inputs, or `cell_power > 15`.
 // Out of line so that `mdrone-fwsim profile` names it.
 #[inline(never)]
 pub fn lstm_step_s8(
@@ -69,17 +73,23 @@ pub fn lstm_step_s8(
             got: q.cell_power as usize,
         });
     }
-    // Pre-activations from the old h, then the gates in place.
-    for (row, g) in scratch.iter_mut().enumerate() {
+    // The gates' input and recurrent sums (the old h), as two fully connected layers.
+    let mut sums = [[0i32; MAX_GATE_ROWS]; 2];
+    let [ax, ah] = &mut sums;
+    let (ax, ah) = (
+        ax.get_mut(..GATES * n).ok_or(ShapeError {
+            what: "lstm gates",
+            needed: MAX_GATE_ROWS,
+            got: GATES * n,
+        })?,
+        &mut ah[..GATES * n],
+    );
+    ax.copy_from_slice(w.bias);
+    fully_connected_add_s8(x, w.input, q.input_offset, ax)?;
+    fully_connected_add_s8(h, w.recurrent, q.hidden_offset, ah)?;
+    // Pre-activations, then the gates in place.
+    for (row, (g, (&ax, &ah))) in scratch.iter_mut().zip(ax.iter().zip(ah.iter())).enumerate() {
         let gate = row / n.max(1);
-        let wx = w
-            .input
-            .get(row * x.len()..(row + 1) * x.len())
-            .unwrap_or(&[]);
-        let wh = w.recurrent.get(row * n..(row + 1) * n).unwrap_or(&[]);
-        let bias = w.bias.get(row).copied().unwrap_or(0);
-        let ax = bias.wrapping_add(dot(x, wx, q.input_offset));
-        let ah = dot(h, wh, q.hidden_offset);
         let pre = q.input_to_gate[gate]
             .apply(ax)
             .saturating_add(q.hidden_to_gate[gate].apply(ah));

@@ -48,16 +48,6 @@ pub(crate) fn check(what: &'static str, needed: usize, got: usize) -> Result<(),
     }
 }
 
-/// `Σ (x + offset)·w` in i32. With int8 operands and an offset in [−127, 128] a term is at most
-/// 255·128 < 2¹⁵, so 65 535 terms cannot overflow; the layers here are far smaller.
-#[inline]
-pub(crate) fn dot(x: &[i8], w: &[i8], offset: i32) -> i32 {
-    x.iter()
-        .zip(w)
-        .map(|(&x, &w)| (x as i32 + offset) * w as i32)
-        .sum()
-}
-
 /// How a layer's int32 accumulators become int8 outputs.
 #[derive(Clone, Copy, Debug)]
 pub struct Requant<'a> {

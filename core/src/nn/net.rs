@@ -19,7 +19,7 @@
 //!   state feeds the head; the head's last layer has no ReLU and its output quantisation gives
 //!   metres.
 
-use super::conv::{conv2d_s8, fully_connected_acc_s8, fully_connected_s8, Conv2d};
+use super::conv::{conv2d_s8, fully_connected_add_s8, fully_connected_s8, Conv2d};
 use super::lstm::{lstm_step_s8, LstmQuant, LstmWeights, GATES};
 use super::quant::Multiplier;
 use super::softmax::Softmax;
@@ -313,14 +313,9 @@ impl Net<'_> {
             x[..width].copy_from_slice(&y[..width]);
         }
         let out = &self.head[2];
-        let mut acc = [0i32; 3];
-        fully_connected_acc_s8(
-            &x[..width],
-            out.weights,
-            out.bias,
-            -out.input_zero_point,
-            &mut acc,
-        )?;
+        check("output bias", 3, out.bias.len())?;
+        let mut acc = [out.bias[0], out.bias[1], out.bias[2]];
+        fully_connected_add_s8(&x[..width], out.weights, -out.input_zero_point, &mut acc)?;
         Ok([0, 1, 2].map(|i| acc[i] as f32 * self.output_scales[i]))
     }
 }

@@ -18,6 +18,7 @@
 use std::path::Path;
 
 use anyhow::Result;
+use mdrone_core::dsp::heatmap::HeatmapConfig;
 
 use super::data::SequenceData;
 use super::float::{FloatNet, NetShape};
@@ -75,7 +76,7 @@ pub fn run(spec: &DatasetSpec, base: &TrainConfig) -> Result<Vec<Row>> {
         load(Split::Validation)?,
         load(Split::Test)?,
     );
-    let chirp_len = hm.range_bins * hm.angle_bins * 6;
+    let chirp_len = HeatmapConfig { chirps: 1, ..hm }.input_len();
     let one = |d: &[SequenceData]| first_chirp(d, chirp_len);
     let (train1, val1, test1) = (one(&train), one(&val), one(&test));
     let mut rows = Vec::new();

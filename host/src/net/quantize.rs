@@ -32,6 +32,8 @@ struct QLayer {
     w: Vec<i8>,
     b: Vec<i32>,
     m: Vec<Multiplier>,
+    /// Real value of one unit of each output's int32 sum, `s_in · s_w`.
+    acc_scales: Vec<f32>,
     input: QParams,
     output: QParams,
     relu: bool,
@@ -187,6 +189,7 @@ fn layer(
         w: qw,
         b: qb,
         m,
+        acc_scales: sw.iter().map(|s| input.scale * s).collect(),
         input,
         output,
         relu,
@@ -311,12 +314,10 @@ impl QuantNet {
             dense_layer(&f.head[1], f.shape.head[0], o0, o1)?,
             dense_layer(&f.head[2], f.shape.head[1], o1, o2)?,
         ];
-        // The output layer's sums are scaled to metres directly: s_in · s_w per output.
-        let (_, sw) = quantize_rows(&f.head[2].w, f.shape.head[1], 1);
-        let output_scales: [f32; 3] = sw
-            .iter()
-            .map(|s| o1.scale * s)
-            .collect::<Vec<_>>()
+        // The output layer's sums are scaled to metres directly.
+        let output_scales: [f32; 3] = head[2]
+            .acc_scales
+            .as_slice()
             .try_into()
             .map_err(|_| anyhow::anyhow!("the output layer must have 3 outputs"))?;
         Ok(Self {
