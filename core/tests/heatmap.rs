@@ -13,7 +13,7 @@ fn heatmaps<S: Sample>(cfg: &RadarConfig, frame: &[Cq15], h: &HeatmapConfig) -> 
     let p = ProcessingConfig::default();
     let n = mdrone_core::dsp::storage_len::<S>(cfg, &p).unwrap();
     let mut front = Frontend::<S, _>::new(cfg, &p, vec![S::ZERO; n]).unwrap();
-    let maps = Heatmaps::new(&front, h).unwrap();
+    let maps = Heatmaps::new(&mut front, h).unwrap();
     let mut out = vec![0i8; maps.buffer_len()];
     let (cube, _, _) = front.process(&AdcFrame::new(cfg, frame).unwrap()).unwrap();
     maps.compute(&cube, &mut out).expect("shapes match");
@@ -145,7 +145,7 @@ fn silence_and_bad_shapes() {
     assert!(heatmaps::<Cq15>(&cfg, &zero, &h).iter().all(|&v| v == -128));
 
     let p = ProcessingConfig::default();
-    let front = Frontend::<Cf32, _>::new(&cfg, &p, vec![Cf32::ZERO; 1 << 20]).unwrap();
+    let mut front = Frontend::<Cf32, _>::new(&cfg, &p, vec![Cf32::ZERO; 1 << 20]).unwrap();
     for bad in [
         HeatmapConfig { chirps: 0, ..h },
         HeatmapConfig { chirps: 33, ..h },
@@ -163,7 +163,7 @@ fn silence_and_bad_shapes() {
         },
     ] {
         assert_eq!(
-            Heatmaps::new(&front, &bad).err(),
+            Heatmaps::new(&mut front, &bad).err(),
             Some(SetupError::HeatmapShape)
         );
     }
@@ -171,14 +171,14 @@ fn silence_and_bad_shapes() {
         array: ArrayKind::Iwr6843Aop,
         ..RadarConfig::AOP_3D
     };
-    let front = Frontend::<Cf32, _>::new(&aop, &p, vec![Cf32::ZERO; 1 << 20]).unwrap();
+    let mut front = Frontend::<Cf32, _>::new(&aop, &p, vec![Cf32::ZERO; 1 << 20]).unwrap();
     assert_eq!(
-        Heatmaps::new(&front, &h).err(),
+        Heatmaps::new(&mut front, &h).err(),
         Some(SetupError::HeatmapArray)
     );
     // An output of the wrong length is refused and left alone.
     let mut front = Frontend::<Cf32, _>::new(&cfg, &p, vec![Cf32::ZERO; 1 << 20]).unwrap();
-    let maps = Heatmaps::new(&front, &h).unwrap();
+    let maps = Heatmaps::new(&mut front, &h).unwrap();
     let (cube, _, _) = front.process(&AdcFrame::new(&cfg, &zero).unwrap()).unwrap();
     let mut short = vec![5i8; maps.buffer_len() - 1];
     assert!(maps.compute(&cube, &mut short).is_none());

@@ -26,6 +26,47 @@ fn round_away(num: i128, k: u32) -> i128 {
     }
 }
 
+/// gemmlowp's `SaturatingRoundingDoublingHighMul`, as written there.
+fn gemmlowp_srdhm(a: i32, b: i32) -> i32 {
+    if a == i32::MIN && b == i32::MIN {
+        return i32::MAX;
+    }
+    let ab = a as i64 * b as i64;
+    let nudge = if ab >= 0 {
+        1i64 << 30
+    } else {
+        1 - (1i64 << 30)
+    };
+    ((ab + nudge) / (1i64 << 31)) as i32
+}
+
+#[test]
+fn srdhm_ties_and_extremes_match_gemmlowp() {
+    let v = [
+        i32::MIN,
+        i32::MIN + 1,
+        -(1 << 30),
+        -(1 << 15),
+        -3,
+        -1,
+        0,
+        1,
+        3,
+        1 << 15,
+        1 << 30,
+        i32::MAX,
+    ];
+    for &a in &v {
+        for &b in &v {
+            assert_eq!(srdhm(a, b), gemmlowp_srdhm(a, b), "{a} · {b}");
+        }
+    }
+    // −0.5 and −1.5 go up, +0.5 goes up: what the nudge does.
+    assert_eq!(srdhm(1 << 15, -(1 << 15)), 0);
+    assert_eq!(srdhm(3 << 15, -(1 << 15)), -1);
+    assert_eq!(srdhm(1 << 15, 1 << 15), 1);
+}
+
 proptest! {
     #[test]
     fn srdhm_is_the_rounded_high_product(a in any::<i32>(), b in any::<i32>()) {
@@ -35,6 +76,13 @@ proptest! {
             round_away(a as i128 * b as i128, 31)
         };
         prop_assert_eq!(srdhm(a, b) as i128, want);
+    }
+
+    #[test]
+    fn srdhm_is_gemmlowps_nudged_truncating_division(a in any::<i32>(), b in any::<i32>(), tie in any::<bool>()) {
+        // Exact ties too: a·b ≡ ±2³⁰ (mod 2³¹), where the nudge's sign matters.
+        let (a, b) = if tie { (a.signum() << 15, (b.signum() | 1) << 15) } else { (a, b) };
+        assert_eq!(srdhm(a, b), gemmlowp_srdhm(a, b), "{a} · {b}");
     }
 
     #[test]

@@ -47,6 +47,9 @@ enum Command {
         /// Functions listed.
         #[arg(long, default_value_t = 15)]
         top: usize,
+        /// Also list the costliest basic blocks (start address, for `objdump -d`).
+        #[arg(long, default_value_t = 0)]
+        blocks: usize,
     },
 }
 
@@ -79,7 +82,11 @@ fn main() -> ExitCode {
             }
             ExitCode::SUCCESS
         }
-        Command::Profile { method, top } => match profile(&fw, &method, top) {
+        Command::Profile {
+            method,
+            top,
+            blocks,
+        } => match profile(&fw, &method, top, blocks) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("error: {e}");
@@ -138,7 +145,12 @@ fn main() -> ExitCode {
     }
 }
 
-fn profile(fw: &Firmware, method: &str, top: usize) -> Result<(), mdrone_fwsim::Error> {
+fn profile(
+    fw: &Firmware,
+    method: &str,
+    top: usize,
+    blocks: usize,
+) -> Result<(), mdrone_fwsim::Error> {
     use mdrone_fwsim::{abi, machine::Machine, Error};
     let m =
         Method::from_name(method).ok_or_else(|| Error(format!("unknown estimator `{method}`")))?;
@@ -151,7 +163,10 @@ fn profile(fw: &Firmware, method: &str, top: usize) -> Result<(), mdrone_fwsim::
     mach.enable_profile();
     let stats = mach.call(entry, abi::OP_FRAME)?;
     let mut per_fn: std::collections::HashMap<&str, (u64, u64)> = Default::default();
-    for (addr, (n, c)) in mach.take_profile() {
+    let per_block = mach.take_profile();
+    let mut costliest: Vec<_> = per_block.iter().map(|(&a, &(n, c))| (a, n, c)).collect();
+    costliest.sort_by_key(|&(_, _, c)| std::cmp::Reverse(c));
+    for (addr, (n, c)) in per_block {
         let e = per_fn
             .entry(fw.function_at(addr).unwrap_or("?"))
             .or_default();
@@ -175,6 +190,12 @@ fn profile(fw: &Firmware, method: &str, top: usize) -> Result<(), mdrone_fwsim::
             100.0 * c as f64 / total.max(1) as f64,
             c,
             n
+        );
+    }
+    for (addr, n, c) in costliest.into_iter().take(blocks) {
+        println!(
+            "block {addr:#010x} {c:>12} cycles {n:>12} insns  {}",
+            fw.function_at(addr).unwrap_or("?")
         );
     }
     Ok(())

@@ -115,3 +115,72 @@ fn the_fft_check_entry_refuses_bad_sizes() {
         assert_eq!(m.call(entry, n).unwrap().returned, u32::MAX, "n {n}");
     }
 }
+
+/// Pack bytes into the ADC cube's words, little-endian.
+fn pack(bytes: &[u8], words: &mut Vec<Cq15>) {
+    for c in bytes.chunks(4) {
+        let mut w = [0u8; 4];
+        w[..c.len()].copy_from_slice(c);
+        words.push(Cq15::new(
+            i16::from_le_bytes([w[0], w[1]]),
+            i16::from_le_bytes([w[2], w[3]]),
+        ));
+    }
+}
+
+#[test]
+fn int8_dot_product_kernel_matches_the_portable_reference_word_for_word() {
+    use mdrone_core::nn::conv::fully_connected_add_s8;
+    let fw = Firmware::load(&default_elf_path()).expect("the firmware ELF");
+    let entry = fw.symbol("mdrone_check_dot").expect("the dot check entry");
+    let mut m = Machine::new(&fw).unwrap();
+    m.reset().unwrap();
+    let mut rng = Mix(6843);
+    let mut cases = 0;
+    // Row lengths of the network's layers (20: the first azimuth conv padded to words) and
+    // odd ones the kernel leaves to the portable code; aligned and skewed weight rows.
+    for n_in in [1usize, 2, 3, 4, 8, 18, 20, 36, 64, 72, 128, 144, 576, 1001] {
+        for n_out in [1usize, 2, 3, 8, 16, 64] {
+            if n_in * n_out > 16 * 1024 {
+                continue;
+            }
+            for skew in 0..4u32 {
+                let offset = rng.word(128) as i32;
+                let input: Vec<i8> = (0..n_in).map(|_| rng.word(128) as i8).collect();
+                let weights: Vec<i8> = (0..n_in * n_out).map(|_| rng.word(128) as i8).collect();
+                let acc: Vec<i32> = (0..n_out).map(|_| rng.word(30000) as i32 * 1000).collect();
+                let mut words = Vec::new();
+                for v in [n_in as u32, n_out as u32, offset as u32, skew] {
+                    pack(&v.to_le_bytes(), &mut words);
+                }
+                pack(
+                    &input.iter().map(|&v| v as u8).collect::<Vec<_>>(),
+                    &mut words,
+                );
+                pack(
+                    &weights.iter().map(|&v| v as u8).collect::<Vec<_>>(),
+                    &mut words,
+                );
+                let acc_at = words.len();
+                for a in &acc {
+                    pack(&a.to_le_bytes(), &mut words);
+                }
+                m.write_adc_prefix(&words).unwrap();
+                let call = m.call(entry, 0).unwrap();
+                assert!(call.violations.is_empty(), "{:?}", call.violations);
+                assert!(!call.halted, "the firmware panicked");
+                assert_eq!(call.returned, 0, "n_in {n_in}, n_out {n_out}");
+                let out = m.read_adc_prefix(words.len()).unwrap();
+                let got: Vec<i32> = out[acc_at..]
+                    .iter()
+                    .map(|c| (c.re as u16 as u32 | (c.im as u16 as u32) << 16) as i32)
+                    .collect();
+                let mut want = acc.clone();
+                fully_connected_add_s8(&input, &weights, offset, &mut want).unwrap();
+                assert_eq!(got, want, "n_in {n_in}, n_out {n_out}, skew {skew}");
+                cases += 1;
+            }
+        }
+    }
+    assert!(cases > 250, "{cases} cases");
+}

@@ -87,7 +87,6 @@ pub struct Heatmaps {
     cfg: HeatmapConfig,
     /// Cube bin of the window's first range bin.
     first: usize,
-    loops: [u8; MAX_CHIRPS],
     /// Channels of the 8-element row, the 4-element row, and the vertical pairs.
     row0: [u8; 8],
     row1: [u8; 4],
@@ -108,8 +107,11 @@ impl Heatmaps {
     /// The stage for `front`'s cube. Fails with [`SetupError::HeatmapShape`] when the chirps,
     /// angle bins or range window do not fit the configuration or the front end's range
     /// window, and with [`SetupError::HeatmapArray`] when the array is not the ISK's.
+    ///
+    /// It tells `front`'s range stage to keep only its chirps (see [`super::range`]): the
+    /// cube then holds those loops, cleared of clutter in the time domain.
     pub fn new<S: Sample, B: AsMut<[S]>>(
-        front: &Frontend<S, B>,
+        front: &mut Frontend<S, B>,
         cfg: &HeatmapConfig,
     ) -> Result<Self, SetupError> {
         let loops = front.radar.loops();
@@ -152,10 +154,11 @@ impl Heatmaps {
         for (c, p) in pairs.iter_mut().enumerate() {
             *p = [ch(c as i8 + 2, 0)?, ch(c as i8 + 2, 1)?];
         }
-        let mut sel = [0u8; MAX_CHIRPS];
+        let mut sel = [0usize; MAX_CHIRPS];
         for (i, s) in sel.iter_mut().take(cfg.chirps).enumerate() {
-            *s = (i * loops / cfg.chirps) as u8;
+            *s = i * loops / cfg.chirps;
         }
+        front.range.keep_loops(&sel[..cfg.chirps])?;
         // Displayed bin k is FFT bin k − n/2 (wrapped): boresight in the middle.
         let mut twiddle = [[C::new(0.0, 0.0); 8]; MAX_ANGLE_BINS];
         for (k, row) in twiddle.iter_mut().take(n).enumerate() {
@@ -175,7 +178,6 @@ impl Heatmaps {
         Ok(Self {
             cfg: *cfg,
             first: bin - first_bin,
-            loops: sel,
             row0,
             row1,
             pairs,
@@ -211,6 +213,7 @@ impl Heatmaps {
     pub fn compute<S: Sample>(&self, cube: &RangeCube<'_, S>, buf: &mut [i8]) -> Option<i32> {
         let n = self.input_len();
         if buf.len() != self.buffer_len()
+            || cube.loops() != self.cfg.chirps
             || cube.channels() != MAX_VIRTUAL
             || self.first + self.cfg.range_bins > cube.bins()
         {
@@ -250,13 +253,14 @@ impl Heatmaps {
         let (rb, chirp_len) = (self.cfg.range_bins, self.chirp_len());
         let az_len = rb * n * AZ_MAPS;
         let w = &self.twiddle[..n];
-        for (ci, &l) in self.loops[..self.cfg.chirps].iter().enumerate() {
-            let base = ci * chirp_len;
+        // The cube holds exactly the chirps, in order (`new` told the range stage).
+        for l in 0..self.cfg.chirps {
+            let base = l * chirp_len;
             for r in 0..rb {
                 let b = self.first + r;
                 let x = |ch: u8| {
                     cube.series(b, ch as usize)
-                        .get(l as usize)
+                        .get(l)
                         .map_or(C::new(0.0, 0.0), |v| v.to_cf32())
                 };
                 let mut a0 = [C::new(0.0, 0.0); 8];
@@ -267,18 +271,24 @@ impl Heatmaps {
                 for (v, &ch) in a1.iter_mut().zip(&self.row1) {
                     *v = x(ch);
                 }
-                for (k, wk) in w.iter().enumerate() {
+                // Bins k and k + n/2 from one pass (see `dft_pair`).
+                for (k, wk) in w[..n / 2].iter().enumerate() {
                     let at = base + (r * n + k) * AZ_MAPS;
-                    f(at, log_power(dft(&a0, wk)));
-                    f(at + 1, log_power(dft(&a1, wk)));
+                    let half = n / 2 * AZ_MAPS;
+                    let (p, q) = dft_pair(&a0, wk);
+                    f(at, log_power(p));
+                    f(at + half, log_power(q));
+                    let (p, q) = dft_pair(&a1, wk);
+                    f(at + 1, log_power(p));
+                    f(at + half + 1, log_power(q));
                 }
                 for (m, p) in self.pairs.iter().enumerate() {
                     let e = [x(p[0]), x(p[1])];
-                    for (k, wk) in w.iter().enumerate() {
-                        f(
-                            base + az_len + (r * n + k) * EL_MAPS + m,
-                            log_power(dft(&e, wk)),
-                        );
+                    for (k, wk) in w[..n / 2].iter().enumerate() {
+                        let at = base + az_len + (r * n + k) * EL_MAPS + m;
+                        let (p, q) = dft_pair(&e, wk);
+                        f(at, log_power(p));
+                        f(at + n / 2 * EL_MAPS, log_power(q));
                     }
                 }
             }
@@ -291,15 +301,20 @@ fn span_of(cfg: &HeatmapConfig) -> usize {
     (libm::roundf(cfg.dynamic_range_db * 8.0) as usize).clamp(1, MAX_SPAN)
 }
 
-/// `|Σ_c x_c · w_c|²`.
+/// `(|E + O|², |E − O|²)` with `E = Σ_{c even} x_c·w_c`, `O = Σ_{c odd} x_c·w_c`: the powers
+/// of displayed bins `k` and `k + n/2` for `w` = bin `k`'s twiddles, since bin `k + n/2`'s
+/// twiddle of column `c` is bin `k`'s times `(−1)^c`. Half the products of a DFT per bin.
 #[inline]
-fn dft(x: &[C], w: &[C; 8]) -> f32 {
-    let (mut re, mut im) = (0.0f32, 0.0f32);
-    for (x, w) in x.iter().zip(w) {
-        re += x.re * w.re - x.im * w.im;
-        im += x.re * w.im + x.im * w.re;
+fn dft_pair(x: &[C], w: &[C; 8]) -> (f32, f32) {
+    let mut s = [(0.0f32, 0.0f32); 2];
+    for (c, (x, w)) in x.iter().zip(w).enumerate() {
+        let s = &mut s[c % 2];
+        s.0 += x.re * w.re - x.im * w.im;
+        s.1 += x.re * w.im + x.im * w.re;
     }
-    re * re + im * im
+    let [(er, ei), (or, oi)] = s;
+    let (ar, ai, br, bi) = (er + or, ei + oi, er - or, ei - oi);
+    (ar * ar + ai * ai, br * br + bi * bi)
 }
 
 /// `10·log10(p)` in 1/8 dB, from the `f32`'s exponent and the top 6 mantissa bits (error
@@ -314,7 +329,18 @@ pub fn log_power(p: f32) -> i32 {
     let e = ((bits >> 23) & 0xff) as i32 - 127;
     let m = ((bits >> 17) & 0x3f) as usize;
     // 10·log10(2) = 3.0103 dB per octave, in 1/8 dB: 24.082.
-    (e * 24082 + LOG2_MANTISSA_MILLI_EIGHTHS[m] + 500).div_euclid(1000)
+    floor_div_1000(e * 24082 + LOG2_MANTISSA_MILLI_EIGHTHS[m] + 500)
+}
+
+/// `v.div_euclid(1000)` for the `−3.1·10⁶ ≤ v < 5.2·10⁶` that [`log_power`] makes, without a division
+/// (the R4F has none; the library call cost more than the rest of the cell): offset to
+/// `0 ≤ v + 3.1·10⁶ < 2²³`, then `⌊u·⌈2³³/1000⌉ / 2³³⌋`, exact below 2²³ because
+/// `⌈2³³/1000⌉·1000 − 2³³ = 408 ≤ 2³³⁻²³`.
+#[inline]
+fn floor_div_1000(v: i32) -> i32 {
+    const OFFSET: i32 = 3_100_000;
+    let u = (v + OFFSET).clamp(0, (1 << 23) - 1) as u64;
+    ((u * 8_589_935) >> 33) as i32 - OFFSET / 1000
 }
 
 /// The log-power of zero: what [`Heatmaps::compute`] returns for a frame without power.
@@ -339,6 +365,19 @@ mod tests {
         for (i, &v) in LOG2_MANTISSA_MILLI_EIGHTHS.iter().enumerate() {
             let want = 8000.0 * 10.0 * libm::log10(1.0 + (i as f64 + 0.5) / 64.0);
             assert_eq!(v, libm::round(want) as i32, "entry {i}");
+        }
+    }
+
+    #[test]
+    fn floor_div_1000_is_exact_over_its_range() {
+        for v in -3_100_000..(1 << 23) - 3_100_000 {
+            assert_eq!(floor_div_1000(v), v.div_euclid(1000), "{v}");
+        }
+        // Every input `log_power` can make is in that range.
+        for bits in [0x0080_0000u32, 0x7f7f_ffff, 0x7f80_0000] {
+            let e = ((bits >> 23) & 0xff) as i32 - 127;
+            assert!(e * 24082 + 23946 + 500 < (1 << 23) - 3_100_000, "{bits:#x}");
+            assert!(e * 24082 + 270 + 500 >= -3_100_000, "{bits:#x}");
         }
     }
 

@@ -94,6 +94,8 @@ pub enum SetupError {
     HeatmapArray,
     /// The network's model blob cannot be used.
     Model(crate::nn::blob::BlobError),
+    /// The loops a range stage was told to keep are none, too many, or not in the frame.
+    KeptLoops,
 }
 
 impl core::fmt::Display for SetupError {
@@ -127,6 +129,9 @@ impl core::fmt::Display for SetupError {
                 f.write_str("the network's heatmaps need the IWR6843ISK's virtual array")
             }
             Self::Model(e) => write!(f, "network: {e}"),
+            Self::KeptLoops => f.write_str(
+                "kept loops: 1 to 32 of the frame's loops (range::MAX_KEPT_LOOPS)",
+            ),
         }
     }
 }

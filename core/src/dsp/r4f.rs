@@ -647,3 +647,110 @@ pub(crate) fn radix2_stage(buf: &mut [Cq15], half: usize, halve: bool, ov: &mut 
     }
     ov.set(q != 0);
 }
+
+/// Whether weight rows of `row_len` int8 laid out from `weights` suit [`dot_rows_add`]: every
+/// row word-aligned and a whole number of words long.
+pub(crate) fn dot_fits(weights: &[i8], row_len: usize) -> bool {
+    row_len > 0 && row_len % 4 == 0 && (weights.as_ptr() as usize) % 4 == 0
+}
+
+/// `acc[o] += Σ_i x[i]·w[o][i]` for the rows `w[o]` of `x.len()` weights each, as the
+/// portable `nn::conv::dot_rows_add`, with `x` arranged `(0, 2, 1, 3)` in each group of four.
+///
+/// # Int8 dot product
+/// The convolutions' and fully connected layers' inner loop, two rows per pass: per group of
+/// four, one LDRD brings `(x0, x2)` and `(x1, x3)`, one LDR per row its four int8 weights,
+/// SXTB16 and SXTB16 ROR #8 sign-extend them to `(w0, w2)` and `(w1, w3)`, and SMLAD adds both
+/// products of a pair. The sums are exact (|x| ≤ 383, int8 weights, at most 2 048 terms), so
+/// they equal the portable ones. An odd last row, or a shape the kernel does not take, runs
+/// the portable code.
+#[inline(always)]
+pub(crate) fn dot_rows_add(x: &[i16], weights: &[i8], acc: &mut [i32]) {
+    let n = x.len();
+    let pairs = acc.len() / 2;
+    let word = |p: usize| p % 4 == 0;
+    let fits = n > 0
+        && n % 4 == 0
+        && n <= 4096
+        && weights.len() / n >= acc.len()
+        && word(x.as_ptr() as usize)
+        && word(weights.as_ptr() as usize);
+    if !fits {
+        return arranged_portable(x, weights, acc);
+    }
+    if pairs > 0 {
+        // SAFETY: for each of the `pairs` row pairs, reads the `n` halfwords of `x` (n/4
+        // LDRDs; `x` word-aligned, as ARMv7's LDRD wants) and the 2n bytes of its two rows
+        // (word-aligned LDRs, `2·pairs·n ≤ weights.len()`), and reads then writes its two
+        // words of `acc`; all checked above. Writes no other memory; SMLAD's Q flag cannot be
+        // set (the sums are exact). LDRD needs an even/odd register pair, hence r0/r1.
+        unsafe {
+            asm!(
+                "3:",
+                "ldr {a0}, [{out}]",
+                "ldr {a1}, [{out}, #4]",
+                "lsr {cnt}, {rb}, #2",
+                "2:",
+                "ldrd r0, r1, [{px}], #8",
+                "ldr {w}, [{p0}, {rb}]",
+                "sxtb16 {t}, {w}",
+                "smlad {a1}, r0, {t}, {a1}",
+                "sxtb16 {t}, {w}, ror #8",
+                "smlad {a1}, r1, {t}, {a1}",
+                "ldr {w}, [{p0}], #4",
+                "sxtb16 {t}, {w}",
+                "smlad {a0}, r0, {t}, {a0}",
+                "sxtb16 {t}, {w}, ror #8",
+                "smlad {a0}, r1, {t}, {a0}",
+                "subs {cnt}, {cnt}, #1",
+                "bne 2b",
+                "str {a0}, [{out}], #4",
+                "str {a1}, [{out}], #4",
+                "sub {px}, {px}, {rb}, lsl #1",
+                "add {p0}, {p0}, {rb}",
+                "cmp {out}, {end}",
+                "bne 3b",
+                px = inout(reg) x.as_ptr() => _,
+                p0 = inout(reg) weights.as_ptr() => _,
+                out = inout(reg) acc.as_mut_ptr() => _,
+                end = in(reg) acc.as_mut_ptr().wrapping_add(2 * pairs),
+                rb = in(reg) n as u32,
+                cnt = out(reg) _,
+                a0 = out(reg) _,
+                a1 = out(reg) _,
+                w = out(reg) _,
+                t = out(reg) _,
+                out("r0") _,
+                out("r1") _,
+                options(nostack),
+            );
+        }
+    }
+    if acc.len() % 2 == 1 {
+        let o = acc.len() - 1;
+        if let (Some(a), Some(w)) = (acc.get_mut(o..), weights.get(o * n..)) {
+            arranged_portable(x, w, a);
+        }
+    }
+}
+
+/// [`dot_rows_add`] in Rust: the same sums, reading the arrangement by index.
+fn arranged_portable(x: &[i16], weights: &[i8], acc: &mut [i32]) {
+    let n = x.len();
+    if n == 0 {
+        return;
+    }
+    let full = n - n % 4;
+    let at = |i: usize| match i % 4 {
+        1 if i < full => i + 1,
+        2 if i < full => i - 1,
+        _ => i,
+    };
+    for (a, w) in acc.iter_mut().zip(weights.chunks_exact(n)) {
+        let mut s = 0i32;
+        for (i, &v) in x.iter().enumerate() {
+            s = s.wrapping_add(v as i32 * w.get(at(i)).copied().unwrap_or(0) as i32);
+        }
+        *a = a.wrapping_add(s);
+    }
+}

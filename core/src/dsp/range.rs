@@ -1,6 +1,12 @@
 //! Range processing: window + range FFT of every chirp on every virtual channel, keeping the
 //! bins of a range window, then static clutter removal.
 //!
+//! A processor told to keep only some loops ([`RangeProcessor::keep_loops`], the network's
+//! chirps) transforms only those, after removing the clutter in the time domain: each
+//! channel's mean chirp over all the frame's loops is subtracted from the kept chirps before
+//! their FFT. The FFT is linear, so this is the same clutter removal (up to rounding) at a
+//! fraction of the cost: 8 of 32 loops cost 8 FFTs per channel instead of 32.
+//!
 //! The output, a [`RangeCube`] `[bin][channel][loop]`, is what every estimator starts from:
 //! bin-major, because every later stage works per range bin (clutter removal per bin and
 //! channel over the loops, the angle stage per bin over channel pairs and loops), so each reads
@@ -25,7 +31,11 @@ use crate::radar::config::MAX_LOOPS;
 
 /// Chirps (loops × virtual channels) a frame can have.
 const MAX_CHIRPS: usize = MAX_LOOPS as usize * MAX_VIRTUAL;
+use crate::radar::config::MAX_SAMPLES;
 use crate::radar::{AdcFrame, RadarConfig, VirtualArray, MAX_VIRTUAL};
+
+/// Most loops [`RangeProcessor::keep_loops`] keeps.
+pub const MAX_KEPT_LOOPS: usize = 32;
 
 /// A buffer that cannot hold the cube, or a cube that does not match the frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -146,6 +156,9 @@ pub struct RangeProcessor<S> {
     samples: usize,
     sign: [i8; MAX_VIRTUAL],
     clutter_removal: bool,
+    /// The loops kept in the cube, `kept[..kept_len]`; all of them when `kept_len` is 0.
+    kept: [u8; MAX_KEPT_LOOPS],
+    kept_len: u8,
     /// The processor is typed by the samples it makes (its scratch is per call).
     _sample: core::marker::PhantomData<S>,
 }
@@ -178,7 +191,39 @@ impl<S: Sample> RangeProcessor<S> {
             samples: cfg.samples(),
             sign,
             clutter_removal: p.clutter_removal,
+            kept: [0; MAX_KEPT_LOOPS],
+            kept_len: 0,
             _sample: core::marker::PhantomData,
+        }
+    }
+    /// Keep only `loops` (frame loop indices, in the order given) in the cube, with the
+    /// clutter removed in the time domain (see the module doc). The cube then needs
+    /// [`Self::cube_len`] for `loops.len()` loops. Fails, changing nothing, when `loops` is
+    /// empty, longer than [`MAX_KEPT_LOOPS`], or names a loop the frames do not have.
+    pub fn keep_loops(&mut self, loops: &[usize]) -> Result<(), super::SetupError> {
+        if loops.is_empty()
+            || loops.len() > MAX_KEPT_LOOPS
+            || loops.iter().any(|&l| l >= self.loops)
+        {
+            return Err(super::SetupError::KeptLoops);
+        }
+        for (k, &l) in self.kept.iter_mut().zip(loops) {
+            // `l < self.loops ≤ 255`.
+            *k = l as u8;
+        }
+        self.kept_len = loops.len() as u8;
+        Ok(())
+    }
+    /// The frame loops the cube holds, in its order (empty: all of them).
+    pub fn kept_loops(&self) -> &[u8] {
+        &self.kept[..self.kept_len as usize]
+    }
+    /// Loops in the cube.
+    fn cube_loops(&self) -> usize {
+        if self.kept_len == 0 {
+            self.loops
+        } else {
+            self.kept_len as usize
         }
     }
     /// The range-FFT window.
@@ -199,11 +244,17 @@ impl<S: Sample> RangeProcessor<S> {
     }
     /// Elements the output cube needs.
     pub fn cube_len(&self) -> usize {
-        RangeCube::<S>::required_len(self.loops, self.channels, self.bins)
+        RangeCube::<S>::required_len(self.cube_loops(), self.channels, self.bins)
     }
     /// A cube over `buf` shaped for this processor.
     pub fn cube<'b>(&self, buf: &'b mut [S]) -> Result<RangeCube<'b, S>, CubeError> {
-        RangeCube::new(buf, self.loops, self.channels, self.bins, self.first_bin)
+        RangeCube::new(
+            buf,
+            self.cube_loops(),
+            self.channels,
+            self.bins,
+            self.first_bin,
+        )
     }
 
     /// Process `frame` into `cube`.
@@ -215,78 +266,122 @@ impl<S: Sample> RangeProcessor<S> {
         if frame.loops() != self.loops
             || frame.channels() != self.channels
             || frame.samples() != self.samples
-            || cube.loops != self.loops
+            || cube.loops != self.cube_loops()
             || cube.channels != self.channels
             || cube.bins != self.bins
         {
             return Err(CubeError::ShapeMismatch);
         }
+        let kept = self.kept_len as usize;
         let mut report = RangeReport {
-            clipped_adc_words: frame.clipped_words() as u32,
+            // The kept path's mean pass counts them as it reads every word.
+            clipped_adc_words: if kept > 0 && self.clutter_removal {
+                0
+            } else {
+                frame.clipped_words() as u32
+            },
             ..RangeReport::default()
         };
-        let (first, bins, nfft) = (self.first_bin, self.bins, self.nfft);
-        let bits = log2(nfft);
         // Frame-time scratch on the stack, not in the struct: the struct is what setting an
         // estimator up copies around (the R4F's setup stack), and these hold no state.
         let mut work = [S::ZERO; MAX_FFT];
-        // The range-FFT shift of each chirp of the frame, `[loop][channel]`.
+        // The range-FFT shift of each chirp in the cube, `[loop][channel]`.
         let mut chirp_shift = [0u8; MAX_CHIRPS];
-        let (mut min_shift, mut max_shift) = (u8::MAX, 0u8);
-        for l in 0..self.loops {
+        let mut shifts = (u8::MAX, 0u8);
+        if kept == 0 {
+            for l in 0..self.loops {
+                for ch in 0..self.channels {
+                    let chirp = frame.chirp(l, ch).ok_or(CubeError::ShapeMismatch)?;
+                    let s = self.transform(chirp, ch, l, cube, &mut work, &mut report);
+                    note_shift(&mut chirp_shift, l * self.channels + ch, s, &mut shifts);
+                }
+            }
+        } else {
+            let n = self.samples;
+            let mut mean = [Cq15::new(0, 0); MAX_SAMPLES as usize];
+            let mut clean = [Cq15::new(0, 0); MAX_SAMPLES as usize];
+            let (mean, clean) = (&mut mean[..n], &mut clean[..n]);
             for ch in 0..self.channels {
-                let Some(chirp) = frame.chirp(l, ch) else {
-                    return Err(CubeError::ShapeMismatch);
-                };
-                let work = &mut work[..nfft];
-                // Window into bit-reversed order (the FFT's input order), measuring the bounds
-                // of the safe schedule on exactly the words the FFT gets.
-                let (max_l1, sum_l1) =
-                    S::window_bit_reversed(chirp, self.window.coefficients(), work, bits);
-                let scaling = Scaling::safe(nfft, chirp.len(), max_l1, sum_l1 as u64);
-                // Sizes were validated at construction, so the FFT cannot fail here.
-                let rep = fft_bit_reversed(work, scaling).unwrap_or_default();
-                report.saturated |= rep.saturated;
-                if let Some(s) = chirp_shift.get_mut(l * self.channels + ch) {
-                    *s = rep.shift;
+                if self.clutter_removal {
+                    let clipped = mean_chirp(frame, ch, mean).ok_or(CubeError::ShapeMismatch)?;
+                    report.clipped_adc_words += clipped as u32;
                 }
-                min_shift = min_shift.min(rep.shift);
-                max_shift = max_shift.max(rep.shift);
-                let negate = self.sign[ch] < 0;
-                let mut sat = false;
-                // Bin-major output: loop `l` of every (bin, channel) row, `channels·loops` apart.
-                let stride = self.channels * self.loops;
-                let out = &mut cube.data[..];
-                let kept = work.get(first..first + bins).unwrap_or(&[]);
-                let mut at = ch * self.loops + l;
-                for v in kept {
-                    if let Some(o) = out.get_mut(at) {
-                        *o = if negate {
-                            S::ZERO.sub(*v, &mut sat)
-                        } else {
-                            *v
-                        };
-                    }
-                    at += stride;
+                for j in 0..kept {
+                    let l = self.kept[j] as usize;
+                    let chirp = frame.chirp(l, ch).ok_or(CubeError::ShapeMismatch)?;
+                    let chirp = if self.clutter_removal {
+                        let mut sat = false;
+                        for ((c, &x), &m) in clean.iter_mut().zip(chirp).zip(mean.iter()) {
+                            *c = Sample::sub(x, m, &mut sat);
+                        }
+                        report.saturated |= sat;
+                        &clean[..]
+                    } else {
+                        chirp
+                    };
+                    let s = self.transform(chirp, ch, j, cube, &mut work, &mut report);
+                    note_shift(&mut chirp_shift, j * self.channels + ch, s, &mut shifts);
                 }
-                report.saturated |= sat;
             }
         }
+        let (min_shift, max_shift) = shifts;
         if min_shift < max_shift {
             self.align(cube, &chirp_shift, max_shift);
         }
         report.fft_shift = max_shift;
-        if self.clutter_removal {
+        if self.clutter_removal && kept == 0 {
             report.saturated |= remove_static_clutter(cube);
         }
         Ok(report)
     }
 
+    /// Window and range-FFT one chirp of channel `ch` into loop `l` of `cube` (its kept
+    /// bins, sign-corrected); returns the FFT's shift.
+    #[inline(always)]
+    fn transform(
+        &self,
+        chirp: &[Cq15],
+        ch: usize,
+        l: usize,
+        cube: &mut RangeCube<'_, S>,
+        work: &mut [S; MAX_FFT],
+        report: &mut RangeReport,
+    ) -> u8 {
+        let (first, bins, nfft) = (self.first_bin, self.bins, self.nfft);
+        let work = &mut work[..nfft];
+        // Window into bit-reversed order (the FFT's input order), measuring the bounds of the
+        // safe schedule on exactly the words the FFT gets.
+        let (max_l1, sum_l1) =
+            S::window_bit_reversed(chirp, self.window.coefficients(), work, log2(nfft));
+        let scaling = Scaling::safe(nfft, chirp.len(), max_l1, sum_l1 as u64);
+        // Sizes were validated at construction, so the FFT cannot fail here.
+        let rep = fft_bit_reversed(work, scaling).unwrap_or_default();
+        report.saturated |= rep.saturated;
+        let negate = self.sign[ch] < 0;
+        let mut sat = false;
+        // Bin-major output: loop `l` of every (bin, channel) row, `channels·loops` apart.
+        let stride = self.channels * cube.loops;
+        let kept = work.get(first..first + bins).unwrap_or(&[]);
+        let mut at = ch * cube.loops + l;
+        for v in kept {
+            if let Some(o) = cube.data.get_mut(at) {
+                *o = if negate {
+                    S::ZERO.sub(*v, &mut sat)
+                } else {
+                    *v
+                };
+            }
+            at += stride;
+        }
+        report.saturated |= sat;
+        rep.shift
+    }
+
     /// Bring every chirp to the frame's shift `to`: `x / 2^(to − shift)`, rounded. Only the
     /// chirps that halved less are visited (their words are `channels·loops` apart).
     fn align(&self, cube: &mut RangeCube<'_, S>, chirp_shift: &[u8], to: u8) {
-        let stride = self.channels * self.loops;
-        for l in 0..self.loops {
+        let stride = self.channels * cube.loops;
+        for l in 0..cube.loops {
             for ch in 0..self.channels {
                 let s = chirp_shift
                     .get(l * self.channels + ch)
@@ -301,7 +396,7 @@ impl<S: Sample> RangeProcessor<S> {
                 for v in cube
                     .data
                     .iter_mut()
-                    .skip(ch * self.loops + l)
+                    .skip(ch * cube.loops + l)
                     .step_by(stride)
                 {
                     *v = v.scale_q15(g);
@@ -309,6 +404,52 @@ impl<S: Sample> RangeProcessor<S> {
             }
         }
     }
+}
+
+/// Record chirp `at`'s FFT shift and widen the frame's (min, max).
+fn note_shift(chirp_shift: &mut [u8], at: usize, s: u8, (lo, hi): &mut (u8, u8)) {
+    if let Some(c) = chirp_shift.get_mut(at) {
+        *c = s;
+    }
+    *lo = (*lo).min(s);
+    *hi = (*hi).max(s);
+}
+
+/// Channel `ch`'s mean chirp over all the frame's loops, sample by sample (rounded half away
+/// from zero, as the cube's clutter removal), and how many of the words read sit at the
+/// int16 rails (the pass reads them anyway). `None` when the frame lacks a chirp.
+fn mean_chirp(frame: &AdcFrame<'_>, ch: usize, mean: &mut [Cq15]) -> Option<usize> {
+    let mut sum = [[0i32; 2]; MAX_SAMPLES as usize];
+    let sum = sum.get_mut(..mean.len())?;
+    let mut clipped = 0usize;
+    let rails = |v: Cq15| {
+        (v.re == i16::MAX || v.re == i16::MIN) as usize
+            + (v.im == i16::MAX || v.im == i16::MIN) as usize
+    };
+    // Two loops per pass: each partial sum is loaded and stored once for both.
+    let loops = frame.loops();
+    let mut l = 0;
+    while l + 1 < loops {
+        let (a, b) = (frame.chirp(l, ch)?, frame.chirp(l + 1, ch)?);
+        for ((s, &x), &y) in sum.iter_mut().zip(a).zip(b) {
+            // At most 255 loops of ±2¹⁵: well inside an i32.
+            s[0] += x.re as i32 + y.re as i32;
+            s[1] += x.im as i32 + y.im as i32;
+            clipped += rails(x) + rails(y);
+        }
+        l += 2;
+    }
+    if l < loops {
+        for (s, &x) in sum.iter_mut().zip(frame.chirp(l, ch)?) {
+            s[0] += x.re as i32;
+            s[1] += x.im as i32;
+            clipped += rails(x);
+        }
+    }
+    for (m, a) in mean.iter_mut().zip(sum.iter()) {
+        *m = <Cq15 as Sample>::mean((a[0] as i64, a[1] as i64), loops as u32);
+    }
+    Some(clipped)
 }
 
 /// `work[bit_reverse(i)] = x[i]·g[i]` (zero beyond `x`), and the largest and the summed

@@ -60,8 +60,8 @@ impl<S: Sample, B: AsMut<[S]>, I: AsMut<[i8]>> HeatmapStage<S, B, I> {
         storage: B,
         mut input: I,
     ) -> Result<Self, SetupError> {
-        let front = Frontend::new(radar, p, storage)?;
-        let maps = Heatmaps::new(&front, hm)?;
+        let mut front = Frontend::new(radar, p, storage)?;
+        let maps = Heatmaps::new(&mut front, hm)?;
         let (needed, got) = (maps.buffer_len(), input.as_mut().len());
         if got < needed {
             return Err(SetupError::Storage { needed, got });

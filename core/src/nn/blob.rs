@@ -11,9 +11,10 @@
 //! | 4 | payload length `p` |
 //! | 4 | CRC-32 (IEEE) of the header and the payload |
 //! | h | the [`Header`], postcard-encoded: shapes and every scalar of the quantisation |
-//! | p | the tensors, in [`Header::layers`] order then the LSTM's: each a `u32` count, then int8 weights as bytes, int32 biases as 4 bytes, multipliers as a 4-byte mantissa and a 1-byte shift |
+//! | p | the tensors, in [`Header::layers`] order then the LSTM's: each a `u32` count, then int8 weights as bytes (after 0–3 zero bytes that put them at a multiple of 4 from the blob's start), int32 biases as 4 bytes, multipliers as a 4-byte mantissa and a 1-byte shift |
 //!
-//! int8 weights are borrowed from the blob; biases and multipliers (a few hundred) are copied
+//! int8 weights are borrowed from the blob, word-aligned when the blob is (the R4F's int8 dot
+//! product reads four weights per load; the firmware places its blob on a word boundary); biases and multipliers (a few hundred) are copied
 //! into the [`Model`], because the blob's bytes carry no alignment for `i32`. A blob that is
 //! truncated, corrupt, of another version or inconsistent with its own shapes is a
 //! [`BlobError`], never a panic.
@@ -29,8 +30,14 @@ use crate::dsp::heatmap::HeatmapConfig;
 
 /// Magic bytes.
 pub const MAGIC: [u8; 4] = *b"MDNN";
-/// The format version this build reads and writes.
-pub const VERSION: u16 = 2;
+/// The format version this build reads and writes (3: weights word-aligned).
+pub const VERSION: u16 = 3;
+
+/// Zero bytes before a weight tensor whose count ends `at` bytes into the blob, so that its
+/// weights start at a multiple of 4.
+pub const fn weight_padding(at: usize) -> usize {
+    (4 - at % 4) % 4
+}
 /// Fixed part before the header.
 pub const PREAMBLE: usize = 16;
 /// Most biases, and most multipliers, a model carries (the default network has 755 and 499):
@@ -222,6 +229,8 @@ pub struct Model<'a> {
 /// Reads the payload front to back.
 struct Reader<'a> {
     b: &'a [u8],
+    /// Bytes of the blob before `b`.
+    at: usize,
 }
 
 impl<'a> Reader<'a> {
@@ -231,6 +240,7 @@ impl<'a> Reader<'a> {
         }
         let (a, rest) = self.b.split_at(n);
         self.b = rest;
+        self.at += n;
         Ok(a)
     }
     fn count(&mut self, want: usize) -> Result<usize, BlobError> {
@@ -243,6 +253,9 @@ impl<'a> Reader<'a> {
     }
     fn weights(&mut self, want: usize) -> Result<&'a [i8], BlobError> {
         let n = self.count(want)?;
+        if self.take(weight_padding(self.at))?.iter().any(|&b| b != 0) {
+            return Err(BlobError::Shape);
+        }
         Ok(as_i8(self.take(n)?))
     }
     fn biases(
@@ -329,7 +342,10 @@ impl<'a> Model<'a> {
             return Err(BlobError::Shape);
         }
         let dims = layer_dims(&header);
-        let mut r = Reader { b: payload };
+        let mut r = Reader {
+            b: payload,
+            at: PREAMBLE + h_len,
+        };
         let mut model = Model {
             header,
             weights: [&[]; LAYERS + 2],

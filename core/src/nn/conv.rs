@@ -99,6 +99,9 @@ const fn out_len(n: usize, k: usize, stride: usize, pad: usize) -> usize {
 /// Most weights per output channel (`k_h · k_w · in_c`) [`conv2d_s8`] takes: 3 × 3 × 64.
 pub const MAX_KERNEL: usize = 576;
 
+/// Most output channels [`conv2d_s8`] takes.
+pub const MAX_CONV_CHANNELS: usize = 256;
+
 /// `out = requant(bias + Σ (x + input_offset)·w)` over each output pixel's window.
 ///
 /// Each output pixel's window is gathered once, offset applied and padding as zeros, into a
@@ -129,49 +132,73 @@ pub fn conv2d_s8(
         });
     }
     q.check(c.out_c)?;
+    if c.out_c > MAX_CONV_CHANNELS {
+        return Err(ShapeError {
+            what: "conv2d output channels",
+            needed: MAX_CONV_CHANNELS,
+            got: c.out_c,
+        });
+    }
+    let mut acc = [0i32; MAX_CONV_CHANNELS];
     let (sh, sw) = (c.stride_h.max(1), c.stride_w.max(1));
     let (out_w, out_c) = (c.out_w(), c.out_c);
-    let mut patch = [0i16; MAX_KERNEL];
-    let patch = &mut patch[..kernel];
+    // Rows of a whole number of words: a kernel that is not (the first azimuth layer's
+    // 3·3·2) gets its weights copied, once per call, into zero-padded rows and a patch as
+    // long, so the R4F's word kernel runs every layer (the padding adds zero products).
+    let mut padded = AlignedBytes([0i8; MAX_PADDED_WEIGHTS]);
+    let (weights, row) = match padded.0.get_mut(..out_c * kernel.next_multiple_of(4)) {
+        Some(dst) if !kernel.is_multiple_of(4) => {
+            let row = kernel.next_multiple_of(4);
+            for (d, w) in dst.chunks_exact_mut(row).zip(weights.chunks_exact(kernel)) {
+                d[..kernel].copy_from_slice(w);
+            }
+            (&*dst, row)
+        }
+        _ => (weights, kernel),
+    };
+    let dot = Dot::for_rows(weights, row);
+    let mut patch = Aligned([0i16; MAX_KERNEL]);
+    let patch = &mut patch.0[..row];
     let row_len = c.k_w * c.in_c;
     let (mut oy, mut ox) = (0usize, 0usize);
     for o in out.chunks_exact_mut(out_c) {
         // The window's rows and columns inside the input (padding contributes zero).
         let y0 = (oy * sh) as isize - c.pad_h as isize;
         let x0 = (ox * sw) as isize - c.pad_w as isize;
-        for (ky, prow) in patch.chunks_exact_mut(row_len).enumerate() {
+        let (window, pad) = patch.split_at_mut(kernel);
+        // Arranging moved the previous pixel's values into the padding.
+        pad.fill(0);
+        // The window's columns inside the input, the same for every row: one contiguous run
+        // of the input per row (no per-value bounds tests, no divisions).
+        let (w, k_w) = (c.in_w as isize, c.k_w as isize);
+        let kx_lo = (-x0).clamp(0, k_w) as usize;
+        let kx_hi = (w - x0).clamp(0, k_w) as usize;
+        let (lo, hi) = (kx_lo * c.in_c, kx_hi.max(kx_lo) * c.in_c);
+        for ky in 0..c.k_h {
+            let Some(prow) = window.get_mut(ky * row_len..(ky + 1) * row_len) else {
+                break;
+            };
             let y = y0 + ky as isize;
-            if y < 0 || y >= c.in_h as isize {
+            let start = (y * w + x0 + kx_lo as isize) * c.in_c as isize;
+            let src = (y >= 0 && y < c.in_h as isize && start >= 0)
+                .then(|| input.get(start as usize..start as usize + (hi - lo)))
+                .flatten();
+            let (Some(src), Some(run)) = (src, prow.get_mut(lo..hi)) else {
                 prow.fill(0);
                 continue;
+            };
+            for (p, &v) in run.iter_mut().zip(src) {
+                *p = (v as i32 + q.input_offset) as i16;
             }
-            let line = &input[y as usize * c.in_w * c.in_c..][..c.in_w * c.in_c];
-            for (kx, px) in prow.chunks_exact_mut(c.in_c).enumerate() {
-                let x = x0 + kx as isize;
-                if x < 0 || x >= c.in_w as isize {
-                    px.fill(0);
-                } else {
-                    let xs = &line[x as usize * c.in_c..][..c.in_c];
-                    for (p, &v) in px.iter_mut().zip(xs) {
-                        *p = (v as i32 + q.input_offset) as i16;
-                    }
-                }
-            }
+            prow[..lo].fill(0);
+            prow[hi..].fill(0);
         }
-        // Two output channels per pass over the patch: each patch value is loaded once for
-        // both (the R4F is load-bound here).
-        let mut rows = o.iter_mut().zip(weights.chunks_exact(kernel).zip(bias));
-        let mut oc = 0;
-        while let Some((o0, (w0, &b0))) = rows.next() {
-            match rows.next() {
-                Some((o1, (w1, &b1))) => {
-                    let (a0, a1) = dot2_i16(patch, w0, w1);
-                    *o0 = q.output(b0.wrapping_add(a0), oc);
-                    *o1 = q.output(b1.wrapping_add(a1), oc + 1);
-                }
-                None => *o0 = q.output(b0.wrapping_add(dot_i16(patch, w0)), oc),
-            }
-            oc += 2;
+        dot.arrange(patch);
+        let acc = &mut acc[..out_c];
+        acc.copy_from_slice(bias);
+        dot.rows_add(patch, weights, acc);
+        for (c, (o, &a)) in o.iter_mut().zip(acc.iter()).enumerate() {
+            *o = q.output(a, c);
         }
         ox += 1;
         if ox == out_w {
@@ -181,27 +208,96 @@ pub fn conv2d_s8(
     Ok(())
 }
 
-/// [`dot_i16`] of one patch with two weight rows.
+/// An `i16` buffer on a word boundary (the R4F kernel's LDRD wants one).
+#[repr(C, align(8))]
+struct Aligned<const N: usize>([i16; N]);
+
+/// Weights on a word boundary (the R4F kernel loads four at a time).
+#[repr(C, align(4))]
+struct AlignedBytes<const N: usize>([i8; N]);
+
+/// Most bytes of padded weights [`conv2d_s8`] makes for a kernel that is not a whole number
+/// of words (larger layers keep their rows, and the portable dot product on the R4F).
+const MAX_PADDED_WEIGHTS: usize = 1024;
+
+/// How a layer's dot products run.
+///
+/// Portable: `Σ x·w` in order. On the R4F, when the weight rows are word-aligned and a
+/// multiple of four long: the SMLAD kernel of `dsp::r4f`, which reads the inputs arranged
+/// `(0, 2, 1, 3)` within each group of four (the order SXTB16 unpacks four int8 weights in),
+/// so the arrangement is done once per input row, not once per weight row. Integer sums are
+/// exact, so both give the same result.
+#[derive(Clone, Copy, Debug)]
+struct Dot {
+    dsp: bool,
+}
+
+impl Dot {
+    /// The path for weight rows of `row_len` laid out from `weights`.
+    fn for_rows(weights: &[i8], row_len: usize) -> Self {
+        #[cfg(target_arch = "arm")]
+        let dsp = crate::dsp::r4f::dot_fits(weights, row_len);
+        #[cfg(not(target_arch = "arm"))]
+        let dsp = {
+            let _ = (weights, row_len);
+            false
+        };
+        Self { dsp }
+    }
+    /// Put one row of offset inputs into the order [`Dot::sums`] reads.
+    fn arrange(self, x: &mut [i16]) {
+        if self.dsp {
+            for g in x.chunks_exact_mut(4) {
+                g.swap(1, 2);
+            }
+        }
+    }
+    /// `acc[o] += Σ x·w[o]` over the rows of `weights` (`x.len()` each, one per element of
+    /// `acc`), with `x` arranged.
+    #[inline(always)]
+    fn rows_add(self, x: &[i16], weights: &[i8], acc: &mut [i32]) {
+        #[cfg(target_arch = "arm")]
+        if self.dsp {
+            return crate::dsp::r4f::dot_rows_add(x, weights, acc);
+        }
+        dot_rows_add(x, weights, acc)
+    }
+}
+
+/// `acc[o] += Σ p·w[o]` (wrapping) over the rows of `weights`, two rows per pass over `p`.
+/// The portable reference of the R4F's kernel (`dsp/r4f.rs`).
+fn dot_rows_add(p: &[i16], weights: &[i8], acc: &mut [i32]) {
+    let n = p.len();
+    if n == 0 {
+        return;
+    }
+    for (a, rows) in acc.chunks_mut(2).zip(weights.chunks(2 * n)) {
+        let (w0, w1) = rows.split_at(n.min(rows.len()));
+        for (a, s) in a.iter_mut().zip(dot2_i16(p, w0, w1)) {
+            *a = a.wrapping_add(s);
+        }
+    }
+}
+
+/// `[Σ p·w0, Σ p·w1]` over a patch of offset inputs (at most 255 + 128 in magnitude, so an
+/// i16) against int8 weights, each patch value loaded once for both rows; 0 for an empty
+/// `w1`. The i32 sums cannot overflow for any row up to [`MAX_FC_INPUT`].
 #[inline(always)]
-fn dot2_i16(p: &[i16], w0: &[i8], w1: &[i8]) -> (i32, i32) {
+fn dot2_i16(p: &[i16], w0: &[i8], w1: &[i8]) -> [i32; 2] {
+    if w1.is_empty() {
+        let mut acc = 0i32;
+        for (&p, &w) in p.iter().zip(w0) {
+            acc += p as i32 * w as i32;
+        }
+        return [acc, 0];
+    }
     let (mut a0, mut a1) = (0i32, 0i32);
     for ((&p, &w0), &w1) in p.iter().zip(w0).zip(w1) {
         let p = p as i32;
         a0 += p * w0 as i32;
         a1 += p * w1 as i32;
     }
-    (a0, a1)
-}
-
-/// `Σ p·w`: a patch of offset inputs (at most 255 + 128 in magnitude, so an i16) against
-/// int8 weights; i32 products cannot overflow for any kernel up to [`MAX_KERNEL`].
-#[inline(always)]
-fn dot_i16(p: &[i16], w: &[i8]) -> i32 {
-    let mut acc = 0i32;
-    for (&p, &w) in p.iter().zip(w) {
-        acc += p as i32 * w as i32;
-    }
-    acc
+    [a0, a1]
 }
 
 /// Most inputs [`fully_connected_s8`] takes.
@@ -265,13 +361,13 @@ pub fn fully_connected_add_s8(
         return Ok(());
     }
     // The offset once per input, not once per weight.
-    let mut x = [0i16; MAX_FC_INPUT];
-    let x = &mut x[..input.len()];
+    let mut x = Aligned([0i16; MAX_FC_INPUT]);
+    let x = &mut x.0[..input.len()];
     for (p, &v) in x.iter_mut().zip(input) {
         *p = (v as i32 + input_offset) as i16;
     }
-    for (a, w) in acc.iter_mut().zip(weights.chunks_exact(input.len())) {
-        *a = a.wrapping_add(dot_i16(x, w));
-    }
+    let dot = Dot::for_rows(weights, input.len());
+    dot.arrange(x);
+    dot.rows_add(x, weights, acc);
     Ok(())
 }

@@ -60,43 +60,37 @@ impl Multiplier {
     /// A left shift that would overflow saturates (TFLite leaves it undefined).
     #[inline]
     pub fn apply(self, x: i32) -> i32 {
-        let left = self.shift.max(0) as u32;
-        let right = (-(self.shift.min(0) as i32)) as u32;
-        let x = if left == 0 {
-            x
+        let x = if self.shift > 0 {
+            x.saturating_mul(1i32 << (self.shift as u32).min(30))
         } else {
-            x.saturating_mul(1i32 << left.min(30))
+            x
         };
+        let right = (-(self.shift as i32)).clamp(0, 31) as u32;
         rounding_divide_by_pot(srdhm(x, self.mantissa), right)
     }
 }
 
-/// Saturating rounding doubling high multiply: `round(a·b / 2³¹)`, ties away from zero in the
-/// sense of gemmlowp (the nudge is ±2³⁰ before a truncating division); the only overflow,
+/// Saturating rounding doubling high multiply: `round(a·b / 2³¹)` as gemmlowp rounds it (a
+/// nudge of ±2³⁰ before a truncating division: ties go up); the only overflow,
 /// `i32::MIN · i32::MIN`, saturates to `i32::MAX`.
 #[inline]
 pub fn srdhm(a: i32, b: i32) -> i32 {
     if a == i32::MIN && b == i32::MIN {
         return i32::MAX;
     }
-    let ab = a as i64 * b as i64;
-    let nudge = if ab >= 0 {
-        1i64 << 30
-    } else {
-        1 - (1i64 << 30)
-    };
-    ((ab + nudge) / (1i64 << 31)) as i32
+    // gemmlowp's `(ab + nudge) / 2³¹`, truncating, with nudge 2³⁰ or 1 − 2³⁰ by the sign of
+    // `ab`, is `⌊(ab + 2³⁰) / 2³¹⌋` for either sign: one add and an arithmetic shift, no
+    // branch (a truncating division by 2³¹ is a call on the R4F).
+    ((a as i64 * b as i64 + (1i64 << 30)) >> 31) as i32
 }
 
 /// `x / 2^exponent` rounded to nearest, ties away from zero (gemmlowp's
 /// `RoundingDivideByPOT`); `exponent` ≥ 31 gives the sign-correct rounding of a tiny value.
 #[inline]
 pub fn rounding_divide_by_pot(x: i32, exponent: u32) -> i32 {
+    // No branch for e = 0: the mask is then 0 and nothing is added.
     let e = exponent.min(31);
-    if e == 0 {
-        return x;
-    }
-    let mask = ((1i64 << e) - 1) as i32;
+    let mask = ((1u32 << e) - 1) as i32;
     let remainder = x & mask;
     let threshold = (mask >> 1) + (x < 0) as i32;
     (x >> e) + (remainder > threshold) as i32

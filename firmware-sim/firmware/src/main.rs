@@ -71,8 +71,17 @@ static mut MDRONE_ADC_CUBE: [Cq15; FRAME_SAMPLES] = [Cq15::new(0, 0); FRAME_SAMP
 #[unsafe(link_section = ".l3.range_cube")]
 static mut MDRONE_RANGE_CUBE: [Cq15; RANGE_CUBE_CAPACITY] = [Cq15::new(0, 0); RANGE_CUBE_CAPACITY];
 
+/// A blob on a word boundary: its weights are then word-aligned for the int8 dot product's
+/// word loads (`include_bytes!` alone guarantees byte alignment).
+#[repr(C, align(4))]
+struct WordAligned<const N: usize>([u8; N]);
+
+const MODEL_BYTES: &[u8] = include_bytes!("../../../models/mdrone.mdnn");
+static MODEL_WORDS: WordAligned<{ MODEL_BYTES.len() }> = WordAligned(*include_bytes!(
+    "../../../models/mdrone.mdnn"
+));
 /// The shipped int8 model, read in place from TCMA.
-static MDRONE_MODEL: &[u8] = include_bytes!("../../../models/mdrone.mdnn");
+static MDRONE_MODEL: &[u8] = &MODEL_WORDS.0;
 
 /// Bytes of the network's input buffer: the shipped model's heatmaps and their scratch,
 /// `2 · chirps · range_bins · angle_bins · 6` = 110 592, must fit (setup fails with a storage
@@ -155,8 +164,8 @@ macro_rules! estimators {
         /// them by their symbols.
         #[used]
         #[unsafe(link_section = ".mdrone.entries")]
-        static MDRONE_ENTRIES: [extern "C" fn(u32) -> u32; [$(stringify!($entry)),+].len() + 1] =
-            [$($entry,)+ mdrone_check_fft];
+        static MDRONE_ENTRIES: [extern "C" fn(u32) -> u32; [$(stringify!($entry)),+].len() + 2] =
+            [$($entry,)+ mdrone_check_fft, mdrone_check_dot];
     };
 }
 
@@ -193,6 +202,69 @@ pub extern "C" fn mdrone_check_fft(op: u32) -> u32 {
         Some(Ok(r)) => r.shift as u32 | (r.saturated as u32) << 8,
         _ => u32::MAX,
     }
+}
+
+/// Most inputs, outputs and weights of [`mdrone_check_dot`].
+const CHECK_DOT_INPUTS: usize = 2048;
+const CHECK_DOT_OUTPUTS: usize = 64;
+const CHECK_DOT_WEIGHTS: usize = 16 * 1024;
+
+/// Kernel check for the simulator's tests (not a product entry): one
+/// `fully_connected_add_s8` (the int8 dot product of every convolution and fully connected
+/// layer) on the ADC cube's first words, little-endian: `n_in, n_out, input_offset, skew`,
+/// then `n_in` int8 inputs, `n_out · n_in` int8 weights (each section padded to whole
+/// words), then `n_out` int32 accumulators, which it updates in place. The weights are placed
+/// `skew` (0..=3) bytes past a word boundary: skewed rows take the portable path, aligned ones
+/// the SMLAD kernel. Returns 0, or `u32::MAX` for a shape it refuses.
+#[unsafe(no_mangle)]
+pub extern "C" fn mdrone_check_dot(_op: u32) -> u32 {
+    // SAFETY: as in `mdrone_check_fft`.
+    let adc: &mut [Cq15] = unsafe { &mut *addr_of_mut!(MDRONE_ADC_CUBE) };
+    let word = |c: Cq15| (c.re as u16 as u32) | ((c.im as u16 as u32) << 16);
+    let head = [0, 1, 2, 3].map(|i| adc.get(i).map_or(0, |&c| word(c)));
+    let (n_in, n_out, offset, skew) = (
+        head[0] as usize,
+        head[1] as usize,
+        head[2] as i32,
+        head[3] as usize,
+    );
+    if n_in == 0 || n_in > CHECK_DOT_INPUTS || n_out > CHECK_DOT_OUTPUTS || skew > 3 {
+        return u32::MAX;
+    }
+    let n_w = n_in * n_out;
+    if n_w > CHECK_DOT_WEIGHTS {
+        return u32::MAX;
+    }
+    let bytes = |from: usize, n: usize, out: &mut [i8]| {
+        for (i, o) in out.iter_mut().take(n).enumerate() {
+            let w = adc.get(from + i / 4).map_or(0, |&c| word(c));
+            *o = (w >> (8 * (i % 4))) as u8 as i8;
+        }
+    };
+    let mut input = [0i8; CHECK_DOT_INPUTS];
+    bytes(4, n_in, &mut input);
+    let w_at = 4 + n_in.div_ceil(4);
+    #[repr(C, align(4))]
+    struct Words([i8; CHECK_DOT_WEIGHTS + 4]);
+    let mut weights = Words([0; CHECK_DOT_WEIGHTS + 4]);
+    bytes(w_at, n_w, &mut weights.0[skew..]);
+    let acc_at = w_at + n_w.div_ceil(4);
+    let mut acc = [0i32; CHECK_DOT_OUTPUTS];
+    for (i, a) in acc.iter_mut().take(n_out).enumerate() {
+        *a = adc.get(acc_at + i).map_or(0, |&c| word(c)) as i32;
+    }
+    let w = &weights.0[skew..skew + n_w];
+    if mdrone_core::nn::conv::fully_connected_add_s8(&input[..n_in], w, offset, &mut acc[..n_out])
+        .is_err()
+    {
+        return u32::MAX;
+    }
+    for (i, &a) in acc.iter().take(n_out).enumerate() {
+        if let Some(c) = adc.get_mut(acc_at + i) {
+            *c = Cq15::new(a as u32 as u16 as i16, (a as u32 >> 16) as u16 as i16);
+        }
+    }
+    0
 }
 
 /// What every entry does, for the estimator that `build` makes and `get` finds.

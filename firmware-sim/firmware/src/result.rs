@@ -188,6 +188,7 @@ pub fn setup_error_code(e: &mdrone_core::dsp::SetupError) -> u32 {
         E::MusicArray => 8,
         E::HeatmapShape => 9,
         E::HeatmapArray => 10,
+        E::KeptLoops => 12,
         E::Model(_) => 11,
     }
 }

@@ -20,7 +20,9 @@ use mdrone_core::{AdcFrame, Cq15, Sample};
 use crate::dataset::DatasetSpec;
 
 const MAGIC: &[u8; 4] = b"MDHM";
-const VERSION: u32 = 1;
+/// 2: the chirps' clutter removed in the time domain, the angle DFTs in even/odd halves (the
+/// heatmaps' rounding changed; version-1 caches are rebuilt).
+const VERSION: u32 = 2;
 
 /// One sequence's preprocessed frames.
 #[derive(Clone, Debug, PartialEq)]
@@ -167,7 +169,7 @@ fn build(spec: &DatasetSpec, id: u32, hm: &HeatmapConfig, stride: usize) -> Resu
     let setup = |e: mdrone_core::dsp::SetupError| anyhow::anyhow!("front end: {e}");
     let storage = vec![Cq15::ZERO; storage_len::<Cq15>(&radar, &p).map_err(setup)?];
     let mut front = Frontend::<Cq15, _>::new(&radar, &p, storage).map_err(setup)?;
-    let maps = Heatmaps::new(&front, hm).map_err(|e| anyhow::anyhow!("heatmaps: {e}"))?;
+    let maps = Heatmaps::new(&mut front, hm).map_err(|e| anyhow::anyhow!("heatmaps: {e}"))?;
     let mut adc = vec![Cq15::ZERO; radar.frame_samples()];
     let mut d = SequenceData {
         frame_len: maps.input_len(),

@@ -346,7 +346,9 @@ impl QuantNet {
         {
             bail!("the heatmap configuration is not the network's input shape");
         }
-        use mdrone_core::nn::blob::{crc32, Header, LayerHeader, MAGIC, VERSION};
+        use mdrone_core::nn::blob::{
+            crc32, weight_padding, Header, LayerHeader, MAGIC, PREAMBLE, VERSION,
+        };
         let lh = |l: &QLayer| LayerHeader {
             input_zero_point: l.input.zero_point as i16,
             output_zero_point: l.output.zero_point as i16,
@@ -413,8 +415,10 @@ impl QuantNet {
             .to_vec();
         let mut payload = Vec::new();
         let count = |p: &mut Vec<u8>, n: usize| p.extend((n as u32).to_le_bytes());
+        let at = PREAMBLE + head.len();
         let weights = |p: &mut Vec<u8>, w: &[i8]| {
             count(p, w.len());
+            p.resize(p.len() + weight_padding(at + p.len()), 0);
             p.extend(w.iter().map(|&v| v as u8));
         };
         let biases = |p: &mut Vec<u8>, b: &[i32]| {
@@ -435,7 +439,7 @@ impl QuantNet {
         weights(&mut payload, &self.lstm_wx);
         weights(&mut payload, &self.lstm_wh);
         biases(&mut payload, &self.lstm_b);
-        let mut blob = Vec::with_capacity(16 + head.len() + payload.len());
+        let mut blob = Vec::with_capacity(PREAMBLE + head.len() + payload.len());
         blob.extend(MAGIC);
         blob.extend(VERSION.to_le_bytes());
         blob.extend((head.len() as u16).to_le_bytes());
