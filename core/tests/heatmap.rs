@@ -12,8 +12,10 @@ use common::synth;
 fn heatmaps<S: Sample>(cfg: &RadarConfig, frame: &[Cq15], h: &HeatmapConfig) -> Vec<i8> {
     let p = ProcessingConfig::default();
     let n = mdrone_core::dsp::storage_len::<S>(cfg, &p).unwrap();
-    let mut front = Frontend::<S, _>::new(cfg, &p, vec![S::ZERO; n]).unwrap();
-    let maps = Heatmaps::new(&mut front, h).unwrap();
+    let kept = h.chirp_loops(cfg.loops());
+    let mut front =
+        Frontend::<S, _>::keeping(cfg, &p, vec![S::ZERO; n], &kept[..h.chirps]).unwrap();
+    let maps = Heatmaps::new(&front, h).unwrap();
     let mut out = vec![0i8; maps.buffer_len()];
     let (cube, _, _) = front.process(&AdcFrame::new(cfg, frame).unwrap()).unwrap();
     maps.compute(&cube, &mut out).expect("shapes match");
@@ -145,7 +147,7 @@ fn silence_and_bad_shapes() {
     assert!(heatmaps::<Cq15>(&cfg, &zero, &h).iter().all(|&v| v == -128));
 
     let p = ProcessingConfig::default();
-    let mut front = Frontend::<Cf32, _>::new(&cfg, &p, vec![Cf32::ZERO; 1 << 20]).unwrap();
+    let front = Frontend::<Cf32, _>::new(&cfg, &p, vec![Cf32::ZERO; 1 << 20]).unwrap();
     for bad in [
         HeatmapConfig { chirps: 0, ..h },
         HeatmapConfig { chirps: 33, ..h },
@@ -163,7 +165,7 @@ fn silence_and_bad_shapes() {
         },
     ] {
         assert_eq!(
-            Heatmaps::new(&mut front, &bad).err(),
+            Heatmaps::new(&front, &bad).err(),
             Some(SetupError::HeatmapShape)
         );
     }
@@ -171,14 +173,30 @@ fn silence_and_bad_shapes() {
         array: ArrayKind::Iwr6843Aop,
         ..RadarConfig::AOP_3D
     };
-    let mut front = Frontend::<Cf32, _>::new(&aop, &p, vec![Cf32::ZERO; 1 << 20]).unwrap();
+    let front = Frontend::<Cf32, _>::new(&aop, &p, vec![Cf32::ZERO; 1 << 20]).unwrap();
     assert_eq!(
-        Heatmaps::new(&mut front, &h).err(),
+        Heatmaps::new(&front, &h).err(),
         Some(SetupError::HeatmapArray)
     );
+    // A front end that keeps all the loops (or others than the chirps') is refused.
+    let all = Frontend::<Cf32, _>::new(&cfg, &p, vec![Cf32::ZERO; 1 << 20]).unwrap();
+    assert_eq!(Heatmaps::new(&all, &h).err(), Some(SetupError::KeptLoops));
+    let other = Frontend::<Cf32, _>::keeping(&cfg, &p, vec![Cf32::ZERO; 1 << 20], &[1, 2]);
+    assert_eq!(
+        Heatmaps::new(&other.unwrap(), &h).err(),
+        Some(SetupError::KeptLoops)
+    );
+    // Kept loops the frame does not have, or too many, are refused by the front end.
+    for bad in [&[32u8][..], &[0; 33][..]] {
+        let f = Frontend::<Cf32, _>::keeping(&cfg, &p, vec![Cf32::ZERO; 1 << 20], bad);
+        assert_eq!(f.err().map(|_| ()), Some(()));
+    }
     // An output of the wrong length is refused and left alone.
-    let mut front = Frontend::<Cf32, _>::new(&cfg, &p, vec![Cf32::ZERO; 1 << 20]).unwrap();
-    let maps = Heatmaps::new(&mut front, &h).unwrap();
+    let kept = h.chirp_loops(cfg.loops());
+    let mut front =
+        Frontend::<Cf32, _>::keeping(&cfg, &p, vec![Cf32::ZERO; 1 << 20], &kept[..h.chirps])
+            .unwrap();
+    let maps = Heatmaps::new(&front, &h).unwrap();
     let (cube, _, _) = front.process(&AdcFrame::new(&cfg, &zero).unwrap()).unwrap();
     let mut short = vec![5i8; maps.buffer_len() - 1];
     assert!(maps.compute(&cube, &mut short).is_none());

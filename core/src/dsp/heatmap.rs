@@ -67,6 +67,22 @@ impl HeatmapConfig {
     }
 }
 
+impl HeatmapConfig {
+    /// The frame loops of the chirps: `chirps` (at most [`MAX_CHIRPS`]) evenly spaced over
+    /// `frame_loops`, in `[..chirps]`. The range stage keeps these ([`Frontend::keeping`]).
+    pub fn chirp_loops(&self, frame_loops: usize) -> [u8; MAX_CHIRPS] {
+        let n = self.chirps.clamp(1, MAX_CHIRPS);
+        // `i · loops / n < loops ≤ 255`.
+        core::array::from_fn(|i| {
+            if i < n {
+                (i * frame_loops / n) as u8
+            } else {
+                0
+            }
+        })
+    }
+}
+
 impl Default for HeatmapConfig {
     fn default() -> Self {
         Self {
@@ -108,10 +124,10 @@ impl Heatmaps {
     /// angle bins or range window do not fit the configuration or the front end's range
     /// window, and with [`SetupError::HeatmapArray`] when the array is not the ISK's.
     ///
-    /// It tells `front`'s range stage to keep only its chirps (see [`super::range`]): the
-    /// cube then holds those loops, cleared of clutter in the time domain.
+    /// `front` must keep exactly the chirps' loops ([`Frontend::keeping`] with
+    /// [`HeatmapConfig::chirp_loops`]), or this fails with [`SetupError::KeptLoops`].
     pub fn new<S: Sample, B: AsMut<[S]>>(
-        front: &mut Frontend<S, B>,
+        front: &Frontend<S, B>,
         cfg: &HeatmapConfig,
     ) -> Result<Self, SetupError> {
         let loops = front.radar.loops();
@@ -154,11 +170,10 @@ impl Heatmaps {
         for (c, p) in pairs.iter_mut().enumerate() {
             *p = [ch(c as i8 + 2, 0)?, ch(c as i8 + 2, 1)?];
         }
-        let mut sel = [0usize; MAX_CHIRPS];
-        for (i, s) in sel.iter_mut().take(cfg.chirps).enumerate() {
-            *s = i * loops / cfg.chirps;
+        let sel = cfg.chirp_loops(loops);
+        if front.range.kept_loops() != &sel[..cfg.chirps] {
+            return Err(SetupError::KeptLoops);
         }
-        front.range.keep_loops(&sel[..cfg.chirps])?;
         // Displayed bin k is FFT bin k − n/2 (wrapped): boresight in the middle.
         let mut twiddle = [[C::new(0.0, 0.0); 8]; MAX_ANGLE_BINS];
         for (k, row) in twiddle.iter_mut().take(n).enumerate() {

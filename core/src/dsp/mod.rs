@@ -179,14 +179,18 @@ pub fn storage_len<S: Sample>(
     radar: &RadarConfig,
     p: &ProcessingConfig,
 ) -> Result<usize, SetupError> {
-    Ok(range_stage::<S>(radar, p)?.1.cube_len())
+    Ok(range_stage::<S>(radar, p, &[])?.1.cube_len())
 }
 
 /// The validated array and range stage of a configuration.
 fn range_stage<S: Sample>(
     radar: &RadarConfig,
     p: &ProcessingConfig,
+    kept: &[u8],
 ) -> Result<(VirtualArray, RangeProcessor<S>), SetupError> {
+    if kept.len() > range::MAX_KEPT_LOOPS || kept.iter().any(|&l| l as usize >= radar.loops()) {
+        return Err(SetupError::KeptLoops);
+    }
     let array = VirtualArray::new(radar)?;
     if !(p.range_min_m.is_finite()
         && p.range_max_m.is_finite()
@@ -195,7 +199,7 @@ fn range_stage<S: Sample>(
     {
         return Err(SetupError::RangeWindow);
     }
-    let range = RangeProcessor::new(radar, &array, p);
+    let range = RangeProcessor::new(radar, &array, p, kept);
     Ok((array, range))
 }
 
@@ -207,10 +211,25 @@ impl<S: Sample, B: AsMut<[S]>> Frontend<S, B> {
     pub fn new(
         radar: &RadarConfig,
         processing: &ProcessingConfig,
+        storage: B,
+    ) -> Result<Self, SetupError> {
+        Self::keeping(radar, processing, storage, &[])
+    }
+    /// As [`Self::new`], with a cube of only the `kept_loops` (frame loop indices, in cube
+    /// order; the network's chirps), their clutter removed in the time domain
+    /// ([`range`]); none keeps all. Fails with [`SetupError::KeptLoops`] for more than
+    /// [`range::MAX_KEPT_LOOPS`] or a loop the frames do not have.
+    // In line for the same reason as `new`; the kept loops are given here, not set later,
+    // because changing a built front end copies it through the R4F's setup stack.
+    #[inline(always)]
+    pub fn keeping(
+        radar: &RadarConfig,
+        processing: &ProcessingConfig,
         mut storage: B,
+        kept_loops: &[u8],
     ) -> Result<Self, SetupError> {
         let p = processing;
-        let (array, range) = range_stage(radar, p)?;
+        let (array, range) = range_stage(radar, p, kept_loops)?;
         let angle = AngleProcessor::new(radar, &array, p.az_fft, p.el_fft)
             .map_err(|_| SetupError::AngleGrid)?;
         let (needed, got) = (range.cube_len(), storage.as_mut().len());

@@ -1,7 +1,7 @@
 //! Range processing: window + range FFT of every chirp on every virtual channel, keeping the
 //! bins of a range window, then static clutter removal.
 //!
-//! A processor told to keep only some loops ([`RangeProcessor::keep_loops`], the network's
+//! A processor made to keep only some loops ([`super::Frontend::keeping`], the network's
 //! chirps) transforms only those, after removing the clutter in the time domain: each
 //! channel's mean chirp over all the frame's loops is subtracted from the kept chirps before
 //! their FFT. The FFT is linear, so this is the same clutter removal (up to rounding) at a
@@ -34,7 +34,7 @@ const MAX_CHIRPS: usize = MAX_LOOPS as usize * MAX_VIRTUAL;
 use crate::radar::config::MAX_SAMPLES;
 use crate::radar::{AdcFrame, RadarConfig, VirtualArray, MAX_VIRTUAL};
 
-/// Most loops [`RangeProcessor::keep_loops`] keeps.
+/// Most loops a range stage keeps ([`super::Frontend::keeping`]).
 pub const MAX_KEPT_LOOPS: usize = 32;
 
 /// A buffer that cannot hold the cube, or a cube that does not match the frame.
@@ -169,7 +169,11 @@ impl<S: Sample> RangeProcessor<S> {
     // In line into the caller: the large arrays are then built in place, not copied through
     // the setup stack (about 15 KB less on the R4F).
     #[inline(always)]
-    pub fn new(cfg: &RadarConfig, array: &VirtualArray, p: &ProcessingConfig) -> Self {
+    ///
+    /// With `kept` loops (frame loop indices, in cube order; at most [`MAX_KEPT_LOOPS`], each
+    /// below the frame's loops, which [`super::Frontend::keeping`] checks) the cube holds only
+    /// those, with the clutter removed in the time domain (see the module doc); with none, all.
+    pub fn new(cfg: &RadarConfig, array: &VirtualArray, p: &ProcessingConfig, kept: &[u8]) -> Self {
         let (window, range_min_m, range_max_m) = (p.window, p.range_min_m, p.range_max_m);
         let nfft = cfg.range_fft_size();
         let bin_m = cfg.range_bin_m(nfft) as f32;
@@ -191,28 +195,10 @@ impl<S: Sample> RangeProcessor<S> {
             samples: cfg.samples(),
             sign,
             clutter_removal: p.clutter_removal,
-            kept: [0; MAX_KEPT_LOOPS],
-            kept_len: 0,
+            kept: core::array::from_fn(|i| kept.get(i).copied().unwrap_or(0)),
+            kept_len: kept.len().min(MAX_KEPT_LOOPS) as u8,
             _sample: core::marker::PhantomData,
         }
-    }
-    /// Keep only `loops` (frame loop indices, in the order given) in the cube, with the
-    /// clutter removed in the time domain (see the module doc). The cube then needs
-    /// [`Self::cube_len`] for `loops.len()` loops. Fails, changing nothing, when `loops` is
-    /// empty, longer than [`MAX_KEPT_LOOPS`], or names a loop the frames do not have.
-    pub fn keep_loops(&mut self, loops: &[usize]) -> Result<(), super::SetupError> {
-        if loops.is_empty()
-            || loops.len() > MAX_KEPT_LOOPS
-            || loops.iter().any(|&l| l >= self.loops)
-        {
-            return Err(super::SetupError::KeptLoops);
-        }
-        for (k, &l) in self.kept.iter_mut().zip(loops) {
-            // `l < self.loops ≤ 255`.
-            *k = l as u8;
-        }
-        self.kept_len = loops.len() as u8;
-        Ok(())
     }
     /// The frame loops the cube holds, in its order (empty: all of them).
     pub fn kept_loops(&self) -> &[u8] {

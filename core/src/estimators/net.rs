@@ -60,8 +60,9 @@ impl<S: Sample, B: AsMut<[S]>, I: AsMut<[i8]>> HeatmapStage<S, B, I> {
         storage: B,
         mut input: I,
     ) -> Result<Self, SetupError> {
-        let mut front = Frontend::new(radar, p, storage)?;
-        let maps = Heatmaps::new(&mut front, hm)?;
+        let kept = hm.chirp_loops(radar.loops());
+        let front = Frontend::keeping(radar, p, storage, &kept[..hm.chirps.min(kept.len())])?;
+        let maps = Heatmaps::new(&front, hm)?;
         let (needed, got) = (maps.buffer_len(), input.as_mut().len());
         if got < needed {
             return Err(SetupError::Storage { needed, got });

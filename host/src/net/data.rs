@@ -168,8 +168,10 @@ fn build(spec: &DatasetSpec, id: u32, hm: &HeatmapConfig, stride: usize) -> Resu
     let p = ProcessingConfig::default();
     let setup = |e: mdrone_core::dsp::SetupError| anyhow::anyhow!("front end: {e}");
     let storage = vec![Cq15::ZERO; storage_len::<Cq15>(&radar, &p).map_err(setup)?];
-    let mut front = Frontend::<Cq15, _>::new(&radar, &p, storage).map_err(setup)?;
-    let maps = Heatmaps::new(&mut front, hm).map_err(|e| anyhow::anyhow!("heatmaps: {e}"))?;
+    let kept = hm.chirp_loops(radar.loops());
+    let kept = &kept[..hm.chirps.min(kept.len())];
+    let mut front = Frontend::<Cq15, _>::keeping(&radar, &p, storage, kept).map_err(setup)?;
+    let maps = Heatmaps::new(&front, hm).map_err(|e| anyhow::anyhow!("heatmaps: {e}"))?;
     let mut adc = vec![Cq15::ZERO; radar.frame_samples()];
     let mut d = SequenceData {
         frame_len: maps.input_len(),
