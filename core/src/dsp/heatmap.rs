@@ -234,9 +234,7 @@ impl Heatmaps {
         {
             return None;
         }
-        let mut peak = i32::MIN;
-        self.each_cell(cube, |at, p| {
-            peak = peak.max(p);
+        let peak = self.each_cell(cube, |at, p| {
             // Every real power is within ±3100 (1/8 dB); none is `i16::MIN`.
             let v = p.clamp(i16::MIN as i32, i16::MAX as i32) as i16;
             if let Some(b) = buf.get_mut(2 * at..2 * at + 2) {
@@ -260,15 +258,21 @@ impl Heatmaps {
         Some(peak)
     }
 
-    /// Every cell's log-power (1/8 dB) with its index in the output.
-    // Out of line so that `mdrone-fwsim profile` names it (its cost dwarfs a call).
+    /// Every cell's log-power (1/8 dB) with its index in the output; returns the largest.
+    // Out of line so that `mdrone-fwsim profile` names it (its cost dwarfs a call). The peak
+    // is kept here, in a register, not by the caller's closure through memory.
     #[inline(never)]
-    fn each_cell<S: Sample>(&self, cube: &RangeCube<'_, S>, mut f: impl FnMut(usize, i32)) {
+    fn each_cell<S: Sample>(&self, cube: &RangeCube<'_, S>, mut f: impl FnMut(usize, i32)) -> i32 {
+        let mut peak = i32::MIN;
+        let mut f = |at: usize, p: i32| {
+            peak = peak.max(p);
+            f(at, p);
+        };
         let n = self.cfg.angle_bins;
         let (rb, chirp_len) = (self.cfg.range_bins, self.chirp_len());
         let az_len = rb * n * AZ_MAPS;
         let w = &self.twiddle[..n];
-        // The cube holds exactly the chirps, in order (`new` told the range stage).
+        // The cube holds exactly the chirps, in order (the front end keeps only them).
         for l in 0..self.cfg.chirps {
             let base = l * chirp_len;
             for r in 0..rb {
@@ -308,6 +312,7 @@ impl Heatmaps {
                 }
             }
         }
+        peak
     }
 }
 
@@ -321,9 +326,14 @@ fn span_of(cfg: &HeatmapConfig) -> usize {
 /// twiddle of column `c` is bin `k`'s times `(−1)^c`. Half the products of a DFT per bin.
 #[inline]
 fn dft_pair(x: &[C], w: &[C; 8]) -> (f32, f32) {
-    let mut s = [(0.0f32, 0.0f32); 2];
-    for (c, (x, w)) in x.iter().zip(w).enumerate() {
-        let s = &mut s[c % 2];
+    // Column 0's twiddle is exactly 1: starting the even sum at x₀ gives the same bits as
+    // 0 + x₀·1 (the cube's values are finite, never −0), without its four products.
+    let Some((x0, rest)) = x.split_first() else {
+        return (0.0, 0.0);
+    };
+    let mut s = [(x0.re, x0.im), (0.0f32, 0.0f32)];
+    for (c, (x, w)) in rest.iter().zip(&w[1..]).enumerate() {
+        let s = &mut s[(c + 1) % 2];
         s.0 += x.re * w.re - x.im * w.im;
         s.1 += x.re * w.im + x.im * w.re;
     }
