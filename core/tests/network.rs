@@ -126,3 +126,46 @@ fn bad_blobs_buffers_and_arrays_are_refused() {
         Some(SetupError::HeatmapShape)
     );
 }
+
+/// The int16-input fully connected layer (two int8 passes, `v = 256·hi + lo`) is the exact
+/// int32 sum over the int16 values, at the extremes too; a bad shape changes nothing.
+#[test]
+fn int16_fully_connected_is_exact() {
+    use mdrone_core::nn::net::fully_connected_add_s16;
+    let (n, m) = (64usize, 5usize);
+    let x: Vec<i16> = (0..n)
+        .map(|i| match i % 7 {
+            0 => i16::MIN,
+            1 => i16::MAX,
+            2 => -1,
+            3 => 255,
+            4 => -256,
+            _ => (i as i16 * 997) ^ 0x5a5a,
+        })
+        .collect();
+    let w: Vec<i8> = (0..n * m)
+        .map(|i| match i % 5 {
+            0 => -128,
+            1 => 127,
+            _ => (i as i32 * 37 % 255 - 127) as i8,
+        })
+        .collect();
+    for offset in [0, 300, -300] {
+        let mut acc = vec![7i32; m];
+        fully_connected_add_s16(&x, offset, &w, &mut acc).unwrap();
+        for (o, &a) in acc.iter().enumerate() {
+            let want: i64 = 7
+                + (0..n)
+                    .map(|i| {
+                        let v = (x[i] as i64 + offset as i64).clamp(-32768, 32767);
+                        v * w[o * n + i] as i64
+                    })
+                    .sum::<i64>();
+            assert_eq!(a as i64, want, "output {o}, offset {offset}");
+        }
+    }
+    let mut acc = vec![1i32; m];
+    assert!(fully_connected_add_s16(&x[..n - 1], 0, &w, &mut acc).is_err());
+    assert!(fully_connected_add_s16(&vec![0; 200], 0, &vec![0; 200 * m], &mut acc).is_err());
+    assert_eq!(acc, vec![1; m]);
+}

@@ -64,8 +64,8 @@ fn int8_follows_f32_within_a_centimetre_on_test_flights() {
     assert!(n >= 100, "{n} in-view frames");
     let mean = diff_cm / n as f64;
     eprintln!("int8 vs f32 over {n} test frames: mean {mean:.3} cm, worst {worst_cm:.2} cm");
-    // The goal is 1 cm; the shipped model measures 1.23 cm here (the int8 attention
-    // output and residual are the largest shares, see the README), so the bound guards that
-    // figure against regressions until the goal is met.
-    assert!(mean <= 1.5, "mean int8-f32 difference {mean:.3} cm");
+    // The goal: 1 cm. The shipped blob measures 0.64 cm here (1.23 cm before the
+    // bias correction, the int16 attention output, residual stream and head, and the CNN
+    // maps' per-channel scales; see the README).
+    assert!(mean <= 1.0, "mean int8-f32 difference {mean:.3} cm");
 }

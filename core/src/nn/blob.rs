@@ -11,7 +11,7 @@
 //! | 4 | payload length `p` |
 //! | 4 | CRC-32 (IEEE) of the header and the payload |
 //! | h | the [`Header`], postcard-encoded: shapes and every scalar of the quantisation |
-//! | p | the tensors, in [`Header::layers`] order then the LSTM's: each a `u32` count, then int8 weights as bytes, int32 biases as 4 bytes, multipliers as a 4-byte mantissa and a 1-byte shift |
+//! | p | the tensors, in [`Header::layers`] order (with attention, the token's multipliers of [`Attention::token`] right after O's) then the LSTM's: each a `u32` count, then int8 weights as bytes, int32 biases as 4 bytes, multipliers as a 4-byte mantissa and a 1-byte shift |
 //!
 //! int8 weights are borrowed from the blob; biases and multipliers (a few hundred) are copied
 //! into the [`Model`], because the blob's bytes carry no alignment for `i32`. A blob that is
@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use super::conv::Conv2d;
 use super::lstm::{LstmQuant, LstmWeights, GATES};
-use super::net::{Add, Attention, ConvLayer, Dense, Net};
+use super::net::{Attention, ConvLayer, Dense, Net};
 use super::quant::Multiplier;
 use super::softmax::Softmax;
 use crate::dsp::heatmap::HeatmapConfig;
@@ -30,7 +30,10 @@ use crate::dsp::heatmap::HeatmapConfig;
 /// Magic bytes.
 pub const MAGIC: [u8; 4] = *b"MDNN";
 /// The format version this build reads and writes.
-pub const VERSION: u16 = 2;
+/// 3: the attention's `P·V` and residual stream in int16, its output projection fused with
+/// the residual (the token's per-channel multipliers follow O's; no residual add or `P·V`
+/// zero point in the header).
+pub const VERSION: u16 = 3;
 /// Fixed part before the header.
 pub const PREAMBLE: usize = 16;
 /// Most biases, and most multipliers, a model carries (the default network has 755 and 499):
@@ -39,6 +42,10 @@ pub const PREAMBLE: usize = 16;
 pub const MAX_BIASES: usize = 1024;
 /// Dense and convolution layers: 3 + 3 CNN, embedding, 4 attention projections, 3 head.
 pub const LAYERS: usize = 14;
+/// The embedding's index in [`Header::layers`].
+const EMBED: usize = 6;
+/// The attention's output projection's index in [`Header::layers`].
+const ATTENTION_OUTPUT: usize = 10;
 
 /// Why a blob cannot be used.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -116,14 +123,8 @@ pub struct Header {
     pub logits: Multiplier,
     /// Logit scale (the softmax table's).
     pub logit_scale: f32,
-    /// `P·V` multiplier and zero point.
+    /// `P·V` multiplier (to int16, zero point 0).
     pub pv: Multiplier,
-    /// `P·V` zero point.
-    pub pv_zero_point: i16,
-    /// The residual add.
-    pub residual: [Multiplier; 2],
-    /// The residual's zero points: token, attention output, result.
-    pub residual_zero_points: [i16; 3],
     /// LSTM multipliers, input side.
     pub lstm_input: [Multiplier; GATES],
     /// LSTM multipliers, recurrent side.
@@ -213,9 +214,10 @@ pub struct Model<'a> {
     weights: [&'a [i8]; LAYERS + 2],
     biases: heapless::Vec<i32, MAX_BIASES>,
     multipliers: heapless::Vec<Multiplier, MAX_BIASES>,
-    /// Per layer and the LSTM: the span of its biases / multipliers.
+    /// Per layer and the LSTM: the span of its biases; per layer and the attention's token:
+    /// of its multipliers.
     bias_spans: [(u16, u16); LAYERS + 1],
-    mult_spans: [(u16, u16); LAYERS],
+    mult_spans: [(u16, u16); LAYERS + 1],
     softmax: Option<Softmax>,
 }
 
@@ -336,7 +338,7 @@ impl<'a> Model<'a> {
             biases: heapless::Vec::new(),
             multipliers: heapless::Vec::new(),
             bias_spans: [(0, 0); LAYERS + 1],
-            mult_spans: [(0, 0); LAYERS],
+            mult_spans: [(0, 0); LAYERS + 1],
             softmax: None,
         };
         for (i, &(n_in, n_out)) in dims.iter().enumerate() {
@@ -347,6 +349,9 @@ impl<'a> Model<'a> {
             model.weights[i] = r.weights(n_in * n_out)?;
             model.bias_spans[i] = r.biases(n_out, &mut model.biases)?;
             model.mult_spans[i] = r.multipliers(n_out, &mut model.multipliers)?;
+            if i == ATTENTION_OUTPUT {
+                model.mult_spans[LAYERS] = r.multipliers(n_out, &mut model.multipliers)?;
+            }
         }
         let (d, h) = (header.token as usize, header.hidden as usize);
         model.weights[LAYERS] = r.weights(GATES * h * d)?;
@@ -406,15 +411,9 @@ impl<'a> Model<'a> {
                 logits: h.logits,
                 softmax: s.clone(),
                 pv: h.pv,
-                pv_zero_point: h.pv_zero_point as i32,
-                o: self.dense(10),
-                residual: Add {
-                    a: h.residual[0],
-                    a_zero_point: h.residual_zero_points[0] as i32,
-                    b: h.residual[1],
-                    b_zero_point: h.residual_zero_points[1] as i32,
-                    output_zero_point: h.residual_zero_points[2] as i32,
-                },
+                o: self.dense(ATTENTION_OUTPUT),
+                token: self.mults(LAYERS),
+                token_zero_point: h.layers[EMBED].output_zero_point as i32,
             }),
             (None, false) => None,
             _ => return Err(BlobError::Header),
@@ -432,7 +431,7 @@ impl<'a> Model<'a> {
                 self.conv(4, el[1]),
                 self.conv(5, el[2]),
             ],
-            embed: self.dense(6),
+            embed: self.dense(EMBED),
             attention,
             lstm_quant: LstmQuant {
                 input_to_gate: h.lstm_input,

@@ -1,12 +1,14 @@
 //! One step of an integer LSTM, TFLite Micro's "8×8→16" scheme (CMSIS-NN's
-//! `arm_nn_lstm_step_s8` order): int8 input and hidden state, int8 weights (one symmetric
-//! scale per gate matrix), int32 biases, int16 gate pre-activations in Q3.12, int16 gates in
-//! Q0.15, an int16 cell state scaled by a power of two.
+//! `arm_nn_lstm_step_s8` order): int8 input ([`lstm_step_s8`]) or int16 input
+//! ([`lstm_step_s16`], the network's residual stream) and int8 hidden state, int8 weights (one
+//! symmetric scale per gate matrix), int32 biases, int16 gate pre-activations in Q3.12, int16
+//! gates in Q0.15, an int16 cell state scaled by a power of two.
 //!
 //! Gates are stacked `[input, forget, cell, output]`, each `hidden` rows.
 
 use super::activation::{sigmoid_s16, tanh_s16};
 use super::conv::fully_connected_add_s8;
+use super::net::fully_connected_add_s16;
 use super::quant::{rounding_divide_by_pot, Multiplier};
 use super::{check, ShapeError};
 
@@ -22,7 +24,7 @@ pub struct LstmQuant {
     pub input_to_gate: [Multiplier; GATES],
     /// Per gate: `s_h · s_Wh / 2⁻¹²`, the recurrent half to Q3.12.
     pub hidden_to_gate: [Multiplier; GATES],
-    /// Minus the input's zero point.
+    /// Minus the input's zero point (0 for a symmetric int16 input).
     pub input_offset: i32,
     /// Minus the hidden state's zero point.
     pub hidden_offset: i32,
@@ -45,13 +47,12 @@ pub struct LstmWeights<'a> {
     pub bias: &'a [i32],
 }
 
-/// Advance the state `(h, c)` by input `x`; `scratch` holds the four gates (`4·hidden` int16).
+/// Advance the state `(h, c)` by int8 input `x`; `scratch` holds the four gates (`4·hidden`
+/// int16).
 ///
 /// Fails (changing nothing) when a length does not match `h.len()` hidden units and
 /// `x.len()` inputs, there are more than [`super::net::MAX_WIDTH`] hidden units or
 /// [`super::conv::MAX_FC_INPUT`] inputs, or `cell_power > 15`.
-// Out of line so that `mdrone-fwsim profile` names it.
-#[inline(never)]
 pub fn lstm_step_s8(
     q: &LstmQuant,
     w: &LstmWeights<'_>,
@@ -60,9 +61,39 @@ pub fn lstm_step_s8(
     c: &mut [i16],
     scratch: &mut [i16],
 ) -> Result<(), ShapeError> {
+    let sums = |ax: &mut [i32]| fully_connected_add_s8(x, w.input, q.input_offset, ax);
+    lstm_step(q, w, x.len(), &sums, h, c, scratch)
+}
+
+/// [`lstm_step_s8`] of an int16 input `x` (at most [`super::net::MAX_WIDTH`] values), its
+/// input sums by [`fully_connected_add_s16`].
+pub fn lstm_step_s16(
+    q: &LstmQuant,
+    w: &LstmWeights<'_>,
+    x: &[i16],
+    h: &mut [i8],
+    c: &mut [i16],
+    scratch: &mut [i16],
+) -> Result<(), ShapeError> {
+    let sums = |ax: &mut [i32]| fully_connected_add_s16(x, q.input_offset, w.input, ax);
+    lstm_step(q, w, x.len(), &sums, h, c, scratch)
+}
+
+/// The step, with the input half of the gate sums added by `input_sums` (onto the biases).
+// Out of line so that `mdrone-fwsim profile` names it.
+#[inline(never)]
+fn lstm_step(
+    q: &LstmQuant,
+    w: &LstmWeights<'_>,
+    inputs: usize,
+    input_sums: &dyn Fn(&mut [i32]) -> Result<(), ShapeError>,
+    h: &mut [i8],
+    c: &mut [i16],
+    scratch: &mut [i16],
+) -> Result<(), ShapeError> {
     let n = h.len();
     check("lstm cell state", n, c.len())?;
-    check("lstm input weights", GATES * n * x.len(), w.input.len())?;
+    check("lstm input weights", GATES * n * inputs, w.input.len())?;
     check("lstm recurrent weights", GATES * n * n, w.recurrent.len())?;
     check("lstm bias", GATES * n, w.bias.len())?;
     check("lstm scratch", GATES * n, scratch.len())?;
@@ -85,7 +116,7 @@ pub fn lstm_step_s8(
         &mut ah[..GATES * n],
     );
     ax.copy_from_slice(w.bias);
-    fully_connected_add_s8(x, w.input, q.input_offset, ax)?;
+    input_sums(ax)?;
     fully_connected_add_s8(h, w.recurrent, q.hidden_offset, ah)?;
     // Pre-activations, then the gates in place.
     for (row, (g, (&ax, &ah))) in scratch.iter_mut().zip(ax.iter().zip(ah.iter())).enumerate() {

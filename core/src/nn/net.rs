@@ -13,14 +13,19 @@
 //! - The two CNNs' last layers share one output quantisation, so their features concatenate
 //!   without requantising (TFLite's CONCATENATION keeps its input's scale too).
 //! - Attention is single-head: `Q, K, V` dense layers on the embedded tokens, logits
-//!   `QKᵀ/√d` requantised to int8, the int8 [`Softmax`], `P·V` requantised, an output dense
-//!   layer, and the residual `x + attention(x)` as an int8 [`Add`].
-//! - The LSTM reads the (attended) tokens in chirp order from a zero state; its last hidden
-//!   state feeds the head; the head's last layer has no ReLU and its output quantisation gives
-//!   metres.
+//!   `QKᵀ/√d` requantised to int8, the int8 [`Softmax`], `P·V` requantised to int16
+//!   (symmetric), an output dense layer fused with the residual `x + attention(x)`: O's int32
+//!   sums and the token, rescaled onto their grid, requantised once to the residual stream,
+//!   int16 (symmetric). Int16 where int8 cost the most (`P·V` and the residual were the
+//!   largest shares of the int8-f32 difference); their layers keep int8 weights
+//!   ([`fully_connected_add_s16`]).
+//! - The LSTM reads the (attended) tokens in chirp order from a zero state, as int16 (without
+//!   attention, the int8 tokens less their zero point); its last hidden state feeds the head,
+//!   whose two ReLU layers output int16 (symmetric); the head's last layer has no ReLU and its
+//!   int32 sums are scaled to metres.
 
-use super::conv::{conv2d_s8, fully_connected_add_s8, fully_connected_s8, Conv2d};
-use super::lstm::{lstm_step_s8, LstmQuant, LstmWeights, GATES};
+use super::conv::{conv2d_s8, fully_connected_add_s8, fully_connected_s8, Conv2d, MAX_FC_OUTPUT};
+use super::lstm::{lstm_step_s16, LstmQuant, LstmWeights, GATES};
 use super::quant::Multiplier;
 use super::softmax::Softmax;
 use super::{check, Requant, ShapeError};
@@ -72,6 +77,26 @@ impl Dense<'_> {
     fn run(&self, x: &[i8], out: &mut [i8]) -> Result<(), ShapeError> {
         fully_connected_s8(x, self.weights, self.bias, &self.requant(), out)
     }
+    /// `acc = bias + Σ (x − input_zero_point)·w` of an int16 input.
+    fn sums_s16(&self, x: &[i16], acc: &mut [i32]) -> Result<(), ShapeError> {
+        check("dense bias", acc.len(), self.bias.len())?;
+        acc.copy_from_slice(self.bias);
+        fully_connected_add_s16(x, -self.input_zero_point, self.weights, acc)
+    }
+    /// Output `c` of sum `s` on an int16 grid (`q` is [`Self::requant`]; a ReLU clamps at the
+    /// output zero point).
+    fn output_s16(&self, q: &Requant<'_>, s: i32, c: usize) -> i16 {
+        let min = if self.relu {
+            self.output_zero_point
+        } else {
+            i16::MIN as i32
+        };
+        let v = q
+            .multiplier(c)
+            .apply(s)
+            .saturating_add(self.output_zero_point);
+        v.clamp(min.max(i16::MIN as i32), i16::MAX as i32) as i16
+    }
 }
 
 /// A convolution layer (always followed by a ReLU).
@@ -104,35 +129,6 @@ impl ConvLayer<'_> {
     }
 }
 
-/// `y = zp_y + M_a·(a − zp_a) + M_b·(b − zp_b)` in int8, as TFLite's ADD: both inputs are
-/// shifted left by 20 bits before their multipliers (`s_a/(2²⁰ s_y)`, `s_b/(2²⁰ s_y)`) so the
-/// sum keeps its precision.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Add {
-    /// `s_a / (2²⁰ · s_y)`.
-    pub a: Multiplier,
-    /// The first input's zero point.
-    pub a_zero_point: i32,
-    /// `s_b / (2²⁰ · s_y)`.
-    pub b: Multiplier,
-    /// The second input's zero point.
-    pub b_zero_point: i32,
-    /// The output's zero point.
-    pub output_zero_point: i32,
-}
-
-impl Add {
-    /// The bits the inputs are shifted by.
-    pub const LEFT_SHIFT: u32 = 20;
-    fn run(&self, a: i8, b: i8) -> i8 {
-        let s = |v: i8, zp: i32, m: Multiplier| m.apply((v as i32 - zp) << Self::LEFT_SHIFT);
-        let y = s(a, self.a_zero_point, self.a)
-            .saturating_add(s(b, self.b_zero_point, self.b))
-            .saturating_add(self.output_zero_point);
-        y.clamp(-128, 127) as i8
-    }
-}
-
 /// Single-head self-attention with a residual connection.
 #[derive(Clone, Debug)]
 pub struct Attention<'a> {
@@ -146,14 +142,19 @@ pub struct Attention<'a> {
     pub logits: Multiplier,
     /// The softmax of logits at `s_logit`.
     pub softmax: Softmax,
-    /// `s_v / (256 · s_pv)`: probabilities (scale 1/256, zero point −128) times values.
+    /// `s_v / (256 · s_pv)`: probabilities (scale 1/256, zero point −128) times values, to
+    /// the int16 `P·V` (zero point 0).
     pub pv: Multiplier,
-    /// The `P·V` output's zero point (the output projection's input).
-    pub pv_zero_point: i32,
-    /// Output projection.
+    /// Output projection fused with the residual `token + o(…)`, over the int16 `P·V`
+    /// (`input_zero_point` 0): its int32 sums (at `s_pv · s_o[c]`) and the token brought onto
+    /// their grid are requantised once, by its multipliers `s_pv · s_o[c] / s_y`, to the int16
+    /// residual stream (`output_zero_point` 0; `relu` unused). Requantising `o(…)` to int8
+    /// before the add cost more than any other rounding.
     pub o: Dense<'a>,
-    /// `token + o(…)`.
-    pub residual: Add,
+    /// Per channel `c`: `s_x[c] / (s_pv · s_o[c])`, the token `x − zp_x` onto O's sum grid.
+    pub token: &'a [Multiplier],
+    /// The token's zero point `zp_x` (the embedding's output zero point).
+    pub token_zero_point: i32,
 }
 
 /// The whole network.
@@ -245,6 +246,9 @@ impl Net<'_> {
             for p in [&a.q, &a.k, &a.v, &a.o] {
                 check("attention projection", d * d, p.weights.len())?;
             }
+            check("attention token multipliers", d, a.token.len())?;
+            a.o.requant().check(d)?;
+            check("attention output bias", d, a.o.bias.len())?;
         }
         let h = self.hidden();
         fits("lstm hidden", h, MAX_WIDTH)?;
@@ -287,15 +291,25 @@ impl Net<'_> {
             }
             self.embed.run(&features[..at], &mut tokens[c][..d])?;
         }
-        if let Some(att) = &self.attention {
-            attend(att, &mut tokens[..n], d)?;
+        // The LSTM's int16 input: the residual stream, or the tokens less their zero point
+        // (the LSTM's input offset).
+        let mut stream = [[0i16; MAX_WIDTH]; MAX_TOKENS];
+        match &self.attention {
+            Some(att) => attend(att, &tokens[..n], d, &mut stream[..n])?,
+            None => {
+                for (s, t) in stream.iter_mut().zip(&tokens[..n]) {
+                    for (s, &t) in s.iter_mut().zip(&t[..d]) {
+                        *s = t as i16;
+                    }
+                }
+            }
         }
         let h = self.hidden();
         let mut state = [self.lstm_quant.hidden_zero_point.clamp(-128, 127) as i8; MAX_WIDTH];
         let mut cell = [0i16; MAX_WIDTH];
         let mut gates = [0i16; GATES * MAX_WIDTH];
-        for t in &tokens[..n] {
-            lstm_step_s8(
+        for t in &stream[..n] {
+            lstm_step_s16(
                 &self.lstm_quant,
                 &self.lstm,
                 &t[..d],
@@ -304,26 +318,38 @@ impl Net<'_> {
                 &mut gates[..GATES * h],
             )?;
         }
-        let (mut x, mut y) = ([0i8; MAX_WIDTH], [0i8; MAX_WIDTH]);
-        x[..h].copy_from_slice(&state[..h]);
+        // The head in int16 activations (its int8 ones were the next largest share; it is a
+        // few thousand multiply-accumulates): the hidden state as int16, two ReLU layers.
+        let mut x = [0i16; MAX_WIDTH];
+        for (x, &s) in x.iter_mut().zip(&state[..h]) {
+            *x = s as i16;
+        }
         let mut width = h;
         for layer in &self.head[..2] {
-            layer.run(&x[..width], &mut y[..layer.outputs()])?;
-            width = layer.outputs();
-            x[..width].copy_from_slice(&y[..width]);
+            let mut acc = [0i32; MAX_WIDTH];
+            let acc = &mut acc[..layer.outputs()];
+            layer.sums_s16(&x[..width], acc)?;
+            let q = layer.requant();
+            for (c, (x, &s)) in x.iter_mut().zip(acc.iter()).enumerate() {
+                *x = layer.output_s16(&q, s, c);
+            }
+            width = acc.len();
         }
-        let out = &self.head[2];
-        check("output bias", 3, out.bias.len())?;
-        let mut acc = [out.bias[0], out.bias[1], out.bias[2]];
-        fully_connected_add_s8(&x[..width], out.weights, -out.input_zero_point, &mut acc)?;
+        let mut acc = [0i32; 3];
+        self.head[2].sums_s16(&x[..width], &mut acc)?;
         Ok([0, 1, 2].map(|i| acc[i] as f32 * self.output_scales[i]))
     }
 }
 
-/// `tokens ← tokens + O(softmax(QKᵀ/√d)·V)`, in place.
+/// `stream ← tokens + O(softmax(QKᵀ/√d)·V)`, int16.
 // Out of line so that `mdrone-fwsim profile` names it.
 #[inline(never)]
-fn attend(a: &Attention<'_>, tokens: &mut [[i8; MAX_WIDTH]], d: usize) -> Result<(), ShapeError> {
+fn attend(
+    a: &Attention<'_>,
+    tokens: &[[i8; MAX_WIDTH]],
+    d: usize,
+    stream: &mut [[i16; MAX_WIDTH]],
+) -> Result<(), ShapeError> {
     let n = tokens.len();
     let mut q = [[0i8; MAX_WIDTH]; MAX_TOKENS];
     let mut k = [[0i8; MAX_WIDTH]; MAX_TOKENS];
@@ -338,8 +364,8 @@ fn attend(a: &Attention<'_>, tokens: &mut [[i8; MAX_WIDTH]], d: usize) -> Result
         a.k.output_zero_point,
         a.v.output_zero_point,
     );
-    let mut out = [[0i8; MAX_WIDTH]; MAX_TOKENS];
-    for t in 0..n {
+    let oq = a.o.requant();
+    for (t, (x, y)) in tokens.iter().zip(stream.iter_mut()).enumerate() {
         let mut logits = [0i8; MAX_TOKENS];
         for (j, l) in logits.iter_mut().enumerate().take(n) {
             let acc: i32 = (0..d)
@@ -349,19 +375,61 @@ fn attend(a: &Attention<'_>, tokens: &mut [[i8; MAX_WIDTH]], d: usize) -> Result
         }
         let mut p = [0i8; MAX_TOKENS];
         a.softmax.run(&logits[..n], &mut p[..n])?;
-        let mut pv = [0i8; MAX_WIDTH];
+        let mut pv = [0i16; MAX_WIDTH];
         for (i, o) in pv.iter_mut().enumerate().take(d) {
             let acc: i32 = (0..n)
                 .map(|j| (p[j] as i32 + 128) * (v[j][i] as i32 - zv))
                 .sum();
-            *o = (a.pv.apply(acc) + a.pv_zero_point).clamp(-128, 127) as i8;
+            *o = a.pv.apply(acc).clamp(i16::MIN as i32, i16::MAX as i32) as i16;
         }
-        a.o.run(&pv[..d], &mut out[t][..d])?;
+        // O's sums, plus the token on their grid, requantised once.
+        let mut acc = [0i32; MAX_WIDTH];
+        let acc = &mut acc[..d];
+        a.o.sums_s16(&pv[..d], acc)?;
+        for (c, (y, (&s, m))) in y.iter_mut().zip(acc.iter().zip(a.token)).enumerate() {
+            let s = s.saturating_add(m.apply(x[c] as i32 - a.token_zero_point));
+            *y = a.o.output_s16(&oq, s, c);
+        }
     }
-    for (x, o) in tokens.iter_mut().zip(&out) {
-        for i in 0..d {
-            x[i] = a.residual.run(x[i], o[i]);
-        }
+    Ok(())
+}
+
+/// Adds a fully connected layer's int32 sums over an int16 input `v = x + input_offset`
+/// (at most [`MAX_WIDTH`] values) to `acc`, with the int8 kernel twice: `v = 256·hi + lo`
+/// (`hi = v >> 8`, `lo = v & 255`), so `Σ w·v = 256·Σ w·hi + Σ w·lo` exactly (int8 weights,
+/// twice the multiply-accumulates of an int8 input). `v` saturates to int16.
+///
+/// Fails (changing nothing) when the lengths disagree or there are more than
+/// [`MAX_WIDTH`] inputs or [`MAX_FC_OUTPUT`] outputs.
+pub fn fully_connected_add_s16(
+    x: &[i16],
+    input_offset: i32,
+    weights: &[i8],
+    acc: &mut [i32],
+) -> Result<(), ShapeError> {
+    let n = x.len();
+    let too_many = |what, needed, got| ShapeError { what, needed, got };
+    if n > MAX_WIDTH {
+        return Err(too_many("int16 fully connected input", MAX_WIDTH, n));
+    }
+    let mut high = [0i32; MAX_FC_OUTPUT];
+    let high = high.get_mut(..acc.len()).ok_or(too_many(
+        "int16 fully connected outputs",
+        MAX_FC_OUTPUT,
+        acc.len(),
+    ))?;
+    let (mut hi, mut lo) = ([0i8; MAX_WIDTH], [0i8; MAX_WIDTH]);
+    for ((h, l), &x) in hi.iter_mut().zip(lo.iter_mut()).zip(x) {
+        let v = (x as i32 + input_offset).clamp(i16::MIN as i32, i16::MAX as i32);
+        *h = (v >> 8) as i8;
+        // 0..=255 as an int8 less 128; the kernel adds the 128 back.
+        *l = ((v & 255) - 128) as i8;
+    }
+    // Both calls check the same shapes: the first fails before `acc` changes or neither does.
+    fully_connected_add_s8(&hi[..n], weights, 0, high)?;
+    fully_connected_add_s8(&lo[..n], weights, 128, acc)?;
+    for (a, &h) in acc.iter_mut().zip(high.iter()) {
+        *a = a.wrapping_add(h.wrapping_shl(8));
     }
     Ok(())
 }

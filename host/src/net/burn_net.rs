@@ -11,9 +11,8 @@ use burn::nn::{Linear, LinearConfig, PaddingConfig2d};
 use burn::tensor::activation::{relu, sigmoid, softmax};
 use burn::tensor::{Device, Tensor, TensorData};
 
-use mdrone_core::nn::QParams;
-
 use super::float::{cnn_shapes, FAttention, FConv, FDense, FLstm, FloatNet, NetShape, Probe};
+use super::quantize::Grid;
 
 /// Single-head self-attention projections.
 #[derive(Module, Debug)]
@@ -271,11 +270,12 @@ impl BurnNet {
 }
 
 /// Fixed int8 grids for quantisation-aware fine-tuning: each activation the core quantises is
-/// rounded onto its grid in the forward pass, with a straight-through gradient (the rounding
-/// is treated as the identity backwards), so the weights learn to live with the rounding.
+/// rounded onto its grid (per channel where it has one) in the forward pass, with a
+/// straight-through gradient (the rounding is treated as the identity backwards), so the
+/// weights learn to live with the rounding.
 #[derive(Clone, Debug)]
 pub struct FakeQuant {
-    grids: std::collections::BTreeMap<Probe, QParams>,
+    grids: std::collections::BTreeMap<Probe, Grid>,
 }
 
 impl FakeQuant {
@@ -287,12 +287,21 @@ impl FakeQuant {
         grids.remove(&Probe::Head(2));
         Self { grids }
     }
-    fn apply<const D: usize>(&self, p: Probe, x: Tensor<D>) -> Tensor<D> {
+    /// `x` on `p`'s grid: a CNN map is NCHW (channels on axis 1), the others come as
+    /// `[1, …, channels]` (channels last).
+    fn apply(&self, p: Probe, x: Tensor<4>) -> Tensor<4> {
         let Some(g) = self.grids.get(&p) else {
             return x;
         };
-        let (s, z) = (g.scale, g.zero_point as f32);
-        let q = (x.clone() / s + z).round().clamp(-128.0, 127.0);
+        let c = g.scales.len();
+        let shape = match p {
+            Probe::Az(_) | Probe::El(_) => [1, c, 1, 1],
+            _ => [1, 1, 1, c],
+        };
+        let s = Tensor::<4>::from_data(TensorData::new(g.scales.clone(), shape), &x.device());
+        let z = g.zero_point as f32;
+        let (lo, hi) = (g.range.0 as f32, g.range.1 as f32);
+        let q = (x.clone() / s.clone() + z).round().clamp(lo, hi);
         let y = (q - z) * s;
         // Forward: y; backward: the gradient of x.
         x.clone() + (y - x).detach()

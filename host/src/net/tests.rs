@@ -64,7 +64,7 @@ fn int8_network_follows_the_float_network() {
         let lsb = crate::net::quantize::activation_grids(
             &crate::net::quantize::calibration_ranges(&f, &cal),
         )[&Probe::Head(2)]
-            .scale;
+            .scale(0);
         eprintln!(
             "attention {attention}: worst |int8 − float| {worst:.4} = {:.1} output LSB, output span {span:.4}",
             worst / lsb
@@ -157,6 +157,9 @@ fn model_blob_round_trips_and_refuses_damage() {
         let mut v = blob.clone();
         v[4] = 9;
         assert_eq!(Model::parse(&v).err(), Some(BlobError::Version(9)));
+        // A blob of the previous format (int8 attention output and residual) is refused.
+        v[4] = 2;
+        assert_eq!(Model::parse(&v).err(), Some(BlobError::Version(2)));
         assert_eq!(
             Model::parse(b"not a model at all").err(),
             Some(BlobError::Magic)
