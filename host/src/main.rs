@@ -102,9 +102,14 @@ struct AblationArgs {
     /// Every variant's checkpoints, and ablation.md.
     #[arg(long, default_value = "out/ablation")]
     out: PathBuf,
-    /// Cache of preprocessed heatmaps (rebuilt when missing; shared with `mdrone train`).
+    /// Cache of preprocessed heatmaps (rebuilt when missing; the 2-D ones shared with
+    /// `mdrone train`, the 3D CNN variants' volumes in files of their own, `*.md3h`).
     #[arg(long, default_value = "out/cache")]
     cache: PathBuf,
+    /// Elevation bins of the 3D CNN variants' range × azimuth × elevation volumes (a power of
+    /// two, 2..=32).
+    #[arg(long, default_value_t = mdrone::net::heatmap3d::DEFAULT_ELEVATION_BINS)]
+    elevation_bins: usize,
     #[command(flatten)]
     radar: RadarArgs,
 }
@@ -496,7 +501,7 @@ fn ablation(a: AblationArgs) -> Result<()> {
     let cfg = a
         .optim
         .config(heatmaps, a.epochs, a.stride, &a.out, &a.cache)?;
-    let rows = mdrone::net::ablation::run(&spec, &cfg)?;
+    let rows = mdrone::net::ablation::run(&spec, &cfg, a.elevation_bins)?;
     mdrone::net::ablation::write(&a.out, &rows)?;
     println!(
         "Ablation, {} epochs per variant, every {}. frame of {} sequences × {:.0} s (f32 networks):\n",

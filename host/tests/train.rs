@@ -4,8 +4,9 @@
 //! follows it.
 
 use mdrone::dataset::DatasetSpec;
-use mdrone::net::data::{cache_path, load_or_build};
+use mdrone::net::data::{cache_path, cache_path_3d, load_or_build, load_or_build_3d};
 use mdrone::net::float::{FloatNet, NetShape};
+use mdrone::net::heatmap3d::Heatmap3dConfig;
 use mdrone::net::train::{train, Loss, TrainConfig};
 use mdrone::net::QuantNet;
 use mdrone_core::dsp::heatmap::HeatmapConfig;
@@ -76,6 +77,53 @@ fn heatmap_cache_is_rebuilt_and_read_back_identically() {
         ..hm
     };
     assert_ne!(load_or_build(&spec, 3, &other, 1, dir.path()).unwrap(), a);
+}
+
+/// The 3D CNN variants' volumes: a cache of their own beside the 2-D one (neither read as the
+/// other), rebuilt when damaged, the same frames and truth as the 2-D heatmaps.
+#[test]
+fn volume_cache_is_apart_from_the_heatmap_cache() {
+    let (spec, hm, _) = tiny();
+    let dir = tempfile::tempdir().unwrap();
+    let v = Heatmap3dConfig::of(hm);
+    let maps = load_or_build(&spec, 2, &hm, 2, dir.path()).unwrap();
+    let vol = load_or_build_3d(&spec, 2, &v, 2, dir.path()).unwrap();
+    assert_eq!(vol.frame_len, 2 * 32 * 8 * 8);
+    assert_eq!(
+        (vol.targets.clone(), vol.in_view.clone()),
+        (maps.targets.clone(), maps.in_view.clone())
+    );
+    assert!(vol.inputs.contains(&127) && vol.inputs.iter().any(|&q| q < 0));
+    let (p2, p3) = (
+        cache_path(dir.path(), &spec, 2),
+        cache_path_3d(dir.path(), &spec, 2),
+    );
+    assert_ne!(p2, p3);
+    assert!(p2.exists() && p3.exists());
+    // A 2-D file in the 3-D file's place is not trusted (another magic), and vice versa.
+    std::fs::copy(&p2, &p3).unwrap();
+    assert_eq!(load_or_build_3d(&spec, 2, &v, 2, dir.path()).unwrap(), vol);
+    assert_eq!(load_or_build(&spec, 2, &hm, 2, dir.path()).unwrap(), maps);
+    // Other elevation bins do not reuse it; a truncated file is rebuilt.
+    let coarse = Heatmap3dConfig {
+        elevation_bins: 4,
+        ..v
+    };
+    assert_eq!(
+        load_or_build_3d(&spec, 2, &coarse, 2, dir.path())
+            .unwrap()
+            .frame_len,
+        2 * 32 * 8 * 4
+    );
+    let bytes = std::fs::read(&p3).unwrap();
+    std::fs::write(&p3, &bytes[..bytes.len() / 3]).unwrap();
+    assert_eq!(load_or_build_3d(&spec, 2, &v, 2, dir.path()).unwrap(), vol);
+    let bad = Heatmap3dConfig {
+        elevation_bins: 3,
+        ..v
+    };
+    let e = load_or_build_3d(&spec, 2, &bad, 2, dir.path()).unwrap_err();
+    assert!(e.to_string().contains("elevation bins"), "{e}");
 }
 
 #[test]
@@ -154,16 +202,20 @@ fn trains_resumes_and_quantises() {
 /// test, and a second run resumes (trains nothing more) with the same table.
 #[test]
 fn ablation_trains_every_variant_and_resumes() {
+    use mdrone::net::ablation::{run, Cnn, VARIANTS};
     let (spec, _, _) = tiny();
     let dir = tempfile::tempdir().unwrap();
     let cfg = tiny_config(dir.path(), "ablation", 1);
-    let rows = mdrone::net::ablation::run(&spec, &cfg).unwrap();
-    assert_eq!(rows.len(), mdrone::net::ablation::VARIANTS.len());
+    let rows = run(&spec, &cfg, 8).unwrap();
+    assert_eq!(rows.len(), VARIANTS.len());
+    assert_eq!(rows.len(), 6, "the paper's Fig. 11 has six bars");
     for r in &rows {
         assert!(
             r.val_mean_cm.is_finite() && r.test_mean_cm.is_finite(),
             "{r:?}"
         );
+        // A trained network is nowhere near a random guess over the flight volume.
+        assert!(r.val_mean_cm < 500.0 && r.test_mean_cm < 500.0, "{r:?}");
         assert_eq!(r.epochs, 1);
     }
     // Without the LSTM the network sees one chirp and has fewer parameters.
@@ -174,15 +226,52 @@ fn ablation_trains_every_variant_and_resumes() {
         rows[0].parameters > rows[1].parameters,
         "attention adds weights"
     );
+    // The 3D CNN variants: both chirps through an LSTM, volumes of 8 elevation bins, the
+    // attention's 4 · (8·8 + 8) weights the difference between them.
+    for (r, &(_, cnn, attention, _)) in rows.iter().zip(&VARIANTS) {
+        assert_eq!(r.elevation_bins.is_some(), cnn == Cnn::ThreeD, "{r:?}");
+        assert_eq!(r.shape.attention, attention);
+    }
+    let (a3, p3) = (&rows[4], &rows[5]);
+    assert_eq!((a3.elevation_bins, a3.shape.chirps), (Some(8), 2));
+    assert!(a3.shape.lstm && p3.shape.lstm);
+    assert_eq!(a3.parameters - p3.parameters, 4 * (8 * 8 + 8));
+    assert_ne!(
+        a3.parameters, rows[0].parameters,
+        "another feature extractor"
+    );
+    // Their volumes are cached apart from the 2-D heatmaps.
+    let names: Vec<String> = std::fs::read_dir(&cfg.cache)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    for ext in [".mdhm", ".md3h"] {
+        assert_eq!(
+            names.iter().filter(|n| n.ends_with(ext)).count(),
+            spec.sequences as usize,
+            "{ext}: {names:?}"
+        );
+    }
     let table = mdrone::net::ablation::markdown(&rows);
-    for (name, _, _) in mdrone::net::ablation::VARIANTS {
+    for (name, _, _, _) in VARIANTS {
         assert!(table.contains(name), "{table}");
     }
-    let again = mdrone::net::ablation::run(&spec, &cfg).unwrap();
+    let again = run(&spec, &cfg, 8).unwrap();
     for (a, b) in rows.iter().zip(&again) {
         assert_eq!(a.val_mean_cm, b.val_mean_cm);
-        assert_eq!(a.test_mean_cm, b.test_mean_cm);
+        assert_eq!(a.train_seconds, b.train_seconds, "nothing trained again");
+        // (A tolerance: the 3-D rows are scored by burn, whose threaded sums may group
+        // differently.)
+        assert!(
+            (a.test_mean_cm - b.test_mean_cm).abs() <= 1e-6 * a.test_mean_cm,
+            "{} vs {}",
+            a.test_mean_cm,
+            b.test_mean_cm
+        );
     }
+    // A 3-D checkpoint is not resumed as another shape.
+    let e = run(&spec, &cfg, 4).unwrap_err().to_string();
+    assert!(e.contains("another shape"), "{e}");
     // A no-LSTM variant has no int8 form.
     let best = FloatNet::load_json(&cfg.out.join("variant3/best.json")).unwrap();
     assert!(QuantNet::quantize(&best, &[vec![0.5; best.chirp_len()]]).is_err());

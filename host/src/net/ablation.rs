@@ -1,28 +1,34 @@
-//! The paper's ablation (its Fig. 11): what self-attention and the LSTM over the chirps are
-//! worth. Each variant is trained from scratch like the network (same data, loss, schedule
-//! and seed; fewer epochs allowed) and scored in `f32` on the validation and test splits.
+//! The paper's ablation (its Fig. 11): what self-attention, the LSTM over the chirps and the
+//! 2-D CNNs over range-azimuth / range-elevation maps (against one 3-D CNN over range ×
+//! azimuth × elevation volumes) are worth. Each variant is trained from scratch like the
+//! network (same data, loss, schedule and seed; fewer epochs allowed) and scored in `f32` on
+//! the validation and test splits.
 //!
 //! Variants:
 //! - 2D CNN + self-attention + LSTM over the chirps (the mDrone network, the default shape);
 //! - 2D CNN + LSTM (no self-attention);
 //! - 2D CNN only: the first chirp, no LSTM (the head reads its token), with and without
 //!   self-attention (over one token it is one more residual layer). Its input is the first
-//!   chirp of the same cached heatmaps, so it is normalised to the whole frame's peak.
+//!   chirp of the same cached heatmaps, so it is normalised to the whole frame's peak;
+//! - 3D CNN + LSTM, with and without self-attention ([`super::net3d`]): the same chirps, range
+//!   window and azimuth bins as volumes with 8 elevation bins ([`super::heatmap3d`], cached
+//!   apart from the 2-D heatmaps), the same channels, strides and tail. Scored with burn in
+//!   `f32` (the 2-D rows with the `f32` reference [`FloatNet`], which burn matches).
 //!
-//! The paper's "3D CNN + LSTM" variants need range × azimuth × elevation heatmaps per chirp,
-//! which the preprocessing does not make; they are not in the table.
-//!
-//! Every variant trains in its own folder under `out` and resumes where it stopped, so an
-//! interrupted ablation continues with `mdrone ablation` again.
+//! Every variant trains in its own folder under `out` (`variant0` … `variant5`, in the order
+//! of [`VARIANTS`]) and resumes where it stopped, so an interrupted ablation continues with
+//! `mdrone ablation` again.
 
 use std::path::Path;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use mdrone_core::dsp::heatmap::HeatmapConfig;
 
 use super::data::SequenceData;
 use super::float::{FloatNet, NetShape};
-use super::train::{float_error_cm, split_data, train_on, TrainConfig};
+use super::heatmap3d::Heatmap3dConfig;
+use super::net3d::{self, Net3d, Net3dShape};
+use super::train::{float_error_cm, split_data, split_data_3d, train_on, TrainConfig};
 use crate::dataset::{DatasetSpec, Split};
 
 /// One variant's outcome.
@@ -30,8 +36,10 @@ use crate::dataset::{DatasetSpec, Split};
 pub struct Row {
     /// The variant.
     pub name: &'static str,
-    /// Its shape.
+    /// Its shape (for a 3-D variant: all but the elevation axis).
     pub shape: NetShape,
+    /// Elevation bins of a 3-D variant's volumes.
+    pub elevation_bins: Option<usize>,
     /// Trainable parameters.
     pub parameters: usize,
     /// Epochs trained.
@@ -44,12 +52,33 @@ pub struct Row {
     pub train_seconds: f64,
 }
 
-/// The variants: (name, attention, all chirps and an LSTM).
-pub const VARIANTS: [(&str, bool, bool); 4] = [
-    ("2D CNN + self-attention + LSTM (mDrone)", true, true),
-    ("2D CNN + LSTM", false, true),
-    ("2D CNN only (first chirp) + self-attention", true, false),
-    ("2D CNN only (first chirp)", false, false),
+/// A variant's feature extractor.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Cnn {
+    /// The mDrone network's two 2-D CNNs over the range-azimuth and range-elevation maps.
+    TwoD,
+    /// One 3-D CNN over the range × azimuth × elevation volume.
+    ThreeD,
+}
+
+/// The variants: (name, feature extractor, attention, all chirps and an LSTM).
+pub const VARIANTS: [(&str, Cnn, bool, bool); 6] = [
+    (
+        "2D CNN + self-attention + LSTM (mDrone)",
+        Cnn::TwoD,
+        true,
+        true,
+    ),
+    ("2D CNN + LSTM", Cnn::TwoD, false, true),
+    (
+        "2D CNN only (first chirp) + self-attention",
+        Cnn::TwoD,
+        true,
+        false,
+    ),
+    ("2D CNN only (first chirp)", Cnn::TwoD, false, false),
+    ("3D CNN + self-attention + LSTM", Cnn::ThreeD, true, true),
+    ("3D CNN + LSTM", Cnn::ThreeD, false, true),
 ];
 
 /// The first chirp of every frame.
@@ -67,9 +96,16 @@ fn first_chirp(data: &[SequenceData], chirp_len: usize) -> Vec<SequenceData> {
 }
 
 /// Train and score every variant of `base` (its shape is the full network's, its `out` the
-/// ablation's folder, its `epochs` each variant's).
-pub fn run(spec: &DatasetSpec, base: &TrainConfig) -> Result<Vec<Row>> {
+/// ablation's folder, its `epochs` each variant's); the 3-D variants' volumes have
+/// `elevation_bins` elevation bins.
+pub fn run(spec: &DatasetSpec, base: &TrainConfig, elevation_bins: usize) -> Result<Vec<Row>> {
     let hm = base.heatmaps;
+    // Refused before any training, not after the 2-D variants.
+    Heatmap3dConfig {
+        maps: hm,
+        elevation_bins,
+    }
+    .check()?;
     let load = |s: Split| split_data(spec, s, &hm, base.stride, &base.cache);
     let (train, val, test) = (
         load(Split::Train)?,
@@ -79,8 +115,10 @@ pub fn run(spec: &DatasetSpec, base: &TrainConfig) -> Result<Vec<Row>> {
     let chirp_len = HeatmapConfig { chirps: 1, ..hm }.input_len();
     let one = |d: &[SequenceData]| first_chirp(d, chirp_len);
     let (train1, val1, test1) = (one(&train), one(&val), one(&test));
+    // Built (or read from their cache) when the first 3-D variant needs them.
+    let mut volumes: Option<[Vec<SequenceData>; 3]> = None;
     let mut rows = Vec::new();
-    for (i, &(name, attention, lstm)) in VARIANTS.iter().enumerate() {
+    for (i, &(name, cnn, attention, lstm)) in VARIANTS.iter().enumerate() {
         let mut cfg = base.clone();
         cfg.shape.attention = attention;
         cfg.shape.lstm = lstm;
@@ -90,25 +128,52 @@ pub fn run(spec: &DatasetSpec, base: &TrainConfig) -> Result<Vec<Row>> {
         }
         cfg.out = base.out.join(format!("variant{i}"));
         eprintln!("ablation {}/{}: {name}", i + 1, VARIANTS.len());
-        let (tr, va, te) = if lstm {
-            (&train, &val, &test)
-        } else {
-            (&train1, &val1, &test1)
-        };
-        let reports = train_on(&cfg, tr, va, true)?;
-        let best = FloatNet::load_json(&cfg.out.join("best.json"))?;
-        rows.push(Row {
+        let row = |reports: &[super::train::EpochReport], parameters, test_mean_cm| Row {
             name,
             shape: cfg.shape,
-            parameters: best.parameters(),
+            elevation_bins: (cnn == Cnn::ThreeD).then_some(elevation_bins),
+            parameters,
             epochs: reports.len(),
             val_mean_cm: reports
                 .iter()
                 .map(|r| r.val_mean_cm)
                 .fold(f64::INFINITY, f64::min),
-            test_mean_cm: float_error_cm(&best, te),
+            test_mean_cm,
             train_seconds: reports.iter().map(|r| r.seconds).sum(),
-        });
+        };
+        match cnn {
+            Cnn::TwoD => {
+                let (tr, va, te) = if lstm {
+                    (&train, &val, &test)
+                } else {
+                    (&train1, &val1, &test1)
+                };
+                let reports = train_on(&cfg, tr, va, true)?;
+                let best = FloatNet::load_json(&cfg.out.join("best.json"))?;
+                rows.push(row(&reports, best.parameters(), float_error_cm(&best, te)));
+            }
+            Cnn::ThreeD => {
+                let shape = Net3dShape::of(cfg.shape, elevation_bins);
+                shape.check()?;
+                let v: Heatmap3dConfig = shape.heatmaps(&hm);
+                if volumes.is_none() {
+                    let load = |s: Split| split_data_3d(spec, s, &v, base.stride, &base.cache);
+                    volumes = Some([
+                        load(Split::Train)?,
+                        load(Split::Validation)?,
+                        load(Split::Test)?,
+                    ]);
+                }
+                let [tr, va, te] = volumes.as_ref().context("3-D heatmaps")?;
+                let reports = net3d::train_3d_on(&cfg, &shape, tr, va, true)?;
+                let best = Net3d::load_json(&cfg.out.join("best.json"))?;
+                rows.push(row(
+                    &reports,
+                    best.parameters(),
+                    net3d::error_cm(&best, te)?,
+                ));
+            }
+        }
     }
     Ok(rows)
 }
@@ -130,9 +195,17 @@ pub fn markdown(rows: &[Row]) -> String {
             r.train_seconds
         );
     }
-    s += "\nThe paper (Fig. 11): self-attention improves each architecture, and the LSTM over \
-          chirps improves on the single-chirp 2D CNN; 3D CNN + LSTM variants are not built here \
-          (no range × azimuth × elevation heatmaps per chirp).\n";
+    if let Some(r) = rows.iter().find(|r| r.elevation_bins.is_some()) {
+        s += &format!(
+            "\n3D CNN variants: per chirp a {} × {} × {} (range × azimuth × elevation) volume.\n",
+            r.shape.range_bins,
+            r.shape.angle_bins,
+            r.elevation_bins.unwrap_or_default()
+        );
+    }
+    s += "\nThe paper (Fig. 11): self-attention improves each architecture, the LSTM over chirps \
+          improves on the single-chirp 2D CNN, and its choice, 2D CNN + self-attention + LSTM, \
+          is the best of its variants, the 3D CNN + LSTM ones included.\n";
     s
 }
 

@@ -13,7 +13,9 @@ use burn::tensor::{Device, Tensor, TensorData};
 
 use mdrone_core::nn::QParams;
 
-use super::float::{cnn_shapes, FAttention, FConv, FDense, FLstm, FloatNet, NetShape, Probe};
+use super::float::{
+    cnn_shapes, FAttention, FConv, FDense, FLstm, FTail, FloatNet, NetShape, Probe,
+};
 
 /// Single-head self-attention projections.
 #[derive(Module, Debug)]
@@ -33,6 +35,13 @@ pub struct BurnNet {
     el0: Conv2d,
     el1: Conv2d,
     el2: Conv2d,
+    tail: BurnTail,
+}
+
+/// The layers after the feature extractor (features → token, attention, LSTM, head), shared
+/// by the 2-D network and the 3-D CNN ablation variant ([`super::net3d`]).
+#[derive(Module, Debug)]
+pub struct BurnTail {
     embed: Linear,
     attention: Option<BurnAttention>,
     lstm_x: Option<Linear>,
@@ -42,11 +51,11 @@ pub struct BurnNet {
     head2: Linear,
 }
 
-fn tensor1(v: &[f32], dev: &Device) -> Tensor<1> {
+pub(crate) fn tensor1(v: &[f32], dev: &Device) -> Tensor<1> {
     Tensor::from_data(TensorData::new(v.to_vec(), [v.len()]), dev)
 }
 
-fn linear(l: &FDense, d_in: usize, dev: &Device) -> Linear {
+pub(crate) fn linear(l: &FDense, d_in: usize, dev: &Device) -> Linear {
     let d_out = l.b.len();
     let mut lin = LinearConfig::new(d_in, d_out).init(dev);
     // Ours is [out][in]; burn's Row layout is [in][out].
@@ -74,7 +83,7 @@ fn conv(l: &FConv, dev: &Device) -> Conv2d {
     c
 }
 
-fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+pub(crate) fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
     t.into_data()
         .convert::<f32>()
         .try_into_vec::<f32>()
@@ -101,28 +110,7 @@ fn export_conv(c: &Conv2d, shape: mdrone_core::nn::conv::Conv2d) -> FConv {
 impl BurnNet {
     /// The module holding `f`'s weights.
     pub fn from_float(f: &FloatNet, dev: &Device) -> Self {
-        let s = &f.shape;
         let features = f.az[2].shape.output_len() + f.el[2].shape.output_len();
-        let d = s.token;
-        let h = s.hidden;
-        let (lstm_x, lstm_h) = if s.lstm {
-            let mut lstm_h = LinearConfig::new(h, 4 * h).with_bias(false).init(dev);
-            let wh: Tensor<2> =
-                Tensor::from_data(TensorData::new(f.lstm.wh.clone(), [4 * h, h]), dev);
-            lstm_h.weight = Param::from_tensor(wh.transpose());
-            let lstm_x = linear(
-                &FDense {
-                    w: f.lstm.wx.clone(),
-                    b: f.lstm.b.clone(),
-                    relu: false,
-                },
-                d,
-                dev,
-            );
-            (Some(lstm_x), Some(lstm_h))
-        } else {
-            (None, None)
-        };
         Self {
             az0: conv(&f.az[0], dev),
             az1: conv(&f.az[1], dev),
@@ -130,18 +118,17 @@ impl BurnNet {
             el0: conv(&f.el[0], dev),
             el1: conv(&f.el[1], dev),
             el2: conv(&f.el[2], dev),
-            embed: linear(&f.embed, features, dev),
-            attention: f.attention.as_ref().map(|a| BurnAttention {
-                q: linear(&a.q, d, dev),
-                k: linear(&a.k, d, dev),
-                v: linear(&a.v, d, dev),
-                o: linear(&a.o, d, dev),
-            }),
-            lstm_x,
-            lstm_h,
-            head0: linear(&f.head[0], s.head_input(), dev),
-            head1: linear(&f.head[1], s.head[0], dev),
-            head2: linear(&f.head[2], s.head[1], dev),
+            tail: BurnTail::new(
+                &FTail {
+                    embed: f.embed.clone(),
+                    attention: f.attention.clone(),
+                    lstm: f.lstm.clone(),
+                    head: f.head.clone(),
+                },
+                &f.shape,
+                features,
+                dev,
+            ),
         }
     }
 
@@ -149,7 +136,12 @@ impl BurnNet {
     pub fn to_float(&self, shape: &NetShape) -> FloatNet {
         let a = cnn_shapes(shape, 2);
         let e = cnn_shapes(shape, 4);
-        let lx = self.lstm_x.as_ref().map(|l| export_linear(l, false));
+        let FTail {
+            embed,
+            attention,
+            lstm,
+            head,
+        } = self.tail.to_float();
         FloatNet {
             shape: *shape,
             az: [
@@ -162,6 +154,90 @@ impl BurnNet {
                 export_conv(&self.el1, e[1]),
                 export_conv(&self.el2, e[2]),
             ],
+            embed,
+            attention,
+            lstm,
+            head,
+        }
+    }
+
+    /// Positions `[batch, 3]` of `az` `[batch·chirps, 2, R, A]` and `el` `[batch·chirps, 4,
+    /// R, A]` (NCHW, chirps of one frame consecutive).
+    pub fn forward(&self, az: Tensor<4>, el: Tensor<4>, shape: &NetShape) -> Tensor<2> {
+        self.forward_quantised(az, el, shape, None)
+    }
+
+    /// [`Self::forward`], with every activation the core quantises put on its int8 grid when
+    /// `fq` is given (quantisation-aware fine-tuning).
+    pub fn forward_quantised(
+        &self,
+        az: Tensor<4>,
+        el: Tensor<4>,
+        shape: &NetShape,
+        fq_grids: Option<&FakeQuant>,
+    ) -> Tensor<2> {
+        let fq = |p: Probe, x: Tensor<4>| match fq_grids {
+            Some(f) => f.apply(p, x),
+            None => x,
+        };
+        // NCHW → NHWC before flattening: the core's feature order.
+        let cnn = |x: Tensor<4>, l: [&Conv2d; 3], tag: fn(usize) -> Probe| {
+            let x = fq(tag(0), relu(l[0].forward(x)));
+            let x = fq(tag(1), relu(l[1].forward(x)));
+            let x = fq(tag(2), relu(l[2].forward(x)));
+            let [bn, c, h, w] = x.dims();
+            x.permute([0, 2, 3, 1]).reshape([bn, h * w * c])
+        };
+        let fa = cnn(az, [&self.az0, &self.az1, &self.az2], Probe::Az);
+        let fe = cnn(el, [&self.el0, &self.el1, &self.el2], Probe::El);
+        self.tail
+            .forward_quantised(Tensor::cat(vec![fa, fe], 1), shape, fq_grids)
+    }
+}
+
+impl BurnTail {
+    /// The module holding `t`'s weights, for `features` inputs per chirp.
+    pub fn new(t: &FTail, s: &NetShape, features: usize, dev: &Device) -> Self {
+        let d = s.token;
+        let h = s.hidden;
+        let (lstm_x, lstm_h) = if s.lstm {
+            let mut lstm_h = LinearConfig::new(h, 4 * h).with_bias(false).init(dev);
+            let wh: Tensor<2> =
+                Tensor::from_data(TensorData::new(t.lstm.wh.clone(), [4 * h, h]), dev);
+            lstm_h.weight = Param::from_tensor(wh.transpose());
+            let lstm_x = linear(
+                &FDense {
+                    w: t.lstm.wx.clone(),
+                    b: t.lstm.b.clone(),
+                    relu: false,
+                },
+                d,
+                dev,
+            );
+            (Some(lstm_x), Some(lstm_h))
+        } else {
+            (None, None)
+        };
+        Self {
+            embed: linear(&t.embed, features, dev),
+            attention: t.attention.as_ref().map(|a| BurnAttention {
+                q: linear(&a.q, d, dev),
+                k: linear(&a.k, d, dev),
+                v: linear(&a.v, d, dev),
+                o: linear(&a.o, d, dev),
+            }),
+            lstm_x,
+            lstm_h,
+            head0: linear(&t.head[0], s.head_input(), dev),
+            head1: linear(&t.head[1], s.head[0], dev),
+            head2: linear(&t.head[2], s.head[1], dev),
+        }
+    }
+
+    /// The weights, in the reference's layout.
+    pub fn to_float(&self) -> FTail {
+        let lx = self.lstm_x.as_ref().map(|l| export_linear(l, false));
+        FTail {
             embed: export_linear(&self.embed, true),
             attention: self.attention.as_ref().map(|at| FAttention {
                 q: export_linear(&at.q, false),
@@ -185,18 +261,11 @@ impl BurnNet {
         }
     }
 
-    /// Positions `[batch, 3]` of `az` `[batch·chirps, 2, R, A]` and `el` `[batch·chirps, 4,
-    /// R, A]` (NCHW, chirps of one frame consecutive).
-    pub fn forward(&self, az: Tensor<4>, el: Tensor<4>, shape: &NetShape) -> Tensor<2> {
-        self.forward_quantised(az, el, shape, None)
-    }
-
-    /// [`Self::forward`], with every activation the core quantises put on its int8 grid when
-    /// `fq` is given (quantisation-aware fine-tuning).
+    /// Positions `[batch, 3]` of per-chirp features `[batch·chirps, F]` (chirps of one frame
+    /// consecutive), with the activations on the `fq` grids when given.
     pub fn forward_quantised(
         &self,
-        az: Tensor<4>,
-        el: Tensor<4>,
+        features: Tensor<2>,
         shape: &NetShape,
         fq: Option<&FakeQuant>,
     ) -> Tensor<2> {
@@ -206,25 +275,11 @@ impl BurnNet {
         };
         let fq2 = |p: Probe, x: Tensor<2>| fq(p, x.unsqueeze::<4>()).squeeze_dims::<2>(&[0, 1]);
         let fq3 = |p: Probe, x: Tensor<3>| fq(p, x.unsqueeze::<4>()).squeeze_dim::<3>(0);
-        let [bn, _, _, _] = az.dims();
+        let [bn, _] = features.dims();
         let n = shape.chirps;
         let b = bn / n;
-        // NCHW → NHWC before flattening: the core's feature order.
-        let cnn = |x: Tensor<4>, l: [&Conv2d; 3], tag: fn(usize) -> Probe| {
-            let x = fq(tag(0), relu(l[0].forward(x)));
-            let x = fq(tag(1), relu(l[1].forward(x)));
-            let x = fq(tag(2), relu(l[2].forward(x)));
-            let [bn, c, h, w] = x.dims();
-            x.permute([0, 2, 3, 1]).reshape([bn, h * w * c])
-        };
-        let fa = cnn(az, [&self.az0, &self.az1, &self.az2], Probe::Az);
-        let fe = cnn(el, [&self.el0, &self.el1, &self.el2], Probe::El);
         let d = shape.token;
-        let tokens = fq2(
-            Probe::Embed,
-            relu(self.embed.forward(Tensor::cat(vec![fa, fe], 1))),
-        )
-        .reshape([b, n, d]);
+        let tokens = fq2(Probe::Embed, relu(self.embed.forward(features))).reshape([b, n, d]);
         let tokens = match &self.attention {
             None => tokens,
             Some(a) => {

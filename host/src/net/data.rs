@@ -8,6 +8,10 @@
 //! configuration: chirps, range bins, angle bins `u32`, range_min_m and dynamic_range_db
 //! `f32`), frame length `u32`, frame count `u32`; then per frame the truth x, y, z `f32`, an
 //! in-view byte, and the int8 heatmaps.
+//!
+//! The ablation's 3-D volumes ([`super::heatmap3d`]) have caches of their own: magic
+//! `b"MD3H"`, the elevation bins `u32` after the dynamic range, files `*.md3h`, so neither
+//! kind is ever read as the other.
 
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -17,9 +21,11 @@ use mdrone_core::dsp::heatmap::{HeatmapConfig, Heatmaps};
 use mdrone_core::dsp::{storage_len, Frontend, ProcessingConfig};
 use mdrone_core::{AdcFrame, Cq15, Sample};
 
+use super::heatmap3d::{Heatmap3dConfig, Volumes};
 use crate::dataset::DatasetSpec;
 
 const MAGIC: &[u8; 4] = b"MDHM";
+const MAGIC_3D: &[u8; 4] = b"MD3H";
 const VERSION: u32 = 1;
 
 /// One sequence's preprocessed frames.
@@ -57,21 +63,46 @@ struct Key {
     sequence: u32,
     seconds: f64,
     stride: u32,
-    hm: HeatmapConfig,
+    input: Input,
+}
+
+/// What a cache file holds per frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Input {
+    /// The network's 2-D heatmaps.
+    Maps(HeatmapConfig),
+    /// The ablation's 3-D volumes.
+    Volumes(Heatmap3dConfig),
+}
+
+impl Input {
+    fn maps(&self) -> &HeatmapConfig {
+        match self {
+            Input::Maps(hm) => hm,
+            Input::Volumes(v) => &v.maps,
+        }
+    }
 }
 
 fn write_header(w: &mut impl Write, k: &Key, frame_len: usize, frames: usize) -> Result<()> {
-    w.write_all(MAGIC)?;
+    w.write_all(match k.input {
+        Input::Maps(_) => MAGIC,
+        Input::Volumes(_) => MAGIC_3D,
+    })?;
     w.write_all(&VERSION.to_le_bytes())?;
     w.write_all(&k.seed.to_le_bytes())?;
     w.write_all(&k.sequence.to_le_bytes())?;
     w.write_all(&k.seconds.to_le_bytes())?;
     w.write_all(&k.stride.to_le_bytes())?;
-    for v in [k.hm.chirps, k.hm.range_bins, k.hm.angle_bins] {
+    let hm = k.input.maps();
+    for v in [hm.chirps, hm.range_bins, hm.angle_bins] {
         w.write_all(&(v as u32).to_le_bytes())?;
     }
-    w.write_all(&k.hm.range_min_m.to_le_bytes())?;
-    w.write_all(&k.hm.dynamic_range_db.to_le_bytes())?;
+    w.write_all(&hm.range_min_m.to_le_bytes())?;
+    w.write_all(&hm.dynamic_range_db.to_le_bytes())?;
+    if let Input::Volumes(v) = k.input {
+        w.write_all(&(v.elevation_bins as u32).to_le_bytes())?;
+    }
     w.write_all(&(frame_len as u32).to_le_bytes())?;
     w.write_all(&(frames as u32).to_le_bytes())?;
     Ok(())
@@ -85,6 +116,14 @@ pub fn cache_path(dir: &Path, spec: &DatasetSpec, id: u32) -> PathBuf {
     ))
 }
 
+/// The 3-D volume cache file of sequence `id`.
+pub fn cache_path_3d(dir: &Path, spec: &DatasetSpec, id: u32) -> PathBuf {
+    dir.join(format!(
+        "seq{id:03}_seed{:x}_s{}.md3h",
+        spec.master_seed, spec.seconds
+    ))
+}
+
 /// Sequence `id`'s data: read from `dir` when a file made with these settings is there,
 /// else simulated, preprocessed and written (a truncated or foreign file is rebuilt).
 pub fn load_or_build(
@@ -94,19 +133,43 @@ pub fn load_or_build(
     stride: usize,
     dir: &Path,
 ) -> Result<SequenceData> {
+    let path = cache_path(dir, spec, id);
+    load_or_build_input(spec, id, Input::Maps(*hm), stride, &path)
+}
+
+/// [`load_or_build`] of the ablation's 3-D volumes (their own files, [`cache_path_3d`]).
+pub fn load_or_build_3d(
+    spec: &DatasetSpec,
+    id: u32,
+    v: &Heatmap3dConfig,
+    stride: usize,
+    dir: &Path,
+) -> Result<SequenceData> {
+    let path = cache_path_3d(dir, spec, id);
+    load_or_build_input(spec, id, Input::Volumes(*v), stride, &path)
+}
+
+fn load_or_build_input(
+    spec: &DatasetSpec,
+    id: u32,
+    input: Input,
+    stride: usize,
+    path: &Path,
+) -> Result<SequenceData> {
     let key = Key {
         seed: spec.master_seed,
         sequence: id,
         seconds: spec.seconds,
         stride: stride.max(1) as u32,
-        hm: *hm,
+        input,
     };
-    let path = cache_path(dir, spec, id);
-    if let Ok(d) = read(&path, &key) {
+    if let Ok(d) = read(path, &key) {
         return Ok(d);
     }
-    let d = build(spec, id, hm, stride.max(1))?;
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let d = build(spec, id, &input, stride.max(1))?;
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
     let tmp = path.with_extension("tmp");
     {
         let mut w = std::io::BufWriter::new(
@@ -124,7 +187,7 @@ pub fn load_or_build(
         w.flush()?;
     }
     // Renamed into place only when complete: an interrupted build leaves no bad cache.
-    std::fs::rename(&tmp, &path)?;
+    std::fs::rename(&tmp, path)?;
     Ok(d)
 }
 
@@ -160,30 +223,59 @@ fn read(path: &Path, key: &Key) -> Result<SequenceData> {
     Ok(d)
 }
 
-fn build(spec: &DatasetSpec, id: u32, hm: &HeatmapConfig, stride: usize) -> Result<SequenceData> {
+/// What turns a frame's range cube into the network's input.
+enum Stage {
+    // Boxed: the heatmap stage's tables are large beside the volume stage.
+    Maps(Box<Heatmaps>, Vec<i8>),
+    Volumes(Volumes, Vec<f32>, Vec<i8>),
+}
+
+fn build(spec: &DatasetSpec, id: u32, input: &Input, stride: usize) -> Result<SequenceData> {
     let sim = spec.simulator(id);
     let radar = *sim.radar();
     let p = ProcessingConfig::default();
     let setup = |e: mdrone_core::dsp::SetupError| anyhow::anyhow!("front end: {e}");
     let storage = vec![Cq15::ZERO; storage_len::<Cq15>(&radar, &p).map_err(setup)?];
     let mut front = Frontend::<Cq15, _>::new(&radar, &p, storage).map_err(setup)?;
-    let maps = Heatmaps::new(&front, hm).map_err(|e| anyhow::anyhow!("heatmaps: {e}"))?;
+    let mut stage = match input {
+        Input::Maps(hm) => {
+            let maps = Heatmaps::new(&front, hm).map_err(|e| anyhow::anyhow!("heatmaps: {e}"))?;
+            let out = vec![0i8; maps.buffer_len()];
+            Stage::Maps(Box::new(maps), out)
+        }
+        Input::Volumes(v) => {
+            let vol = Volumes::new(&front, v)?;
+            let out = vec![0i8; vol.input_len()];
+            Stage::Volumes(vol, Vec::new(), out)
+        }
+    };
     let mut adc = vec![Cq15::ZERO; radar.frame_samples()];
     let mut d = SequenceData {
-        frame_len: maps.input_len(),
+        frame_len: match &stage {
+            Stage::Maps(maps, _) => maps.input_len(),
+            Stage::Volumes(vol, _, _) => vol.input_len(),
+        },
         inputs: Vec::new(),
         targets: Vec::new(),
         in_view: Vec::new(),
     };
-    let mut out = vec![0i8; maps.buffer_len()];
     for i in (0..sim.num_frames()).step_by(stride) {
         let truth = sim.frame(i, &mut adc)?;
         let frame = AdcFrame::new(&radar, &adc).map_err(|e| anyhow::anyhow!("{e:?}"))?;
         let (cube, _, _) = front
             .process(&frame)
             .map_err(|e| anyhow::anyhow!("frame {i}: {e:?}"))?;
-        maps.compute(&cube, &mut out).context("heatmap shape")?;
-        d.inputs.extend_from_slice(&out[..maps.input_len()]);
+        match &mut stage {
+            Stage::Maps(maps, out) => {
+                maps.compute(&cube, out).context("heatmap shape")?;
+                d.inputs.extend_from_slice(&out[..maps.input_len()]);
+            }
+            Stage::Volumes(vol, power, out) => {
+                vol.compute(&cube, power, out)
+                    .with_context(|| format!("frame {i}"))?;
+                d.inputs.extend_from_slice(out);
+            }
+        }
         d.targets.push(truth.position_m.map(|v| v as f32));
         d.in_view.push(truth.in_view);
     }

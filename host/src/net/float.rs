@@ -151,6 +151,108 @@ pub struct FloatNet {
     pub head: [FDense; 3],
 }
 
+/// The layers after the feature extractor: features → token, attention, the LSTM and the
+/// head. The 3-D CNN ablation variant ([`super::net3d`]) has the same ones.
+#[derive(Clone, Debug)]
+pub struct FTail {
+    /// Features → token.
+    pub embed: FDense,
+    /// Attention, if any.
+    pub attention: Option<FAttention>,
+    /// LSTM (empty without one).
+    pub lstm: FLstm,
+    /// Head.
+    pub head: [FDense; 3],
+}
+
+/// `n` values uniform in ±√(3/fan_in) (variance 1/fan_in) from `rng`.
+pub(crate) fn uniform_init(rng: &mut Xoshiro256PlusPlus, fan_in: usize, n: usize) -> Vec<f32> {
+    let a = (3.0 / fan_in.max(1) as f32).sqrt();
+    (0..n).map(|_| rng.random_range(-a..a)).collect()
+}
+
+/// Random tail layers of `shape` over `features` inputs, drawn from `init` (see
+/// [`FloatNet::random`]: He before a ReLU, biases at a tenth).
+pub(crate) fn random_tail(
+    shape: &NetShape,
+    features: usize,
+    init: &mut dyn FnMut(usize, usize) -> Vec<f32>,
+) -> FTail {
+    let he = std::f32::consts::SQRT_2;
+    let dense =
+        |i: usize, o: usize, relu: bool, init: &mut dyn FnMut(usize, usize) -> Vec<f32>| FDense {
+            w: init(i, i * o)
+                .iter()
+                .map(|v| if relu { v * he } else { *v })
+                .collect(),
+            b: init(i, o).iter().map(|v| v * 0.1).collect(),
+            relu,
+        };
+    let d = shape.token;
+    let embed = dense(features, d, true, init);
+    let attention = shape.attention.then(|| FAttention {
+        q: dense(d, d, false, init),
+        k: dense(d, d, false, init),
+        v: dense(d, d, false, init),
+        o: dense(d, d, false, init),
+    });
+    let h = shape.hidden;
+    let lstm = if shape.lstm {
+        FLstm {
+            wx: init(d, 4 * h * d),
+            wh: init(h, 4 * h * h),
+            b: init(h, 4 * h).iter().map(|v| v * 0.1).collect(),
+        }
+    } else {
+        FLstm {
+            wx: Vec::new(),
+            wh: Vec::new(),
+            b: Vec::new(),
+        }
+    };
+    let head = [
+        dense(shape.head_input(), shape.head[0], true, init),
+        dense(shape.head[0], shape.head[1], true, init),
+        dense(shape.head[1], 3, false, init),
+    ];
+    FTail {
+        embed,
+        attention,
+        lstm,
+        head,
+    }
+}
+
+/// The named tensors of the tail layers, in a fixed order (the checkpoint files' names).
+pub(crate) fn tail_tensors_mut<'a>(
+    embed: &'a mut FDense,
+    attention: &'a mut Option<FAttention>,
+    lstm: &'a mut FLstm,
+    head: &'a mut [FDense; 3],
+    t: &mut Vec<(String, &'a mut Vec<f32>)>,
+) {
+    t.push(("embed.w".into(), &mut embed.w));
+    t.push(("embed.b".into(), &mut embed.b));
+    if let Some(a) = attention {
+        for (name, l) in [
+            ("q", &mut a.q),
+            ("k", &mut a.k),
+            ("v", &mut a.v),
+            ("o", &mut a.o),
+        ] {
+            t.push((format!("attention.{name}.w"), &mut l.w));
+            t.push((format!("attention.{name}.b"), &mut l.b));
+        }
+    }
+    t.push(("lstm.wx".into(), &mut lstm.wx));
+    t.push(("lstm.wh".into(), &mut lstm.wh));
+    t.push(("lstm.b".into(), &mut lstm.b));
+    for (i, l) in head.iter_mut().enumerate() {
+        t.push((format!("head{i}.w"), &mut l.w));
+        t.push((format!("head{i}.b"), &mut l.b));
+    }
+}
+
 /// The three convolutions of a CNN over `in_c` maps.
 pub fn cnn_shapes(s: &NetShape, in_c: usize) -> [Conv2d; 3] {
     mdrone_core::nn::conv::cnn_shapes(s.range_bins, s.angle_bins, in_c, s.conv, s.angle_strides)
@@ -162,10 +264,7 @@ impl FloatNet {
     /// through the layers.
     pub fn random(shape: &NetShape, seed: u64) -> Self {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-        let mut init = |fan_in: usize, n: usize| -> Vec<f32> {
-            let a = (3.0 / fan_in.max(1) as f32).sqrt();
-            (0..n).map(|_| rng.random_range(-a..a)).collect()
-        };
+        let mut init = |fan_in: usize, n: usize| uniform_init(&mut rng, fan_in, n);
         let he = std::f32::consts::SQRT_2;
         let conv = |l: Conv2d, init: &mut dyn FnMut(usize, usize) -> Vec<f32>| FConv {
             w: init(l.k_h * l.k_w * l.in_c, l.weights_len())
@@ -178,17 +277,6 @@ impl FloatNet {
                 .collect(),
             shape: l,
         };
-        let dense =
-            |i: usize, o: usize, relu: bool, init: &mut dyn FnMut(usize, usize) -> Vec<f32>| {
-                FDense {
-                    w: init(i, i * o)
-                        .iter()
-                        .map(|v| if relu { v * he } else { *v })
-                        .collect(),
-                    b: init(i, o).iter().map(|v| v * 0.1).collect(),
-                    relu,
-                }
-            };
         let [a0, a1, a2] = cnn_shapes(shape, 2);
         let [e0, e1, e2] = cnn_shapes(shape, 4);
         let az = [
@@ -202,33 +290,12 @@ impl FloatNet {
             conv(e2, &mut init),
         ];
         let features = a2.output_len() + e2.output_len();
-        let d = shape.token;
-        let embed = dense(features, d, true, &mut init);
-        let attention = shape.attention.then(|| FAttention {
-            q: dense(d, d, false, &mut init),
-            k: dense(d, d, false, &mut init),
-            v: dense(d, d, false, &mut init),
-            o: dense(d, d, false, &mut init),
-        });
-        let h = shape.hidden;
-        let lstm = if shape.lstm {
-            FLstm {
-                wx: init(d, 4 * h * d),
-                wh: init(h, 4 * h * h),
-                b: init(h, 4 * h).iter().map(|v| v * 0.1).collect(),
-            }
-        } else {
-            FLstm {
-                wx: Vec::new(),
-                wh: Vec::new(),
-                b: Vec::new(),
-            }
-        };
-        let head = [
-            dense(shape.head_input(), shape.head[0], true, &mut init),
-            dense(shape.head[0], shape.head[1], true, &mut init),
-            dense(shape.head[1], 3, false, &mut init),
-        ];
+        let FTail {
+            embed,
+            attention,
+            lstm,
+            head,
+        } = random_tail(shape, features, &mut init);
         Self {
             shape: *shape,
             az,
@@ -249,26 +316,13 @@ impl FloatNet {
                 t.push((format!("{name}{i}.b"), &mut l.b));
             }
         }
-        t.push(("embed.w".into(), &mut self.embed.w));
-        t.push(("embed.b".into(), &mut self.embed.b));
-        if let Some(a) = &mut self.attention {
-            for (name, l) in [
-                ("q", &mut a.q),
-                ("k", &mut a.k),
-                ("v", &mut a.v),
-                ("o", &mut a.o),
-            ] {
-                t.push((format!("attention.{name}.w"), &mut l.w));
-                t.push((format!("attention.{name}.b"), &mut l.b));
-            }
-        }
-        t.push(("lstm.wx".into(), &mut self.lstm.wx));
-        t.push(("lstm.wh".into(), &mut self.lstm.wh));
-        t.push(("lstm.b".into(), &mut self.lstm.b));
-        for (i, l) in self.head.iter_mut().enumerate() {
-            t.push((format!("head{i}.w"), &mut l.w));
-            t.push((format!("head{i}.b"), &mut l.b));
-        }
+        tail_tensors_mut(
+            &mut self.embed,
+            &mut self.attention,
+            &mut self.lstm,
+            &mut self.head,
+            &mut t,
+        );
         t
     }
     /// Parameters.
@@ -317,24 +371,7 @@ impl FloatNet {
             );
         }
         let mut net = Self::random(&file.shape, 0);
-        let mut given: std::collections::BTreeMap<String, Vec<f32>> =
-            file.tensors.into_iter().collect();
-        for (name, slot) in net.tensors_mut() {
-            let v = given
-                .remove(&name)
-                .with_context(|| format!("{origin}: no tensor {name}"))?;
-            if v.len() != slot.len() {
-                anyhow::bail!(
-                    "{origin}: tensor {name} has {} values, the shape needs {}",
-                    v.len(),
-                    slot.len()
-                );
-            }
-            *slot = v;
-        }
-        if let Some(extra) = given.keys().next() {
-            anyhow::bail!("{origin}: unexpected tensor {extra}");
-        }
+        fill_tensors(net.tensors_mut(), file.tensors, origin)?;
         Ok(net)
     }
 
@@ -446,6 +483,34 @@ impl FloatNet {
         }
         [y[0], y[1], y[2]]
     }
+}
+
+/// Every named slot from `given` (all of them, of the slots' lengths, nothing else);
+/// `origin` names the file in errors.
+pub(crate) fn fill_tensors(
+    slots: Vec<(String, &mut Vec<f32>)>,
+    given: Vec<(String, Vec<f32>)>,
+    origin: &str,
+) -> anyhow::Result<()> {
+    use anyhow::Context;
+    let mut given: std::collections::BTreeMap<String, Vec<f32>> = given.into_iter().collect();
+    for (name, slot) in slots {
+        let v = given
+            .remove(&name)
+            .with_context(|| format!("{origin}: no tensor {name}"))?;
+        if v.len() != slot.len() {
+            anyhow::bail!(
+                "{origin}: tensor {name} has {} values, the shape needs {}",
+                v.len(),
+                slot.len()
+            );
+        }
+        *slot = v;
+    }
+    if let Some(extra) = given.keys().next() {
+        anyhow::bail!("{origin}: unexpected tensor {extra}");
+    }
+    Ok(())
 }
 
 const NET_FILE_VERSION: u32 = 1;

@@ -6,6 +6,8 @@ pub mod burn_net;
 pub mod data;
 pub mod estimator;
 pub mod float;
+pub mod heatmap3d;
+pub mod net3d;
 pub mod quantize;
 pub mod train;
 

@@ -18,8 +18,9 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 
 use super::burn_net::{batch_tensors, BurnNet, FakeQuant};
-use super::data::{load_or_build, SequenceData};
+use super::data::{load_or_build, load_or_build_3d, SequenceData};
 use super::float::{FloatNet, NetShape};
+use super::heatmap3d::Heatmap3dConfig;
 use super::quantize::real_input;
 use crate::dataset::{DatasetSpec, Split};
 
@@ -138,16 +139,41 @@ pub fn split_data(
     stride: usize,
     cache: &Path,
 ) -> Result<Vec<SequenceData>> {
+    split_with(spec, split, "heatmaps", |id| {
+        load_or_build(spec, id, hm, stride, cache)
+    })
+}
+
+/// [`split_data`] of the ablation's 3-D volumes (their own cache files in `cache`).
+pub fn split_data_3d(
+    spec: &DatasetSpec,
+    split: Split,
+    v: &Heatmap3dConfig,
+    stride: usize,
+    cache: &Path,
+) -> Result<Vec<SequenceData>> {
+    split_with(spec, split, "3-D heatmaps", |id| {
+        load_or_build_3d(spec, id, v, stride, cache)
+    })
+}
+
+/// `load` of every sequence of `split`, in parallel, with a progress bar.
+fn split_with(
+    spec: &DatasetSpec,
+    split: Split,
+    what: &str,
+    load: impl Fn(u32) -> Result<SequenceData> + Sync,
+) -> Result<Vec<SequenceData>> {
     let ids = spec.ids(Some(split));
     let bar = ProgressBar::new(ids.len() as u64).with_style(
         ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} sequences {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    bar.set_prefix(format!("{split:?} heatmaps"));
+    bar.set_prefix(format!("{split:?} {what}"));
     let out = ids
         .par_iter()
         .map(|&id| {
-            let d = load_or_build(spec, id, hm, stride, cache);
+            let d = load(id);
             bar.inc(1);
             d
         })
@@ -171,25 +197,83 @@ fn targets(data: &[SequenceData], batch: &[(usize, usize)], dev: &Device) -> Ten
     Tensor::from_data(TensorData::new(t, [batch.len(), 3]), dev)
 }
 
-fn predict(
-    model: &BurnNet,
+/// What the training loop needs of a network: its checkpoint (plain `f32` weights, JSON) and
+/// its burn module. The 2-D network ([`FloatNet`]) and the ablation's 3-D CNN
+/// ([`super::net3d::Net3d`]) train with the same loop, loss, schedule and checkpoints.
+pub trait Trainable: Sized {
+    /// The sizes a checkpoint must have to resume.
+    type Shape: Copy + PartialEq + std::fmt::Debug;
+    /// The burn module.
+    type Module: burn::module::Module;
+    /// The sizes.
+    fn shape(&self) -> Self::Shape;
+    /// Read a checkpoint written by [`Self::save_json`].
+    fn load_json(path: &Path) -> Result<Self>;
+    /// Write the checkpoint.
+    fn save_json(&self, path: &Path) -> Result<()>;
+    /// The module holding these weights.
+    fn to_module(&self, dev: &Device) -> Self::Module;
+    /// The weights of a module of `shape`.
+    fn from_module(m: &Self::Module, shape: &Self::Shape) -> Self;
+    /// Positions `[batch, 3]` of a batch of frames' int8 inputs, with the activations on the
+    /// `fq` grids when given (networks without an int8 form ignore it).
+    fn predict(
+        m: &Self::Module,
+        shape: &Self::Shape,
+        frames: &[&[i8]],
+        fq: Option<&FakeQuant>,
+        dev: &Device,
+    ) -> Tensor<2>;
+}
+
+impl Trainable for FloatNet {
+    type Shape = NetShape;
+    type Module = BurnNet;
+    fn shape(&self) -> NetShape {
+        self.shape
+    }
+    fn load_json(path: &Path) -> Result<Self> {
+        FloatNet::load_json(path)
+    }
+    fn save_json(&self, path: &Path) -> Result<()> {
+        FloatNet::save_json(self, path)
+    }
+    fn to_module(&self, dev: &Device) -> BurnNet {
+        BurnNet::from_float(self, dev)
+    }
+    fn from_module(m: &BurnNet, shape: &NetShape) -> Self {
+        m.to_float(shape)
+    }
+    fn predict(
+        m: &BurnNet,
+        shape: &NetShape,
+        frames: &[&[i8]],
+        fq: Option<&FakeQuant>,
+        dev: &Device,
+    ) -> Tensor<2> {
+        let (az, el) = batch_tensors(frames, shape, dev);
+        m.forward_quantised(az, el, shape, fq)
+    }
+}
+
+fn predict<N: Trainable>(
+    model: &N::Module,
     data: &[SequenceData],
     batch: &[(usize, usize)],
-    shape: &NetShape,
+    shape: &N::Shape,
     fq: Option<&FakeQuant>,
     dev: &Device,
 ) -> Tensor<2> {
     let inputs: Vec<&[i8]> = batch.iter().map(|&(s, i)| data[s].input(i)).collect();
-    let (az, el) = batch_tensors(&inputs, shape, dev);
-    model.forward_quantised(az, el, shape, fq)
+    N::predict(model, shape, &inputs, fq, dev)
 }
 
 /// Mean 3-D error (cm) of `model` (with activations on the `fq` grids, if any) over the
 /// in-view frames of `data`.
-pub fn mean_error_cm(
-    model: &BurnNet,
+pub fn mean_error_cm<N: Trainable>(
+    model: &N::Module,
     data: &[SequenceData],
-    shape: &NetShape,
+    shape: &N::Shape,
     fq: Option<&FakeQuant>,
     batch: usize,
     dev: &Device,
@@ -197,7 +281,7 @@ pub fn mean_error_cm(
     let all = frames(data);
     let mut sum = 0.0f64;
     for b in all.chunks(batch.max(1)) {
-        let p = predict(model, data, b, shape, fq, dev);
+        let p = predict::<N>(model, data, b, shape, fq, dev);
         let d = (p - targets(data, b, dev)).powi_scalar(2).sum_dim(1).sqrt();
         let v: Vec<f32> = d
             .into_data()
@@ -207,6 +291,19 @@ pub fn mean_error_cm(
         sum += v.iter().map(|&e| e as f64).sum::<f64>();
     }
     100.0 * sum / all.len().max(1) as f64
+}
+
+/// The mean position (m) over the in-view frames of `data`: where a fresh network's output
+/// starts, so the head learns offsets.
+pub fn mean_position_m(data: &[SequenceData]) -> [f32; 3] {
+    let all = frames(data);
+    let mut mean = [0.0f64; 3];
+    for &(s, i) in &all {
+        for (m, t) in mean.iter_mut().zip(data[s].targets[i]) {
+            *m += t as f64 / all.len() as f64;
+        }
+    }
+    mean.map(|m| m as f32)
 }
 
 /// The real-valued inputs of `n` in-view frames of `data`, evenly spaced: a calibration set.
@@ -301,6 +398,50 @@ pub fn train_on(
 ) -> Result<Vec<EpochReport>> {
     check_shape(cfg)?;
     let shape = cfg.shape;
+    let init = cfg.init.as_deref().map(FloatNet::load_json).transpose()?;
+    if let Some(f) = &init {
+        if f.shape != shape {
+            bail!("--init: a network of another shape");
+        }
+    }
+    let fresh = || {
+        init.unwrap_or_else(|| {
+            let mut f = FloatNet::random(&shape, cfg.seed);
+            f.head[2].b = mean_position_m(train_data).to_vec();
+            f
+        })
+    };
+    // The int8 grids of the starting weights, fixed for the run.
+    let fq = |start: &FloatNet| {
+        cfg.qat
+            .then(|| FakeQuant::calibrate(start, &calibration_set(train_data, 512)))
+    };
+    let epochs = fit(cfg, &shape, train_data, val_data, resume, fresh, fq)?;
+    let best_path = cfg.out.join("best.json");
+    if best_path.exists() && shape.lstm {
+        let best = FloatNet::load_json(&best_path)?;
+        let (f, q) = quantised_error_cm(&best, train_data, 512, val_data)?;
+        eprintln!(
+            "best network on the validation split: f32 {f:.2} cm, int8 (post-training, 512 calibration frames) {q:.2} cm"
+        );
+    }
+    Ok(epochs)
+}
+
+/// The training loop of any [`Trainable`] network of `shape` (`cfg`'s optimiser choices,
+/// epochs, seed and folder; its `shape` and `heatmaps` are not read): starts from the last
+/// checkpoint when resuming, else from `fresh()`; `fq` gives the fake-quantisation grids of
+/// the starting weights, if any. Returns every epoch's report (earlier ones too when resuming).
+pub fn fit<N: Trainable>(
+    cfg: &TrainConfig,
+    shape: &N::Shape,
+    train_data: &[SequenceData],
+    val_data: &[SequenceData],
+    resume: bool,
+    fresh: impl FnOnce() -> N,
+    fq: impl FnOnce(&N) -> Option<FakeQuant>,
+) -> Result<Vec<EpochReport>> {
+    let shape = *shape;
     std::fs::create_dir_all(&cfg.out).with_context(|| format!("creating {}", cfg.out.display()))?;
     let train_frames = frames(train_data);
     if train_frames.is_empty() {
@@ -310,8 +451,8 @@ pub fn train_on(
     let last_path = cfg.out.join("last.json");
     let (mut state, start) = if resume && state_path.exists() && last_path.exists() {
         let s: State = serde_json::from_str(&std::fs::read_to_string(&state_path)?)?;
-        let net = FloatNet::load_json(&last_path)?;
-        if net.shape != shape {
+        let net = N::load_json(&last_path)?;
+        if net.shape() != shape {
             bail!(
                 "{}: a network of another shape; train afresh",
                 last_path.display()
@@ -322,29 +463,9 @@ pub fn train_on(
         (State::default(), None)
     };
     let dev = Device::flex().autodiff();
-    let init = cfg.init.as_deref().map(FloatNet::load_json).transpose()?;
-    if let Some(f) = &init {
-        if f.shape != shape {
-            bail!("--init: a network of another shape");
-        }
-    }
-    let float = start.or(init).unwrap_or_else(|| {
-        let mut f = FloatNet::random(&shape, cfg.seed);
-        // Start the output at the mean training position: the head then learns offsets.
-        let mut mean = [0.0f64; 3];
-        for &(s, i) in &train_frames {
-            for (m, t) in mean.iter_mut().zip(train_data[s].targets[i]) {
-                *m += t as f64 / train_frames.len() as f64;
-            }
-        }
-        f.head[2].b = mean.map(|m| m as f32).to_vec();
-        f
-    });
-    // The int8 grids of the starting weights, fixed for the run.
-    let fq = cfg
-        .qat
-        .then(|| FakeQuant::calibrate(&float, &calibration_set(train_data, 512)));
-    let mut model = BurnNet::from_float(&float, &dev);
+    let float = start.unwrap_or_else(fresh);
+    let fq = fq(&float);
+    let mut model = float.to_module(&dev);
     let mut opt = AdamConfig::new().init();
     let done = state.epochs.len();
     eprintln!(
@@ -376,7 +497,7 @@ pub fn train_on(
         bar.set_prefix(format!("{epoch}/{}", cfg.epochs));
         let mut loss_sum = 0.0f64;
         for (bi, b) in order.chunks(cfg.batch.max(1)).enumerate() {
-            let p = predict(&model, train_data, b, &shape, fq.as_ref(), &dev);
+            let p = predict::<N>(&model, train_data, b, &shape, fq.as_ref(), &dev);
             let loss = cfg.loss.of(p, targets(train_data, b, &dev));
             let l: f64 = loss
                 .clone()
@@ -399,7 +520,7 @@ pub fn train_on(
             bar.inc(1);
         }
         bar.finish_and_clear();
-        let val = mean_error_cm(&model, val_data, &shape, fq.as_ref(), 64, &dev);
+        let val = mean_error_cm::<N>(&model, val_data, &shape, fq.as_ref(), 64, &dev);
         let report = EpochReport {
             epoch,
             train_loss: loss_sum / order.len() as f64,
@@ -410,7 +531,7 @@ pub fn train_on(
             "epoch {epoch}: train loss {:.4}, validation mean error {:.2} cm, {:.0} s",
             report.train_loss, report.val_mean_cm, report.seconds
         );
-        let net = model.to_float(&shape);
+        let net = N::from_module(&model, &shape);
         if state.best_val_cm.is_none_or(|b| val < b) {
             state.best_val_cm = Some(val);
             net.save_json(&cfg.out.join("best.json"))?;
@@ -418,14 +539,6 @@ pub fn train_on(
         net.save_json(&last_path)?;
         state.epochs.push(report);
         std::fs::write(&state_path, serde_json::to_string_pretty(&state)?)?;
-    }
-    let best_path = cfg.out.join("best.json");
-    if best_path.exists() && shape.lstm {
-        let best = FloatNet::load_json(&best_path)?;
-        let (f, q) = quantised_error_cm(&best, train_data, 512, val_data)?;
-        eprintln!(
-            "best network on the validation split: f32 {f:.2} cm, int8 (post-training, 512 calibration frames) {q:.2} cm"
-        );
     }
     Ok(state.epochs)
 }
