@@ -286,10 +286,13 @@ impl<S: Sample> RangeProcessor<S> {
             let n = self.samples;
             let mut mean = [Cq15::new(0, 0); MAX_SAMPLES as usize];
             let mut clean = [Cq15::new(0, 0); MAX_SAMPLES as usize];
+            // One scratch for every channel's sums: the R4F clears a stack array word by word.
+            let mut sum = [[0i32; 2]; MAX_SAMPLES as usize];
             let (mean, clean) = (&mut mean[..n], &mut clean[..n]);
             for ch in 0..self.channels {
                 if self.clutter_removal {
-                    let clipped = mean_chirp(frame, ch, mean).ok_or(CubeError::ShapeMismatch)?;
+                    let clipped =
+                        mean_chirp(frame, ch, mean, &mut sum).ok_or(CubeError::ShapeMismatch)?;
                     report.clipped_adc_words += clipped as u32;
                 }
                 for j in 0..kept {
@@ -403,10 +406,16 @@ fn note_shift(chirp_shift: &mut [u8], at: usize, s: u8, (lo, hi): &mut (u8, u8))
 
 /// Channel `ch`'s mean chirp over all the frame's loops, sample by sample (rounded half away
 /// from zero, as the cube's clutter removal), and how many of the words read sit at the
-/// int16 rails (the pass reads them anyway). `None` when the frame lacks a chirp.
-fn mean_chirp(frame: &AdcFrame<'_>, ch: usize, mean: &mut [Cq15]) -> Option<usize> {
-    let mut sum = [[0i32; 2]; MAX_SAMPLES as usize];
+/// int16 rails (the pass reads them anyway). `sum` is scratch of at least `mean.len()`.
+/// `None` when the frame lacks a chirp.
+fn mean_chirp(
+    frame: &AdcFrame<'_>,
+    ch: usize,
+    mean: &mut [Cq15],
+    sum: &mut [[i32; 2]],
+) -> Option<usize> {
     let sum = sum.get_mut(..mean.len())?;
+    sum.fill([0; 2]);
     let mut clipped = 0usize;
     let rails = |v: Cq15| {
         (v.re == i16::MAX || v.re == i16::MIN) as usize

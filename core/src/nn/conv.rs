@@ -360,14 +360,32 @@ pub fn fully_connected_add_s8(
     if input.is_empty() {
         return Ok(());
     }
+    // Most layers are 64 or 128 wide: a small buffer for them, so that a call does not zero
+    // the 4 KB of the largest (the R4F clears stack buffers word by word).
+    if input.len() <= SMALL_FC_INPUT {
+        fc_add::<SMALL_FC_INPUT>(input, weights, input_offset, acc);
+    } else {
+        fc_add::<MAX_FC_INPUT>(input, weights, input_offset, acc);
+    }
+    Ok(())
+}
+
+/// Inputs up to which [`fully_connected_add_s8`] uses a small buffer.
+const SMALL_FC_INPUT: usize = 128;
+
+/// [`fully_connected_add_s8`]'s work, with an `N`-value offset-input buffer (`input.len() ≤ N`,
+/// checked by the caller).
+#[inline(always)]
+fn fc_add<const N: usize>(input: &[i8], weights: &[i8], input_offset: i32, acc: &mut [i32]) {
     // The offset once per input, not once per weight.
-    let mut x = Aligned([0i16; MAX_FC_INPUT]);
-    let x = &mut x.0[..input.len()];
+    let mut x = Aligned([0i16; N]);
+    let Some(x) = x.0.get_mut(..input.len()) else {
+        return;
+    };
     for (p, &v) in x.iter_mut().zip(input) {
         *p = (v as i32 + input_offset) as i16;
     }
     let dot = Dot::for_rows(weights, input.len());
     dot.arrange(x);
     dot.rows_add(x, weights, acc);
-    Ok(())
 }
