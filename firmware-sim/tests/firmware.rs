@@ -31,12 +31,8 @@ fn frames() -> &'static [TestFrame] {
     FRAMES.get_or_init(|| standard_set(&report::RADAR).expect("the standard frames simulate"))
 }
 
+/// Parity, frames, logs, memory and the cycle budget.
 fn check(method: Method) -> MethodReport {
-    check_with(method, true)
-}
-
-/// Parity, frames, logs and memory; the cycle budget too when `cycles`.
-fn check_with(method: Method, cycles: bool) -> MethodReport {
     let r = run_method(firmware(), method, frames()).expect("the firmware runs");
     assert!(
         r.failures.is_empty(),
@@ -73,7 +69,7 @@ fn check_with(method: Method, cycles: bool) -> MethodReport {
         // The emulated cycle count is deterministic (a cost model over the instructions
         // retired), so the frame budget is a check, not a timing.
         assert!(
-            !cycles || f.stats.cycles() <= FRAME_CYCLE_BUDGET,
+            f.stats.cycles() <= FRAME_CYCLE_BUDGET,
             "{}: {}: {} cycles exceed the {} cycle budget",
             method.name(),
             f.label,
@@ -86,11 +82,7 @@ fn check_with(method: Method, cycles: bool) -> MethodReport {
         "the saturated frames are flagged"
     );
     assert!(r.peak_stack() < r.stack_size);
-    assert!(
-        !cycles || r.over_cycle_budget.is_empty(),
-        "{:?}",
-        r.over_cycle_budget
-    );
+    assert!(r.over_cycle_budget.is_empty(), "{:?}", r.over_cycle_budget);
     r
 }
 
@@ -119,12 +111,9 @@ fn music3d_is_bit_identical_to_the_host_within_the_cycle_and_memory_budgets() {
     check(Method::Music3d);
 }
 
-/// The network: bit-identical, inside the memory map and the stack. Its cycles per frame
-/// (`mdrone-fwsim report --only net`) are still above the 20 M budget, so that part is
-/// reported, not asserted, until the int8 kernels and the heatmaps are fast enough.
 #[test]
-fn net_is_bit_identical_to_the_host_within_the_memory_budgets() {
-    let r = check_with(Method::Net, false);
+fn net_is_bit_identical_to_the_host_within_the_cycle_and_memory_budgets() {
+    let r = check(Method::Net);
     assert!(r.frames.iter().all(|f| f.stats.cycles() > 0));
 }
 

@@ -19,6 +19,14 @@ fn the_shipped_model_loads_and_matches_its_f32_source() {
     assert_eq!(net.chirps, float.shape.chirps);
     assert_eq!(net.hidden(), float.shape.hidden);
     assert_eq!(net.attention.is_some(), float.shape.attention);
+    // The README's size figures.
+    println!(
+        "shipped network: {} chirps, {} parameters, {} multiply-accumulates a frame, blob {} bytes",
+        net.chirps,
+        float.parameters(),
+        net.macs(),
+        m.blob.len()
+    );
 }
 
 #[test]

@@ -44,16 +44,9 @@ fn fft_baselines_err_by_tens_of_centimetres() {
             s.valid as f64 >= min_valid * s.frames as f64,
             "too few valid estimates: {s:?}"
         );
-        // The validity flag must mean something: frames flagged valid err less. The network's
-        // SNR comes from 8 chirps summed in power, not from every loop's Doppler-processed
-        // cube, so it separates less sharply (measured here: 21.1 against 29.3 cm, 0.72).
-        let informative = if s.variant.method == Method::Net {
-            0.8
-        } else {
-            0.7
-        };
+        // The validity flag must mean something: frames flagged valid err less.
         assert!(
-            s.mean_valid_cm < informative * s.mean_cm,
+            s.mean_valid_cm < 0.7 * s.mean_cm,
             "validity is not informative: {s:?}"
         );
         assert!(

@@ -10,9 +10,14 @@
 //! baselines' measure on its own input: the strongest cell of the range-azimuth maps, summed
 //! over the chirps in linear power, above their mean (int8 levels back to power through a
 //! 256-entry table). The estimate is flagged [`Validity::NoTarget`] below
-//! [`ProcessingConfig::min_snr_db`] or when the frame has no power at all, and
-//! [`Validity::BadFrame`] when the frame's shape is wrong. On the validation split the 10 % of
-//! frames below 6 dB err by 1.4 m on average, the 70 % above 11 dB by 8 to 22 cm.
+//! [`ProcessingConfig::min_snr_db`] + [`SNR_MARGIN_DB`] or when the frame has no power at all,
+//! and [`Validity::BadFrame`] when the frame's shape is wrong.
+//!
+//! The margin: the baselines' SNR comes from a cube integrated over all 32 loops, this one
+//! from 4 chirps summed in power, so noise and clutter residue alone reach 6 to 7 dB. On the
+//! validation split (2 000 frames, the shipped 4-chirp model) the frames at or above 6 dB are
+//! 98.7 % and err by 36.0 cm on average (all frames 37.0 cm); at or above 8 dB, 81.2 % and
+//! 18.5 cm; 10 dB, 71.8 % and 14.2 cm; 12 dB, 63.7 % and 12.2 cm.
 
 use super::{Estimate, Estimator, Method, Validity};
 use crate::dsp::heatmap::{HeatmapConfig, Heatmaps, AZ_MAPS, NO_POWER};
@@ -141,6 +146,12 @@ fn snr_db(maps: &Heatmaps, power: &[f32; 256], input: &[i8]) -> f32 {
 /// The estimate of a network's position for a prepared frame: range and angles derived from
 /// the position, validity as the module documents. A non-finite position is `NoTarget` at
 /// the origin.
+/// What the network's SNR must exceed [`ProcessingConfig::min_snr_db`] by for a valid
+/// estimate (see the module doc), dB.
+pub const SNR_MARGIN_DB: f32 = 2.0;
+
+/// The estimate of network output `position_m` for `prepared`: valid when the frame had power
+/// and its SNR is at least `min_snr_db` + [`SNR_MARGIN_DB`].
 pub fn estimate_of(position_m: [f32; 3], prepared: &Prepared<'_>, min_snr_db: f32) -> Estimate {
     let [x, y, z] = position_m;
     if !(x.is_finite() && y.is_finite() && z.is_finite()) {
@@ -157,7 +168,7 @@ pub fn estimate_of(position_m: [f32; 3], prepared: &Prepared<'_>, min_snr_db: f3
         el_deg: libm::atan2f(z, libm::sqrtf(x * x + y * y)) * deg,
         snr_db: prepared.snr_db,
         // A frame without power has no target, whatever the network says.
-        validity: if !prepared.silent && prepared.snr_db >= min_snr_db {
+        validity: if !prepared.silent && prepared.snr_db >= min_snr_db + SNR_MARGIN_DB {
             Validity::Valid
         } else {
             Validity::NoTarget
