@@ -183,6 +183,8 @@ pub fn storage_len<S: Sample>(
 }
 
 /// The validated array and range stage of a configuration.
+// In line, as `Frontend::keeping`: built in place, not returned through the setup stack.
+#[inline(always)]
 fn range_stage<S: Sample>(
     radar: &RadarConfig,
     p: &ProcessingConfig,

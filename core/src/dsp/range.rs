@@ -283,35 +283,14 @@ impl<S: Sample> RangeProcessor<S> {
                 }
             }
         } else {
-            let n = self.samples;
-            let mut mean = [Cq15::new(0, 0); MAX_SAMPLES as usize];
-            let mut clean = [Cq15::new(0, 0); MAX_SAMPLES as usize];
-            // One scratch for every channel's sums: the R4F clears a stack array word by word.
-            let mut sum = [[0i32; 2]; MAX_SAMPLES as usize];
-            let (mean, clean) = (&mut mean[..n], &mut clean[..n]);
-            for ch in 0..self.channels {
-                if self.clutter_removal {
-                    let clipped =
-                        mean_chirp(frame, ch, mean, &mut sum).ok_or(CubeError::ShapeMismatch)?;
-                    report.clipped_adc_words += clipped as u32;
-                }
-                for j in 0..kept {
-                    let l = self.kept[j] as usize;
-                    let chirp = frame.chirp(l, ch).ok_or(CubeError::ShapeMismatch)?;
-                    let chirp = if self.clutter_removal {
-                        let mut sat = false;
-                        for ((c, &x), &m) in clean.iter_mut().zip(chirp).zip(mean.iter()) {
-                            *c = Sample::sub(x, m, &mut sat);
-                        }
-                        report.saturated |= sat;
-                        &clean[..]
-                    } else {
-                        chirp
-                    };
-                    let s = self.transform(chirp, ch, j, cube, &mut work, &mut report);
-                    note_shift(&mut chirp_shift, j * self.channels + ch, s, &mut shifts);
-                }
-            }
+            self.kept_chirps(
+                frame,
+                cube,
+                &mut work,
+                &mut chirp_shift,
+                &mut shifts,
+                &mut report,
+            )?;
         }
         let (min_shift, max_shift) = shifts;
         if min_shift < max_shift {
@@ -322,6 +301,53 @@ impl<S: Sample> RangeProcessor<S> {
             report.saturated |= remove_static_clutter(cube);
         }
         Ok(report)
+    }
+
+    /// The kept loops of every channel into `cube`, each channel's mean chirp over all the
+    /// frame's loops subtracted first when clutter removal is on.
+    // Out of line: its 16 KB of buffers are then on the stack only when loops are kept, not
+    // in every estimator's frame.
+    #[inline(never)]
+    fn kept_chirps(
+        &self,
+        frame: &AdcFrame<'_>,
+        cube: &mut RangeCube<'_, S>,
+        work: &mut [S; MAX_FFT],
+        chirp_shift: &mut [u8],
+        shifts: &mut (u8, u8),
+        report: &mut RangeReport,
+    ) -> Result<(), CubeError> {
+        let n = self.samples;
+        let mut mean = [Cq15::new(0, 0); MAX_SAMPLES as usize];
+        let mut clean = [Cq15::new(0, 0); MAX_SAMPLES as usize];
+        // One scratch for every channel's sums: the R4F clears a stack array word by word.
+        let mut sum = [[0i32; 2]; MAX_SAMPLES as usize];
+        let (mean, clean) = (&mut mean[..n], &mut clean[..n]);
+        for ch in 0..self.channels {
+            if self.clutter_removal {
+                let clipped =
+                    mean_chirp(frame, ch, mean, &mut sum).ok_or(CubeError::ShapeMismatch)?;
+                report.clipped_adc_words += clipped as u32;
+            }
+            for (j, &l) in self.kept[..self.kept_len as usize].iter().enumerate() {
+                let chirp = frame
+                    .chirp(l as usize, ch)
+                    .ok_or(CubeError::ShapeMismatch)?;
+                let chirp = if self.clutter_removal {
+                    let mut sat = false;
+                    for ((c, &x), &m) in clean.iter_mut().zip(chirp).zip(mean.iter()) {
+                        *c = Sample::sub(x, m, &mut sat);
+                    }
+                    report.saturated |= sat;
+                    &clean[..]
+                } else {
+                    chirp
+                };
+                let s = self.transform(chirp, ch, j, cube, work, report);
+                note_shift(chirp_shift, j * self.channels + ch, s, shifts);
+            }
+        }
+        Ok(())
     }
 
     /// Window and range-FFT one chirp of channel `ch` into loop `l` of `cube` (its kept
