@@ -467,19 +467,11 @@ fn mean_chirp(
             clipped += rails(x);
         }
     }
-    // `Cq15`'s rounded mean (half away from zero), in i32: the sums fit, and an i64 division
-    // is a long library call on the R4F.
-    let n = loops.max(1) as i32;
-    let div = |s: i32| {
-        let q = if s >= 0 {
-            (s + n / 2) / n
-        } else {
-            (s - n / 2) / n
-        };
-        q.clamp(i16::MIN as i32, i16::MAX as i32) as i16
-    };
     for (m, a) in mean.iter_mut().zip(sum.iter()) {
-        *m = Cq15::new(div(a[0]), div(a[1]));
+        *m = Cq15::new(
+            crate::num::mean_i16(a[0], loops as u32),
+            crate::num::mean_i16(a[1], loops as u32),
+        );
     }
     Some(clipped)
 }

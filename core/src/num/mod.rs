@@ -430,6 +430,7 @@ impl Sample for Cq15 {
     fn lag_double(a: i32) -> i32 {
         a.wrapping_mul(2)
     }
+    /// Rounded half away from zero; [`mean_i16`] is the same in i32, for sums that fit.
     fn mean(sum: (i64, i64), n: u32) -> Self {
         let n = n.max(1) as i64;
         let div = |s: i64| {
@@ -570,6 +571,44 @@ impl Sample for Cf32 {
             libm::ceilf(v).min(u32::MAX as f32) as u32
         } else {
             u32::MAX
+        }
+    }
+}
+
+/// [`Cq15`]'s [`Sample::mean`] of one part for a sum and count that fit in i32 (every sum of a
+/// frame's loops): the same quotient without the i64 division, a long library call on the R4F.
+#[inline]
+pub(crate) fn mean_i16(sum: i32, n: u32) -> i16 {
+    let n = n.clamp(1, i32::MAX as u32) as i32;
+    let q = if sum >= 0 {
+        sum.saturating_add(n / 2) / n
+    } else {
+        sum.saturating_sub(n / 2) / n
+    };
+    q.clamp(i16::MIN as i32, i16::MAX as i32) as i16
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mean_i16_is_cq15s_mean_for_sums_that_fit() {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        for n in [1u32, 2, 3, 7, 8, 32, 64, 255] {
+            for _ in 0..2000 {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                // Sums of n values in i16, and beyond (to exercise the saturation).
+                let s = (x as i64 % (40_000 * n as i64)) as i32;
+                let want = <Cq15 as Sample>::mean((s as i64, -(s as i64)), n);
+                assert_eq!(
+                    (mean_i16(s, n), mean_i16(-s, n)),
+                    (want.re, want.im),
+                    "{s} / {n}"
+                );
+            }
         }
     }
 }
