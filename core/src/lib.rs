@@ -51,6 +51,7 @@ pub mod estimators;
 pub mod nn;
 pub mod num;
 pub mod radar;
+pub mod tracker;
 
 pub use estimators::{Estimate, Estimator, Method, Validity};
 pub use num::{Cf32, Cq15, Sample};
