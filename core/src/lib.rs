@@ -33,7 +33,7 @@
 //!
 //! `#![deny(unsafe_code)]`, with two exceptions. `dsp/r4f.rs`, compiled only for ARM, holds the
 //! Cortex-R4F's assembly kernels (FFT stages, windowing, clutter mean, cross-correlation
-//! sums). `nn/blob.rs` views a model blob's bytes as its int8 weights in place (one
+//! sums, the int8 dot product). `nn/blob.rs` views a model blob's bytes as its int8 weights in place (one
 //! `from_raw_parts` of `u8` as `i8`, same layout). Each states its memory contract in a `# Safety` section, is reached only through a
 //! safe wrapper that checks it, and gives the same words as the portable code the host runs
 //! (checked on the emulated R4F by `firmware-sim`).

@@ -65,9 +65,6 @@ impl HeatmapConfig {
             .saturating_mul(self.angle_bins)
             .saturating_mul(AZ_MAPS + EL_MAPS)
     }
-}
-
-impl HeatmapConfig {
     /// The frame loops of the chirps: `chirps` (at most [`MAX_CHIRPS`]) evenly spaced over
     /// `frame_loops`, in `[..chirps]`. The range stage keeps these ([`Frontend::keeping`]).
     pub fn chirp_loops(&self, frame_loops: usize) -> [u8; MAX_CHIRPS] {

@@ -4,9 +4,10 @@
 //! [`Frontend`] bundles the range and angle stages for one configuration; every estimator
 //! starts from it.
 //!
-//! On the R4F (`target_arch = "arm"`) five inner loops run as A32 assembly with the DSP
+//! On the R4F (`target_arch = "arm"`) six inner loops run as A32 assembly with the DSP
 //! instructions, in `r4f.rs`: the radix-2 and radix-2² FFT stages, the windowing, the
-//! clutter-removal mean and the angle stage's cross-correlation sums. Each replaces a
+//! clutter-removal mean, the angle stage's cross-correlation sums and the network's int8 dot
+//! product (`nn::conv`). Each replaces a
 //! [`Sample`] method of [`crate::num::Cq15`] whose portable body is the reference, with the
 //! same integer results; that module is the crate's only `unsafe` code.
 

@@ -1,9 +1,11 @@
 //! The Cortex-R4F kernels, in A32 assembly with the ARMv7-R DSP instructions: the Q15 FFT
-//! stages, the windowing, the clutter-removal mean and the angle stage's cross-correlation
-//! sums. They are most of a frame's cycles; each replaces a [`crate::num::Cq15`] method whose
-//! portable body (what the host runs) defines the integer semantics as these instructions',
-//! so both give the same words. `firmware-sim` checks that on the emulated R4F: the estimator
-//! parity tests, and `tests/kernels.rs` word for word for the FFT at every size and schedule.
+//! stages, the windowing, the clutter-removal mean, the angle stage's cross-correlation sums
+//! and the network's int8 dot product. They are most of a frame's cycles; each replaces a
+//! [`crate::num::Cq15`] method (the dot product: `nn::conv`'s) whose portable body (what the
+//! host runs) defines the integer semantics as these instructions', so both give the same
+//! words. `firmware-sim` checks that on the emulated R4F: the estimator parity tests, and
+//! `tests/kernels.rs` word for word for the FFT at every size and schedule and for the dot
+//! product at every layer's row length, aligned and skewed.
 //!
 //! Every kernel is an `unsafe fn` with its memory contract under `# Safety`, called only from
 //! a safe wrapper here that checks the shapes first (and falls back to the portable code for
