@@ -50,6 +50,7 @@ pub mod dsp;
 pub mod estimators;
 pub mod nn;
 pub mod num;
+pub mod output;
 pub mod radar;
 pub mod tracker;
 

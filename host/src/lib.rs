@@ -8,6 +8,8 @@
 pub mod dataset;
 pub mod eval;
 pub mod io;
+pub mod live;
 pub mod net;
+pub mod output;
 pub mod sim;
 pub mod tiprofile;

@@ -77,6 +77,22 @@ impl Method {
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|m| m.name() == name)
     }
+    /// A stable one-byte code (wire formats): 1 point cloud, 2 2D FFT, 3 3D FFT, 4 2D MUSIC,
+    /// 5 3D MUSIC, 6 network. New methods get new codes; codes are never reused.
+    pub const fn code(self) -> u8 {
+        match self {
+            Self::PointCloud => 1,
+            Self::Fft2d => 2,
+            Self::Fft3d => 3,
+            Self::Music2d => 4,
+            Self::Music3d => 5,
+            Self::Net => 6,
+        }
+    }
+    /// The method of a [`Method::code`].
+    pub fn from_code(code: u8) -> Option<Self> {
+        Self::ALL.into_iter().find(|m| m.code() == code)
+    }
 }
 
 /// Whether an estimate can be used.

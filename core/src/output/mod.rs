@@ -1,0 +1,124 @@
+//! Outputs: what mdrone tells the world per frame, and how it travels.
+//!
+//! [`Report`] is one frame's result after the estimator and the tracker: the record every
+//! output writes (serial wire format, MAVLink, CSV / JSON lines, logs). [`wire`] is the
+//! serial wire format (COBS-framed postcard with a CRC) with a `no_std` decoder a receiving
+//! MCU can use.
+
+pub mod wire;
+
+use serde::{Deserialize, Serialize};
+
+use crate::estimators::{Estimate, Method, Validity};
+use crate::tracker::{Track, TrackState};
+
+/// Bits of [`Report::flags`].
+pub mod flags {
+    /// The estimator's estimate of this frame is valid.
+    pub const ESTIMATE_VALID: u8 = 1 << 0;
+    /// A track exists (tentative or confirmed).
+    pub const TRACK_EXISTS: u8 = 1 << 1;
+    /// The track is confirmed: [`super::Report::position_m`] can be used.
+    pub const TRACK_CONFIRMED: u8 = 1 << 2;
+    /// This frame's estimate updated the track (not gated out, not invalid).
+    pub const TRACK_UPDATED: u8 = 1 << 3;
+    /// Bytes of this frame were lost on the link (zero-filled); its estimate was not used.
+    pub const FRAME_LOSSY: u8 = 1 << 4;
+    /// The ADC clipped or the fixed-point arithmetic saturated on this frame.
+    pub const SATURATED: u8 = 1 << 5;
+    /// The frame did not match the estimator's configuration.
+    pub const BAD_FRAME: u8 = 1 << 6;
+}
+
+/// One frame's output, radar frame (y forward, x right, z up), SI units.
+///
+/// `position_m` / `velocity_mps` / `covariance_m2` are the track's when a track exists
+/// ([`flags::TRACK_EXISTS`]), otherwise the raw estimate's position with zero velocity and
+/// zero covariance. `estimate_m` is always the estimator's own answer.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Report {
+    /// Frame number since the stream started.
+    pub frame: u32,
+    /// Time of the frame since the stream started, µs.
+    pub timestamp_us: u64,
+    /// The estimator ([`Method::code`]).
+    pub method: u8,
+    /// [`flags`] bits.
+    pub flags: u8,
+    /// Position, m.
+    pub position_m: [f32; 3],
+    /// Velocity, m/s.
+    pub velocity_mps: [f32; 3],
+    /// Position covariance, m², upper triangle row by row: xx, xy, xz, yy, yz, zz.
+    pub covariance_m2: [f32; 6],
+    /// The estimator's position, m.
+    pub estimate_m: [f32; 3],
+    /// The estimate's SNR, dB.
+    pub snr_db: f32,
+}
+
+impl Report {
+    /// The report of a frame from its estimate and the tracker's output; `lossy` when bytes
+    /// of the frame were lost (the estimate must then not have been given to the tracker).
+    pub fn new(
+        frame: u32,
+        timestamp_us: u64,
+        method: Method,
+        estimate: &Estimate,
+        track: &Track,
+        lossy: bool,
+    ) -> Self {
+        let mut f = 0u8;
+        let set = |f: &mut u8, on: bool, bit: u8| {
+            if on {
+                *f |= bit;
+            }
+        };
+        set(&mut f, estimate.validity == Validity::Valid && !lossy, flags::ESTIMATE_VALID);
+        set(&mut f, track.state != TrackState::None, flags::TRACK_EXISTS);
+        set(&mut f, track.state == TrackState::Confirmed, flags::TRACK_CONFIRMED);
+        set(&mut f, track.updated, flags::TRACK_UPDATED);
+        set(&mut f, lossy, flags::FRAME_LOSSY);
+        set(&mut f, estimate.saturated, flags::SATURATED);
+        set(&mut f, estimate.validity == Validity::BadFrame, flags::BAD_FRAME);
+        let c = &track.position_cov_m2;
+        let (position_m, velocity_mps, covariance_m2) = if track.state == TrackState::None {
+            (estimate.position_m, [0.0; 3], [0.0; 6])
+        } else {
+            (
+                track.position_m,
+                track.velocity_mps,
+                [c[0], c[1], c[2], c[4], c[5], c[8]],
+            )
+        };
+        Self {
+            frame,
+            timestamp_us,
+            method: method.code(),
+            flags: f,
+            position_m,
+            velocity_mps,
+            covariance_m2,
+            estimate_m: estimate.position_m,
+            snr_db: estimate.snr_db,
+        }
+    }
+    /// Whether a flag bit is set.
+    pub const fn has(&self, flag: u8) -> bool {
+        self.flags & flag != 0
+    }
+    /// Whether the position can be used: a confirmed track.
+    pub const fn is_valid(&self) -> bool {
+        self.has(flags::TRACK_CONFIRMED)
+    }
+    /// The method, when the code is known.
+    pub fn method(&self) -> Option<Method> {
+        Method::from_code(self.method)
+    }
+    /// The full 3 × 3 covariance, row-major.
+    pub fn covariance_3x3(&self) -> [f32; 9] {
+        let c = &self.covariance_m2;
+        [c[0], c[1], c[2], c[1], c[3], c[4], c[2], c[4], c[5]]
+    }
+}

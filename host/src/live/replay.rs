@@ -1,0 +1,1 @@
+//! Replay of a recorded capture as a live stream (to be written).
