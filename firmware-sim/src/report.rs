@@ -22,10 +22,7 @@ pub const RADAR: RadarConfig = RadarConfig::ISK_3D;
 /// evaluation's Q15 build, so a new estimator needs nothing here (only its line in the
 /// firmware's `estimators!` list).
 pub fn host_estimator(method: Method) -> Result<Box<dyn Estimator>, Error> {
-    let variant = Variant {
-        method,
-        arith: Arith::Q15,
-    };
+    let variant = Variant::new(method, Arith::Q15);
     let e =
         make_estimator(variant, &RADAR, &Settings::default()).map_err(|e| Error(e.to_string()))?;
     Ok(e)

@@ -12,7 +12,10 @@ use mdrone_core::dsp::subspace::ModelOrder;
 use mdrone_core::dsp::ProcessingConfig;
 use mdrone_core::estimators::pointcloud::PointCloudConfig;
 use mdrone_core::estimators::{Fft2d, Fft3d, Music2d, Music3d, MusicConfig, Network, PointCloud};
-use mdrone_core::{AdcFrame, Cf32, Cq15, Estimate, Estimator, Method, RadarConfig, Sample};
+use mdrone_core::tracker::{Track, TrackState, Tracker, TrackerConfig};
+use mdrone_core::{
+    AdcFrame, Cf32, Cq15, Estimate, Estimator, Method, RadarConfig, Sample, Validity,
+};
 use rayon::prelude::*;
 
 /// Ground truth of one frame.
@@ -144,36 +147,44 @@ impl Arith {
 pub fn variants(methods: &[Method], float: bool) -> Vec<Variant> {
     let mut v = Vec::new();
     for &method in methods {
-        v.push(Variant {
-            method,
-            arith: Arith::Q15,
-        });
+        v.push(Variant::new(method, Arith::Q15));
         if float {
-            v.push(Variant {
-                method,
-                arith: Arith::F32,
-            });
+            v.push(Variant::new(method, Arith::F32));
         }
     }
     v
 }
 
-/// One row of the evaluation: a method in one arithmetic.
+/// One row of the evaluation: a method in one arithmetic, with or without the tracker.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Variant {
     /// The method.
     pub method: Method,
     /// Its arithmetic.
     pub arith: Arith,
+    /// The estimates went through the tracker ([`add_tracked`]).
+    pub tracked: bool,
 }
 
 impl Variant {
-    /// Label for tables, e.g. `3D FFT` or `3D FFT (f32)`.
-    pub fn label(&self) -> String {
-        match self.arith {
-            Arith::Q15 => self.method.label().to_string(),
-            Arith::F32 => format!("{} (f32)", self.method.label()),
+    /// The untracked row of `method` in `arith`.
+    pub const fn new(method: Method, arith: Arith) -> Self {
+        Self {
+            method,
+            arith,
+            tracked: false,
         }
+    }
+    /// Label for tables, e.g. `3D FFT`, `3D FFT (f32)` or `3D FFT + tracker`.
+    pub fn label(&self) -> String {
+        let mut s = self.method.label().to_string();
+        if self.arith == Arith::F32 {
+            s += " (f32)";
+        }
+        if self.tracked {
+            s += " + tracker";
+        }
+        s
     }
 }
 
@@ -356,6 +367,138 @@ pub fn run_source(
     Ok(all)
 }
 
+/// The tracker's view of an estimate: the track's position where a track exists, else the
+/// estimate's own; valid only on a confirmed track; a bad frame stays a bad frame.
+fn tracked_estimate(e: &Estimate, t: &Track) -> Estimate {
+    let mut out = *e;
+    if t.state != TrackState::None {
+        let [x, y, z] = t.position_m;
+        let r = (x * x + y * y + z * z).sqrt();
+        out.position_m = t.position_m;
+        out.range_m = r;
+        out.az_deg = x.atan2(y).to_degrees();
+        out.el_deg = if r > 0.0 {
+            (z / r).clamp(-1.0, 1.0).asin().to_degrees()
+        } else {
+            0.0
+        };
+    }
+    out.validity = match (e.validity, t.is_valid()) {
+        (Validity::BadFrame, _) => Validity::BadFrame,
+        (_, true) => Validity::Valid,
+        (_, false) => Validity::NoTarget,
+    };
+    out
+}
+
+/// Add a tracked row for every untracked variant of `variants`: each variant's estimates run
+/// through a [`Tracker`] (settings from `config(method)`) frame by frame, restarting at every
+/// sequence and at every gap in the frame numbers. The tracked outcomes are appended to each
+/// result's `outcomes`, in the order of the returned variant list (the given ones, then the
+/// tracked ones). The tracker's time is the estimator's: the outcome's seconds are kept.
+///
+/// Fails only when `config` gives settings the tracker refuses.
+pub fn add_tracked(
+    variants: &[Variant],
+    results: &mut [FrameResult],
+    config: &dyn Fn(Method) -> TrackerConfig,
+) -> Result<Vec<Variant>> {
+    let raw: Vec<usize> = (0..variants.len())
+        .filter(|&i| !variants[i].tracked)
+        .collect();
+    let mut trackers = raw
+        .iter()
+        .map(|&i| {
+            Tracker::new(config(variants[i].method))
+                .map_err(|_| anyhow::anyhow!("{}: tracker settings refused", variants[i].label()))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let mut order: Vec<usize> = (0..results.len()).collect();
+    order.sort_by_key(|&i| (results[i].sequence, results[i].frame));
+    let mut prev: Option<(u32, usize)> = None;
+    for i in order {
+        let r = &mut results[i];
+        if prev != r.frame.checked_sub(1).map(|f| (r.sequence, f)) {
+            trackers.iter_mut().for_each(Tracker::reset);
+        }
+        prev = Some((r.sequence, r.frame));
+        for (k, &vi) in raw.iter().enumerate() {
+            let Some(o) = r.outcomes.get(vi).copied() else {
+                continue;
+            };
+            let t = trackers[k].step(&o.estimate);
+            r.outcomes.push(Outcome {
+                estimate: tracked_estimate(&o.estimate, &t),
+                seconds: o.seconds,
+            });
+        }
+    }
+    let mut all = variants.to_vec();
+    all.extend(raw.iter().map(|&i| Variant {
+        tracked: true,
+        ..variants[i]
+    }));
+    Ok(all)
+}
+
+/// Choose tracker settings for each method on `results` (the validation split): a grid over
+/// the acceleration noise, the measurement noise, the gate and the miss limit, scored by the
+/// tracked rows' mean error over every scored frame (the Table II figure). Returns, per
+/// untracked variant, the best settings and their mean error, cm.
+pub fn tune_tracker(
+    variants: &[Variant],
+    results: &[FrameResult],
+) -> Result<Vec<(Variant, TrackerConfig, f64)>> {
+    let base = TrackerConfig::default();
+    let mut grid = Vec::new();
+    // A track coasts at most 1 s (10 misses at 10 Hz): longer predictions are not a position
+    // a flight controller should be given.
+    for accel_psd in [0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0] {
+        for meas_std_m in [0.05, 0.1, 0.15, 0.25, 0.4, 0.6, 1.0] {
+            for gate_chi2 in [7.81, 11.34, 16.27, 25.0, 50.0] {
+                for max_misses in [3u16, 5, 10] {
+                    grid.push(TrackerConfig {
+                        accel_psd,
+                        meas_std_m,
+                        gate_chi2,
+                        max_misses,
+                        ..base
+                    });
+                }
+            }
+        }
+    }
+    let raw: Vec<Variant> = variants.iter().copied().filter(|v| !v.tracked).collect();
+    // One variant at a time keeps the copies small; the grid runs in parallel.
+    raw.iter()
+        .enumerate()
+        .map(|(vi, v)| {
+            let one: Vec<FrameResult> = results
+                .iter()
+                .map(|r| FrameResult {
+                    outcomes: r.outcomes.get(vi).copied().into_iter().collect(),
+                    ..r.clone()
+                })
+                .collect();
+            let scored: Vec<(TrackerConfig, f64)> = grid
+                .par_iter()
+                .map(|cfg| {
+                    let mut rs = one.clone();
+                    let vs = add_tracked(&[*v], &mut rs, &|_| *cfg)?;
+                    let st = statistics(&vs, &rs);
+                    Ok((*cfg, st[1].mean_cm))
+                })
+                .collect::<Result<_>>()?;
+            let (cfg, err) = scored
+                .into_iter()
+                .filter(|(_, e)| e.is_finite())
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .ok_or_else(|| anyhow::anyhow!("{}: nothing to score", v.label()))?;
+            Ok((*v, cfg, err))
+        })
+        .collect()
+}
+
 /// Error statistics of one variant, the paper's Table II columns plus validity and time.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Stats {
@@ -503,12 +646,13 @@ pub fn markdown(stats: &[Stats]) -> String {
 
 /// The table as CSV.
 pub fn csv(stats: &[Stats]) -> String {
-    let mut s = String::from("method,arith,frames,valid,mean_cm,std_cm,max_cm,min_cm,median_cm,p90_cm,mean_valid_cm,ms_per_frame\n");
+    let mut s = String::from("method,arith,tracked,frames,valid,mean_cm,std_cm,max_cm,min_cm,median_cm,p90_cm,mean_valid_cm,ms_per_frame\n");
     for st in stats {
         s += &format!(
-            "{},{},{},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.4}\n",
+            "{},{},{},{},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.4}\n",
             st.variant.method.name(),
             st.variant.arith.name(),
+            st.variant.tracked as u8,
             st.frames,
             st.valid,
             st.mean_cm,
@@ -528,7 +672,8 @@ pub fn csv(stats: &[Stats]) -> String {
 pub fn frames_csv(variants: &[Variant], results: &[FrameResult]) -> String {
     let mut s = String::from("sequence,frame,t_s,method,arith,valid,x_m,y_m,z_m,gt_x_m,gt_y_m,gt_z_m,in_view,error_cm,ms\n");
     for r in results {
-        for (v, o) in variants.iter().zip(&r.outcomes) {
+        // Tracked rows are derived from the others (add_tracked), so they are not stored.
+        for (v, o) in variants.iter().zip(&r.outcomes).filter(|(v, _)| !v.tracked) {
             let e = &o.estimate;
             let (t, gt, inv, err) = match &r.truth {
                 Some(t) => (t.t_s, t.position_m, t.in_view, error_cm(e, t)),
@@ -584,7 +729,7 @@ pub fn parse_frames_csv(text: &str, variants: &[Variant]) -> Result<Vec<FrameRes
         };
         let Some(vi) = variants
             .iter()
-            .position(|v| v.method == method && v.arith == arith)
+            .position(|v| v.method == method && v.arith == arith && !v.tracked)
         else {
             continue;
         };

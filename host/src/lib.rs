@@ -13,3 +13,4 @@ pub mod net;
 pub mod output;
 pub mod sim;
 pub mod tiprofile;
+pub mod track;

@@ -13,6 +13,8 @@ use mdrone_core::dsp::ProcessingConfig;
 use mdrone_core::radar::ArrayKind;
 use mdrone_core::{Method, RadarConfig};
 
+mod track_cmd;
+
 #[derive(Parser)]
 #[command(
     name = "mdrone",
@@ -41,6 +43,8 @@ enum Cmd {
     Quantize(QuantizeArgs),
     /// The paper's ablation (Fig. 11): train the network's variants and print their errors.
     Ablation(AblationArgs),
+    /// Track the drone live (DCA1000, UART point clouds, or a replay) and stream its position.
+    Track(track_cmd::TrackArgs),
 }
 
 /// The optimiser's choices, shared by `train` and `ablation`.
@@ -377,6 +381,13 @@ struct EvalArgs {
     /// Also evaluate the f32 reference of each method.
     #[arg(long)]
     float: bool,
+    /// Leave out the rows of each method with the tracker (the Kalman filter of `mdrone track`).
+    #[arg(long)]
+    no_tracker: bool,
+    /// Choose the tracker's settings per method on this split (use --split val) and write
+    /// them to OUT/tracker_tuning.md.
+    #[arg(long)]
+    tune_tracker: bool,
     /// Split to evaluate: train, val or test.
     #[arg(long, default_value = "test")]
     split: String,
@@ -459,6 +470,7 @@ fn main() -> Result<()> {
         Cmd::Train(a) => train(a),
         Cmd::Quantize(a) => quantize(a),
         Cmd::Ablation(a) => ablation(a),
+        Cmd::Track(a) => track_cmd::track(a),
     }
 }
 
@@ -697,6 +709,10 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
         all.extend(r);
     }
     pb.finish_and_clear();
+    if a.tune_tracker {
+        tune_tracker(&vs, &all, &a.out.join("tracker_tuning.md"))?;
+    }
+    let vs = with_tracker(&vs, &mut all, a.no_tracker)?;
     let stats = eval::statistics(&vs, &all);
     let md = eval::markdown(&stats);
     println!("{} split, {} frames:\n{md}", a.split, all.len());
@@ -748,6 +764,42 @@ fn eval_oob_stream(input: &std::path::Path, a: &EvalArgs) -> Result<()> {
     Ok(())
 }
 
+/// The variants with their tracked rows (unless `skip`), the tracked outcomes appended.
+fn with_tracker(vs: &[Variant], results: &mut [FrameResult], skip: bool) -> Result<Vec<Variant>> {
+    if skip {
+        return Ok(vs.to_vec());
+    }
+    eval::add_tracked(vs, results, &mdrone_core::tracker::TrackerConfig::for_method)
+}
+
+/// Tune the tracker per method on `results` and write the table to `path`.
+fn tune_tracker(vs: &[Variant], results: &[FrameResult], path: &std::path::Path) -> Result<()> {
+    let tuned = eval::tune_tracker(vs, results)?;
+    let mut md = String::from(
+        "| method | accel_psd (m²/s³) | meas_std_m | gate_chi2 | max_misses | mean error (cm) | untuned (cm) |\n|---|---|---|---|---|---|---|\n",
+    );
+    for (v, c, err) in &tuned {
+        let mut rs: Vec<FrameResult> = results.to_vec();
+        let now = eval::add_tracked(vs, &mut rs, &mdrone_core::tracker::TrackerConfig::for_method)?;
+        let st = eval::statistics(&now, &rs);
+        let cur = st
+            .iter()
+            .find(|s| s.variant.tracked && s.variant.method == v.method && s.variant.arith == v.arith)
+            .map_or(f64::NAN, |s| s.mean_cm);
+        md += &format!(
+            "| {} | {} | {} | {} | {} | {err:.2} | {cur:.2} |\n",
+            v.label(),
+            c.accel_psd,
+            c.meas_std_m,
+            c.gate_chi2,
+            c.max_misses
+        );
+    }
+    println!("tracker settings chosen on this split:\n{md}");
+    std::fs::write(path, &md).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
 fn eval_capture(
     input: &std::path::Path,
     cfg: Option<&std::path::Path>,
@@ -766,8 +818,9 @@ fn eval_capture(
     }
     let src = mdrone::eval::CaptureSource::from_capture(capture)?;
     let pb = progress(eval::FrameSource::num_frames(&src) as u64, "capture");
-    let results = eval::run_source(&src, 0, vs, &a.pointcloud.settings()?, &|| pb.inc(1))?;
+    let mut results = eval::run_source(&src, 0, vs, &a.pointcloud.settings()?, &|| pb.inc(1))?;
     pb.finish_and_clear();
+    let vs = &with_tracker(vs, &mut results, a.no_tracker)?;
     let stats = eval::statistics(vs, &results);
     if stats.iter().all(|s| s.frames == 0) {
         println!(

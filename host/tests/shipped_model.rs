@@ -37,14 +37,8 @@ fn int8_follows_f32_within_a_centimetre_on_test_flights() {
     };
     let ids = spec.ids(Some(Split::Test));
     let variants = [
-        Variant {
-            method: Method::Net,
-            arith: Arith::Q15,
-        },
-        Variant {
-            method: Method::Net,
-            arith: Arith::F32,
-        },
+        Variant::new(Method::Net, Arith::Q15),
+        Variant::new(Method::Net, Arith::F32),
     ];
     let settings = Settings::default();
     // Both variants build from the shipped model.

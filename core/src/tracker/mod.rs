@@ -62,6 +62,32 @@ impl Default for TrackerConfig {
     }
 }
 
+impl TrackerConfig {
+    /// The settings for the estimates of `method`, chosen on the simulated validation split
+    /// (6 000 frames) by `mdrone eval --split val --tune-tracker`: a grid over `accel_psd`,
+    /// `meas_std_m`, `gate_chi2` and `max_misses` (at most 10: a track coasts 1 s at most),
+    /// minimising the mean 3-D error. The rest are the defaults.
+    pub fn for_method(method: crate::estimators::Method) -> Self {
+        use crate::estimators::Method;
+        // (accel_psd, meas_std_m, gate_chi2, max_misses)
+        let (accel_psd, meas_std_m, gate_chi2, max_misses) = match method {
+            Method::PointCloud => (4.0, 0.25, 50.0, 10),
+            Method::Fft2d => (4.0, 0.25, 7.81, 10),
+            Method::Fft3d => (4.0, 0.25, 25.0, 10),
+            Method::Music2d => (16.0, 0.6, 7.81, 10),
+            Method::Music3d => (16.0, 0.6, 11.34, 10),
+            Method::Net => (1.0, 0.25, 7.81, 10),
+        };
+        Self {
+            accel_psd,
+            meas_std_m,
+            gate_chi2,
+            max_misses,
+            ..Self::default()
+        }
+    }
+}
+
 /// A track's state of life.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]

@@ -18,6 +18,8 @@ use std::time::{Duration, Instant};
 
 use mdrone_core::Cq15;
 
+use crate::io::tlv::TlvPoint;
+
 /// One raw ADC frame from a live or replayed source.
 #[derive(Clone, Debug)]
 pub struct LiveFrame {
@@ -78,3 +80,24 @@ pub trait FrameStream: Send {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("end of stream")]
 pub struct StreamEnd;
+
+/// One device point cloud (TI out-of-box demo, detected-points TLV).
+#[derive(Clone, Debug)]
+pub struct PointFrame {
+    /// The device's frame number.
+    pub frame_number: u32,
+    /// The points, radar frame, m and m/s.
+    pub points: Vec<TlvPoint>,
+    /// When the frame was complete on the host: the start of the latency measurement.
+    pub received_at: Instant,
+}
+
+/// A source of device point clouds.
+pub trait PointStream: Send {
+    /// The next point cloud, waiting at most `timeout`; `Ok(None)` when none came in time; an
+    /// ended stream gives [`StreamEnd`] as the error.
+    fn next_points(&mut self, timeout: Duration) -> anyhow::Result<Option<PointFrame>>;
+    /// Counters: frames delivered in `frames`, frames rejected (bad length, checksum) in
+    /// `bad_packets`, frames dropped because processing was behind in `overrun_frames`.
+    fn stats(&self) -> LinkStats;
+}
