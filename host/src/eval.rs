@@ -107,6 +107,66 @@ impl CaptureSource {
     }
 }
 
+impl CaptureSource {
+    /// The ground truth of frame `index`, when the capture has it.
+    pub fn truth(&self, index: usize) -> Option<Truth> {
+        self.truth.get(index).copied().flatten()
+    }
+}
+
+/// Score a track log (`mdrone track --out csv:FILE`, [`crate::output::text`]) against the
+/// ground truth of `truth` by frame number: two rows, the raw estimates and the tracked
+/// positions. Frames the log lacks are not scored; frames flagged lossy count as invalid.
+pub fn score_log(
+    rows: &[crate::output::text::LogRow],
+    truth: &CaptureSource,
+) -> Result<(Vec<Variant>, Vec<FrameResult>)> {
+    let method = rows
+        .first()
+        .map(|r| r.method)
+        .ok_or_else(|| anyhow::anyhow!("the log has no frames"))?;
+    anyhow::ensure!(
+        rows.iter().all(|r| r.method == method),
+        "the log mixes methods; score one method's log at a time"
+    );
+    let raw = Variant::new(method, Arith::Q15);
+    let variants = vec![
+        raw,
+        Variant {
+            tracked: true,
+            ..raw
+        },
+    ];
+    let estimate = |p: [f32; 3], valid: bool| {
+        let mut e = Estimate::invalid(if valid {
+            Validity::Valid
+        } else {
+            Validity::NoTarget
+        });
+        e.position_m = p;
+        e
+    };
+    let results = rows
+        .iter()
+        .map(|r| FrameResult {
+            sequence: 0,
+            frame: r.frame as usize,
+            truth: usize::try_from(r.frame).ok().and_then(|i| truth.truth(i)),
+            outcomes: vec![
+                Outcome {
+                    estimate: estimate(r.estimate_m, r.estimate_valid && !r.lossy),
+                    seconds: 0.0,
+                },
+                Outcome {
+                    estimate: estimate(r.position_m, r.valid),
+                    seconds: 0.0,
+                },
+            ],
+        })
+        .collect();
+    Ok((variants, results))
+}
+
 impl FrameSource for CaptureSource {
     fn radar(&self) -> &RadarConfig {
         &self.radar

@@ -400,6 +400,10 @@ struct EvalArgs {
     /// simulated split; scored against its ground-truth CSV when it has one.
     #[arg(long)]
     input: Option<PathBuf>,
+    /// With --input: score this track log (`mdrone track --out csv:FILE`) against the
+    /// capture's ground truth, by frame number, instead of running estimators.
+    #[arg(long, requires = "input")]
+    log: Option<PathBuf>,
     /// With --input: the radar .cfg the capture was recorded with (for a .bin without sidecar).
     #[arg(long, requires = "input")]
     input_cfg: Option<PathBuf>,
@@ -656,6 +660,9 @@ fn parse_split(s: &str) -> Result<Split> {
 fn eval_cmd(a: EvalArgs) -> Result<()> {
     let methods = parse_methods(&a.methods)?;
     let vs = variants(&methods, a.float);
+    if let (Some(input), Some(log)) = (&a.input, &a.log) {
+        return eval_log(log, input, a.input_cfg.as_deref(), &a);
+    }
     if let Some(input) = &a.input {
         if a.tlv || starts_with_oob_magic(input) {
             return eval_oob_stream(input, &a);
@@ -769,7 +776,11 @@ fn with_tracker(vs: &[Variant], results: &mut [FrameResult], skip: bool) -> Resu
     if skip {
         return Ok(vs.to_vec());
     }
-    eval::add_tracked(vs, results, &mdrone_core::tracker::TrackerConfig::for_method)
+    eval::add_tracked(
+        vs,
+        results,
+        &mdrone_core::tracker::TrackerConfig::for_method,
+    )
 }
 
 /// Tune the tracker per method on `results` and write the table to `path`.
@@ -780,11 +791,17 @@ fn tune_tracker(vs: &[Variant], results: &[FrameResult], path: &std::path::Path)
     );
     for (v, c, err) in &tuned {
         let mut rs: Vec<FrameResult> = results.to_vec();
-        let now = eval::add_tracked(vs, &mut rs, &mdrone_core::tracker::TrackerConfig::for_method)?;
+        let now = eval::add_tracked(
+            vs,
+            &mut rs,
+            &mdrone_core::tracker::TrackerConfig::for_method,
+        )?;
         let st = eval::statistics(&now, &rs);
         let cur = st
             .iter()
-            .find(|s| s.variant.tracked && s.variant.method == v.method && s.variant.arith == v.arith)
+            .find(|s| {
+                s.variant.tracked && s.variant.method == v.method && s.variant.arith == v.arith
+            })
             .map_or(f64::NAN, |s| s.mean_cm);
         md += &format!(
             "| {} | {} | {} | {} | {} | {err:.2} | {cur:.2} |\n",
@@ -800,12 +817,11 @@ fn tune_tracker(vs: &[Variant], results: &[FrameResult], path: &std::path::Path)
     Ok(())
 }
 
-fn eval_capture(
+fn open_capture(
     input: &std::path::Path,
     cfg: Option<&std::path::Path>,
     a: &EvalArgs,
-    vs: &[Variant],
-) -> Result<()> {
+) -> Result<mdrone::io::Capture> {
     let capture = match cfg {
         Some(c) => {
             let array = a.radar.radar()?.array;
@@ -816,7 +832,49 @@ fn eval_capture(
     if let Some(t) = capture.truncation() {
         eprintln!("warning: {t}");
     }
-    let src = mdrone::eval::CaptureSource::from_capture(capture)?;
+    Ok(capture)
+}
+
+fn eval_log(
+    log: &std::path::Path,
+    input: &std::path::Path,
+    cfg: Option<&std::path::Path>,
+    a: &EvalArgs,
+) -> Result<()> {
+    let text =
+        std::fs::read_to_string(log).with_context(|| format!("reading {}", log.display()))?;
+    let rows = mdrone::output::text::parse_log(&text).with_context(|| log.display().to_string())?;
+    let src = mdrone::eval::CaptureSource::from_capture(open_capture(input, cfg, a)?)?;
+    let (vs, results) = eval::score_log(&rows, &src)?;
+    let stats = eval::statistics(&vs, &results);
+    if stats.iter().all(|s| s.frames == 0) {
+        bail!(
+            "{}: none of the log's {} frames has ground truth in {}",
+            log.display(),
+            rows.len(),
+            input.display()
+        );
+    }
+    let md = eval::markdown(&stats);
+    println!(
+        "{}: {} frames scored against {}\n{md}",
+        log.display(),
+        stats[0].frames,
+        input.display()
+    );
+    std::fs::create_dir_all(&a.out)?;
+    std::fs::write(a.out.join("log_table.md"), &md)?;
+    std::fs::write(a.out.join("log_table.csv"), eval::csv(&stats))?;
+    Ok(())
+}
+
+fn eval_capture(
+    input: &std::path::Path,
+    cfg: Option<&std::path::Path>,
+    a: &EvalArgs,
+    vs: &[Variant],
+) -> Result<()> {
+    let src = mdrone::eval::CaptureSource::from_capture(open_capture(input, cfg, a)?)?;
     let pb = progress(eval::FrameSource::num_frames(&src) as u64, "capture");
     let mut results = eval::run_source(&src, 0, vs, &a.pointcloud.settings()?, &|| pb.inc(1))?;
     pb.finish_and_clear();

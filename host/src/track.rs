@@ -78,7 +78,11 @@ impl Pipeline {
 
     /// A pipeline on device point clouds arriving every `frame_period_s`, located with DBSCAN
     /// (`params`) as `mdrone eval --tlv` does.
-    pub fn points(params: DbscanParams, frame_period_s: f64, tracker: TrackerConfig) -> Result<Self> {
+    pub fn points(
+        params: DbscanParams,
+        frame_period_s: f64,
+        tracker: TrackerConfig,
+    ) -> Result<Self> {
         Self::with_locator(
             Locator::Points {
                 dbscan: Box::new(Dbscan::new()),
@@ -185,7 +189,11 @@ impl Pipeline {
                 position_m: given.position_m,
                 velocity_mps: [0.0; 3],
                 position_cov_m2: [0.0; 9],
-                state: if ok { TrackState::Confirmed } else { TrackState::None },
+                state: if ok {
+                    TrackState::Confirmed
+                } else {
+                    TrackState::None
+                },
                 updated: ok,
                 misses: 0,
             }
@@ -228,7 +236,11 @@ fn locate_points(db: &mut Dbscan<MAX_POINTS>, params: &DbscanParams, pts: &[TlvP
             e.position_m = c.centroid_m;
             e.range_m = r;
             e.az_deg = x.atan2(y).to_degrees();
-            e.el_deg = if r > 0.0 { (z / r).clamp(-1.0, 1.0).asin().to_degrees() } else { 0.0 };
+            e.el_deg = if r > 0.0 {
+                (z / r).clamp(-1.0, 1.0).asin().to_degrees()
+            } else {
+                0.0
+            };
             e.snr_db = c.points as f32;
             e
         }
@@ -357,9 +369,10 @@ pub fn run(
             break Ok(());
         }
         let next = match input {
-            Input::Adc(src) => src
-                .next_frame(poll)
-                .and_then(|f| f.map(|f| Ok((pipeline.process_adc(&f)?, f.completed_at))).transpose()),
+            Input::Adc(src) => src.next_frame(poll).and_then(|f| {
+                f.map(|f| Ok((pipeline.process_adc(&f)?, f.completed_at)))
+                    .transpose()
+            }),
             Input::Points(src) => src.next_points(poll).and_then(|f| {
                 f.map(|f| Ok((pipeline.process_points(&f)?, f.received_at)))
                     .transpose()

@@ -18,7 +18,9 @@ use mdrone_core::Method;
 use crate::{EstimatorArgs, RadarArgs};
 
 #[derive(Args)]
-#[command(after_help = "Outputs (--out, repeatable):\n  csv | json                 CSV / JSON lines on stdout\n  csv:FILE | json:FILE       the same into a file (a CSV file is a track log: mdrone eval --log FILE --input CAPTURE)\n\nExamples:\n  mdrone track --replay data/seq_009 --method net --out csv\n  mdrone track --replay data/seq_009 --pace fast --out csv:track.csv")]
+#[command(
+    after_help = "Outputs (--out, repeatable):\n  csv | json                 CSV / JSON lines on stdout\n  csv:FILE | json:FILE       the same into a file (a CSV file is a track log: mdrone eval --log FILE --input CAPTURE)\n\nExamples:\n  mdrone track --replay data/seq_009 --method net --out csv\n  mdrone track --replay data/seq_009 --pace fast --out csv:track.csv"
+)]
 pub struct TrackArgs {
     /// Replay a recorded capture (folder, sidecar, or a .bin with --cfg).
     #[arg(long, group = "input")]
@@ -115,7 +117,11 @@ pub fn track(a: TrackArgs) -> Result<()> {
             path.display(),
             replay.num_frames(),
             1.0 / radar.frame_period_s(),
-            if pace == Pace::RealTime { "real time" } else { "as fast as possible" }
+            if pace == Pace::RealTime {
+                "real time"
+            } else {
+                "as fast as possible"
+            }
         );
         (
             Input::Adc(Box::new(replay)),
@@ -134,16 +140,20 @@ pub fn track(a: TrackArgs) -> Result<()> {
         ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
             .context("installing the Ctrl-C handler")?;
     }
-    eprintln!(
-        "tracking with {} (Ctrl-C to stop)",
-        method.label()
-    );
+    eprintln!("tracking with {} (Ctrl-C to stop)", method.label());
     let opts = RunOptions {
         max_frames: a.frames,
         idle_stop: a.idle_stop_s.map(Duration::from_secs_f64),
         ..RunOptions::default()
     };
-    let summary = track::run(&mut input, &mut pipeline, &mut sinks, &opts, &stop, &mut |_| {})?;
+    let summary = track::run(
+        &mut input,
+        &mut pipeline,
+        &mut sinks,
+        &opts,
+        &stop,
+        &mut |_| {},
+    )?;
     eprintln!("{}", summary.text());
     Ok(())
 }

@@ -75,13 +75,25 @@ impl Report {
                 *f |= bit;
             }
         };
-        set(&mut f, estimate.validity == Validity::Valid && !lossy, flags::ESTIMATE_VALID);
+        set(
+            &mut f,
+            estimate.validity == Validity::Valid && !lossy,
+            flags::ESTIMATE_VALID,
+        );
         set(&mut f, track.state != TrackState::None, flags::TRACK_EXISTS);
-        set(&mut f, track.state == TrackState::Confirmed, flags::TRACK_CONFIRMED);
+        set(
+            &mut f,
+            track.state == TrackState::Confirmed,
+            flags::TRACK_CONFIRMED,
+        );
         set(&mut f, track.updated, flags::TRACK_UPDATED);
         set(&mut f, lossy, flags::FRAME_LOSSY);
         set(&mut f, estimate.saturated, flags::SATURATED);
-        set(&mut f, estimate.validity == Validity::BadFrame, flags::BAD_FRAME);
+        set(
+            &mut f,
+            estimate.validity == Validity::BadFrame,
+            flags::BAD_FRAME,
+        );
         let c = &track.position_cov_m2;
         let (position_m, velocity_mps, covariance_m2) = if track.state == TrackState::None {
             (estimate.position_m, [0.0; 3], [0.0; 6])

@@ -68,7 +68,8 @@ impl FrameStream for Replay {
         let start = *self.start.get_or_insert(now);
         if self.pace == Pace::RealTime {
             // Frame i is complete at the end of its period, counted from the first.
-            let due = start + Duration::from_secs_f64(self.next as f64 * self.radar.frame_period_s());
+            let due =
+                start + Duration::from_secs_f64(self.next as f64 * self.radar.frame_period_s());
             if due > now {
                 if due - now > timeout {
                     std::thread::sleep(timeout);

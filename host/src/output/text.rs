@@ -9,8 +9,7 @@
 //! (this frame's estimate updated the track), `lossy` (bytes of the frame were lost on the
 //! link), `saturated`, `x_m,y_m,z_m` (track, or the estimate without a track),
 //! `vx_mps,vy_mps,vz_mps`, `cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2`,
-//! `est_valid`, `est_x_m,est_y_m,est_z_m`, `snr_db`, `latency_ms` (frame complete → line
-//! written; empty when not measured).
+//! `est_valid`, `est_x_m,est_y_m,est_z_m`, `snr_db`. Flags are 0 / 1.
 
 use std::io::Write;
 
@@ -21,7 +20,7 @@ use mdrone_core::Method;
 use super::{Report, Sink};
 
 /// The CSV header line (without the line break).
-pub const CSV_HEADER: &str = "frame,t_s,method,valid,track,updated,lossy,saturated,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2,est_valid,est_x_m,est_y_m,est_z_m,snr_db,latency_ms";
+pub const CSV_HEADER: &str = "frame,t_s,method,valid,track,updated,lossy,saturated,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2,est_valid,est_x_m,est_y_m,est_z_m,snr_db";
 
 fn track_name(r: &Report) -> &'static str {
     if r.has(flags::TRACK_CONFIRMED) {
@@ -52,7 +51,6 @@ pub struct TextSink<W: Write + Send> {
     out: W,
     format: TextFormat,
     header_done: bool,
-    latency_ms: Option<f64>,
 }
 
 impl<W: Write + Send> TextSink<W> {
@@ -62,12 +60,7 @@ impl<W: Write + Send> TextSink<W> {
             out,
             format,
             header_done: false,
-            latency_ms: None,
         }
-    }
-    /// The latency to write with the next report (the pipeline measures it just before).
-    pub fn set_latency_ms(&mut self, latency_ms: Option<f64>) {
-        self.latency_ms = latency_ms;
     }
     /// The writer back.
     pub fn into_inner(self) -> W {
@@ -83,9 +76,8 @@ impl<W: Write + Send> TextSink<W> {
                 let [vx, vy, vz] = r.velocity_mps;
                 let c = r.covariance_m2;
                 let [ex, ey, ez] = r.estimate_m;
-                let lat = self.latency_ms.map_or(String::new(), |l| format!("{l:.3}"));
                 format!(
-                    "{},{t_s:.4},{},{},{},{},{},{},{x:.4},{y:.4},{z:.4},{vx:.4},{vy:.4},{vz:.4},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{ex:.4},{ey:.4},{ez:.4},{:.2},{lat}",
+                    "{},{t_s:.4},{},{},{},{},{},{},{x:.4},{y:.4},{z:.4},{vx:.4},{vy:.4},{vz:.4},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{ex:.4},{ey:.4},{ez:.4},{:.2}",
                     r.frame,
                     method_name(r),
                     b(flags::TRACK_CONFIRMED),
@@ -128,7 +120,6 @@ impl<W: Write + Send> TextSink<W> {
                     "estimate_valid": r.has(flags::ESTIMATE_VALID),
                     "estimate_m": arr(&r.estimate_m),
                     "snr_db": num(r.snr_db),
-                    "latency_ms": self.latency_ms,
                 })
                 .to_string()
             }
@@ -144,7 +135,6 @@ impl<W: Write + Send> Sink for TextSink<W> {
         self.header_done = true;
         let line = self.line(report);
         writeln!(self.out, "{line}").context("writing a report line")?;
-        self.latency_ms = None;
         Ok(())
     }
     fn flush(&mut self) -> Result<()> {
@@ -194,8 +184,14 @@ pub fn parse_log(text: &str) -> Result<Vec<LogRow>> {
             f.len()
         );
         let num = |k: usize| -> Result<f32> {
-            f[k].parse::<f32>()
-                .with_context(|| format!("line {}: field {} ({:?}) is not a number", i + 1, k + 1, f[k]))
+            f[k].parse::<f32>().with_context(|| {
+                format!(
+                    "line {}: field {} ({:?}) is not a number",
+                    i + 1,
+                    k + 1,
+                    f[k]
+                )
+            })
         };
         let flag = |k: usize| f[k] == "1";
         rows.push(LogRow {
