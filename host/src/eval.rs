@@ -665,6 +665,17 @@ pub fn statistics(variants: &[Variant], results: &[FrameResult]) -> Vec<Stats> {
         .collect()
 }
 
+/// `stats` in table order: methods as in [`Method::ALL`], each method's arithmetics, each
+/// row followed by its tracked row.
+pub fn table_order(mut stats: Vec<Stats>) -> Vec<Stats> {
+    stats.sort_by_key(|s| {
+        let v = s.variant;
+        let m = Method::ALL.iter().position(|&m| m == v.method);
+        (m, v.arith, v.tracked)
+    });
+    stats
+}
+
 /// The paper's mean errors (Table II), cm, where the paper gives them.
 pub fn paper_mean_cm(m: Method) -> Option<f64> {
     match m {

@@ -720,7 +720,7 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
         tune_tracker(&vs, &all, &a.out.join("tracker_tuning.md"))?;
     }
     let vs = with_tracker(&vs, &mut all, a.no_tracker)?;
-    let stats = eval::statistics(&vs, &all);
+    let stats = eval::table_order(eval::statistics(&vs, &all));
     let md = eval::markdown(&stats);
     println!("{} split, {} frames:\n{md}", a.split, all.len());
     std::fs::write(a.out.join("table.md"), &md)?;
@@ -879,7 +879,7 @@ fn eval_capture(
     let mut results = eval::run_source(&src, 0, vs, &a.pointcloud.settings()?, &|| pb.inc(1))?;
     pb.finish_and_clear();
     let vs = &with_tracker(vs, &mut results, a.no_tracker)?;
-    let stats = eval::statistics(vs, &results);
+    let stats = eval::table_order(eval::statistics(vs, &results));
     if stats.iter().all(|s| s.frames == 0) {
         println!(
             "{} frames processed; the capture has no ground truth to score against.",
