@@ -12,7 +12,10 @@
 //! frame must not be used as good), and when its last byte arrived (where latency is measured
 //! from).
 
+pub mod cli_uart;
+pub mod fake_radar;
 pub mod replay;
+pub mod tlv_uart;
 
 use std::time::{Duration, Instant};
 
