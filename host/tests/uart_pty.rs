@@ -67,7 +67,7 @@ fn tricky_frames(n: u32) -> Vec<(u32, Vec<TlvPoint>)> {
         0x7F7F_0A0D,
         0x1A1C_1500,
     ];
-    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0x5EED_7A7);
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0x05EE_D7A7);
     (0..n)
         .map(|k| {
             let count = rng.random_range(0..40usize);
