@@ -12,13 +12,16 @@
 //! frame must not be used as good), and when its last byte arrived (where latency is measured
 //! from).
 
+pub mod cli_uart;
+pub mod fake_radar;
 pub mod replay;
+pub mod tlv_uart;
 
 use std::time::{Duration, Instant};
 
 use mdrone_core::Cq15;
 
-use crate::io::tlv::TlvPoint;
+pub use tlv_uart::PointFrame;
 
 /// One raw ADC frame from a live or replayed source.
 #[derive(Clone, Debug)]
@@ -80,17 +83,6 @@ pub trait FrameStream: Send {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("end of stream")]
 pub struct StreamEnd;
-
-/// One device point cloud (TI out-of-box demo, detected-points TLV).
-#[derive(Clone, Debug)]
-pub struct PointFrame {
-    /// The device's frame number.
-    pub frame_number: u32,
-    /// The points, radar frame, m and m/s.
-    pub points: Vec<TlvPoint>,
-    /// When the frame was complete on the host: the start of the latency measurement.
-    pub received_at: Instant,
-}
 
 /// A source of device point clouds.
 pub trait PointStream: Send {
