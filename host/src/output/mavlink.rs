@@ -16,7 +16,7 @@
 //!    cannot tell a tentative track from a real one.
 //!
 //! Fields: position in the **NED world frame** (the radar-frame track position through
-//! [`RadarPose`], then [`WorldFrame::to_ned`]); `time_usec` / `usec` = `timestamp_us`;
+//! [`RadarPose`], then [`WorldFrame::to_ned`](super::transform::WorldFrame::to_ned)); `time_usec` / `usec` = `timestamp_us`;
 //! the 21-element pose covariance (upper triangle of the 6 × 6 over x, y, z, roll, pitch,
 //! yaw, row by row) carries the track's position covariance rotated into NED
 //! (`R C Rᵀ`, indices 0,1,2 / 6,7 / 11) and [`ANGLE_VARIANCE_UNKNOWN_RAD2`] on the
@@ -88,15 +88,15 @@
 //!
 //! # Connect a PX4
 //!
-//! `mdrone ... --mavlink udp:192.168.1.10:14540` (or `serial:/dev/ttyUSB0:921600` to
-//! TELEM2 with `MAV_1_CONFIG` = TELEM 2, `SER_TEL2_BAUD` = 921600), message
-//! `vision` (#102, default), then set
+//! Output address e.g. `udp:AUTOPILOT_IP:14540` (a PX4 MAVLink UDP instance; or
+//! `serial:/dev/ttyUSB0:921600` to TELEM2 with `MAV_1_CONFIG` = TELEM 2,
+//! `SER_TEL2_BAUD` = 921600), message `vision` (#102, the default), then set
 //! `EKF2_EV_CTRL` = 3 (horizontal + vertical position; no velocity, no yaw),
 //! `EKF2_HGT_REF` = 3 (vision) for radar height or keep baro (0) and clear bit 1,
 //! `EKF2_EV_DELAY` = the measured latency (ms, e.g. 50), `EKF2_EV_NOISE_MD` = 0 (use the
 //! track covariance, `EKF2_EVP_NOISE` as floor), `EKF2_GPS_CTRL` = 0 indoors, yaw from the
 //! magnetometer (`EKF2_MAG_TYPE` automatic). World frame NED or ENU with a north-aligned
-//! radar pose (`--radar-pose x,y,z,yaw,pitch,roll`).
+//! radar pose (`x,y,z,yaw,pitch,roll`, [`RadarPose::parse`]).
 //!
 //! # Connect ArduPilot
 //!
@@ -117,8 +117,6 @@ use ::mavlink::{MavConnection, MavHeader, MavlinkVersion};
 use anyhow::{anyhow, bail, Context};
 
 use super::transform::RadarPose;
-#[allow(unused_imports)]
-use super::transform::WorldFrame;
 use super::{Report, Sink};
 use mdrone_core::output::flags;
 
@@ -252,7 +250,7 @@ impl MavlinkAddress {
                     let baud: u32 = b.parse().map_err(|_| bad("bad baud rate"))?;
                     (p, baud)
                 }
-                Some((_, b)) if b.is_empty() => return Err(bad("empty baud rate")),
+                Some((_, "")) => return Err(bad("empty baud rate")),
                 _ => (rest, DEFAULT_BAUD),
             };
             if path.is_empty() {
