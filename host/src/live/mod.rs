@@ -12,6 +12,8 @@
 //! frame must not be used as good), and when its last byte arrived (where latency is measured
 //! from).
 
+pub mod dca1000_udp;
+pub mod fake_dca1000;
 pub mod replay;
 
 use std::time::{Duration, Instant};
