@@ -13,6 +13,8 @@
 //! from).
 
 pub mod cli_uart;
+pub mod dca1000_udp;
+pub mod fake_dca1000;
 pub mod fake_radar;
 pub mod replay;
 pub mod tlv_uart;
