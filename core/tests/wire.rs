@@ -32,7 +32,12 @@ fn typical() -> Report {
 
 /// Every field's bits, so NaN payloads compare too.
 fn bits(r: &Report) -> Vec<u64> {
-    let mut v = vec![u64::from(r.frame), r.timestamp_us, u64::from(r.method), u64::from(r.flags)];
+    let mut v = vec![
+        u64::from(r.frame),
+        r.timestamp_us,
+        u64::from(r.method),
+        u64::from(r.flags),
+    ];
     let floats = r
         .position_m
         .iter()
@@ -76,8 +81,13 @@ fn frame_of_payload(payload: &[u8]) -> Vec<u8> {
 fn random_f32(rng: &mut Mix) -> f32 {
     match rng.next() % 8 {
         0 => f32::from_bits(rng.next() as u32), // anything, NaNs included
-        1 => [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -0.0, f32::MIN_POSITIVE / 2.0]
-            [(rng.next() % 5) as usize],
+        1 => [
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -0.0,
+            f32::MIN_POSITIVE / 2.0,
+        ][(rng.next() % 5) as usize],
         2 => f32::from_bits(0x7F80_0000 | (rng.next() as u32 & 0x807F_FFFF) | 1), // NaN payloads
         _ => (rng.unit() as f32 - 0.5) * 20.0,
     }
@@ -111,7 +121,10 @@ fn random_report(rng: &mut Mix) -> Report {
 fn crc32_check_values() {
     assert_eq!(crc32(b"123456789"), 0xCBF4_3926);
     assert_eq!(crc32(b""), 0);
-    assert_eq!(crc32(b"The quick brown fox jumps over the lazy dog"), 0x414F_A339);
+    assert_eq!(
+        crc32(b"The quick brown fox jumps over the lazy dog"),
+        0x414F_A339
+    );
     assert_eq!(crc32(&[0u8; 32]), 0x190A_55AD);
 }
 
@@ -125,15 +138,36 @@ fn cobs_examples() -> Vec<(Vec<u8>, Vec<u8>)> {
         (vec![0x00], vec![0x01, 0x01]),
         (vec![0x00, 0x00], vec![0x01, 0x01, 0x01]),
         (vec![0x00, 0x11, 0x00], vec![0x01, 0x02, 0x11, 0x01]),
-        (vec![0x11, 0x22, 0x00, 0x33], vec![0x03, 0x11, 0x22, 0x02, 0x33]),
-        (vec![0x11, 0x22, 0x33, 0x44], vec![0x05, 0x11, 0x22, 0x33, 0x44]),
-        (vec![0x11, 0x00, 0x00, 0x00], vec![0x02, 0x11, 0x01, 0x01, 0x01]),
+        (
+            vec![0x11, 0x22, 0x00, 0x33],
+            vec![0x03, 0x11, 0x22, 0x02, 0x33],
+        ),
+        (
+            vec![0x11, 0x22, 0x33, 0x44],
+            vec![0x05, 0x11, 0x22, 0x33, 0x44],
+        ),
+        (
+            vec![0x11, 0x00, 0x00, 0x00],
+            vec![0x02, 0x11, 0x01, 0x01, 0x01],
+        ),
         // 254 non-zero bytes: one full block, no trailing empty block.
         (seq(0x01, 0xFE), cat(&[&[0xFF], &seq(0x01, 0xFE)])),
-        (cat(&[&[0x00], &seq(0x01, 0xFE)]), cat(&[&[0x01, 0xFF], &seq(0x01, 0xFE)])),
-        (seq(0x01, 0xFF), cat(&[&[0xFF], &seq(0x01, 0xFE), &[0x02, 0xFF]])),
-        (cat(&[&seq(0x02, 0xFF), &[0x00]]), cat(&[&[0xFF], &seq(0x02, 0xFF), &[0x01, 0x01]])),
-        (cat(&[&seq(0x03, 0xFF), &[0x00, 0x01]]), cat(&[&[0xFE], &seq(0x03, 0xFF), &[0x02, 0x01]])),
+        (
+            cat(&[&[0x00], &seq(0x01, 0xFE)]),
+            cat(&[&[0x01, 0xFF], &seq(0x01, 0xFE)]),
+        ),
+        (
+            seq(0x01, 0xFF),
+            cat(&[&[0xFF], &seq(0x01, 0xFE), &[0x02, 0xFF]]),
+        ),
+        (
+            cat(&[&seq(0x02, 0xFF), &[0x00]]),
+            cat(&[&[0xFF], &seq(0x02, 0xFF), &[0x01, 0x01]]),
+        ),
+        (
+            cat(&[&seq(0x03, 0xFF), &[0x00, 0x01]]),
+            cat(&[&[0xFE], &seq(0x03, 0xFF), &[0x02, 0x01]]),
+        ),
     ]
 }
 
@@ -146,7 +180,10 @@ fn cobs_encodes_and_decodes_the_paper_examples() {
         assert!(n <= cobs_max_encoded_len(data.len()));
         // Exactly the needed length suffices; one less does not.
         assert_eq!(cobs_encode(&data, &mut vec![0; enc.len()]), Ok(enc.len()));
-        assert_eq!(cobs_encode(&data, &mut vec![0; enc.len() - 1]), Err(WireError::BufferTooSmall));
+        assert_eq!(
+            cobs_encode(&data, &mut vec![0; enc.len() - 1]),
+            Err(WireError::BufferTooSmall)
+        );
         let mut buf = enc.clone();
         let m = cobs_decode_in_place(&mut buf).unwrap();
         assert_eq!(&buf[..m], &data[..], "decoding {enc:02X?}");
@@ -155,8 +192,18 @@ fn cobs_encodes_and_decodes_the_paper_examples() {
 
 #[test]
 fn cobs_rejects_invalid_frames() {
-    for bad in [&[][..], &[0x00], &[0x03, 0x11], &[0x02, 0x11, 0x05, 0x01], &[0x03, 0x11, 0x00]] {
-        assert_eq!(cobs_decode_in_place(&mut bad.to_vec()), Err(WireError::Cobs), "{bad:02X?}");
+    for bad in [
+        &[][..],
+        &[0x00],
+        &[0x03, 0x11],
+        &[0x02, 0x11, 0x05, 0x01],
+        &[0x03, 0x11, 0x00],
+    ] {
+        assert_eq!(
+            cobs_decode_in_place(&mut bad.to_vec()),
+            Err(WireError::Cobs),
+            "{bad:02X?}"
+        );
     }
     // A trailing empty block after a full block is tolerated (other encoders emit it).
     let mut with_trailer = [&[0xFF][..], &[0x11; 254], &[0x01]].concat();
@@ -168,7 +215,13 @@ fn cobs_round_trips_random_data() {
     let mut rng = Mix(11);
     for len in (0..=600).chain([1000, 2000]) {
         let data: Vec<u8> = (0..len)
-            .map(|_| if rng.next() % 4 == 0 { 0 } else { rng.next() as u8 })
+            .map(|_| {
+                if rng.next().is_multiple_of(4) {
+                    0
+                } else {
+                    rng.next() as u8
+                }
+            })
             .collect();
         let mut enc = vec![0u8; cobs_max_encoded_len(len)];
         let n = cobs_encode(&data, &mut enc).unwrap();
@@ -204,9 +257,16 @@ fn max_frame_bytes_is_the_worst_case() {
     assert_eq!(m.len(), MAX_FRAME_BYTES);
     assert_same(&decode_frame(&mut m.clone()).unwrap(), &worst);
     // Exactly MAX_FRAME_BYTES suffices, one less does not.
-    assert_eq!(encode(&worst, &mut [0; MAX_FRAME_BYTES]), Ok(MAX_FRAME_BYTES));
+    assert_eq!(
+        encode(&worst, &mut [0; MAX_FRAME_BYTES]),
+        Ok(MAX_FRAME_BYTES)
+    );
     for n in 0..MAX_FRAME_BYTES {
-        assert_eq!(encode(&worst, &mut vec![0; n]), Err(WireError::BufferTooSmall), "len {n}");
+        assert_eq!(
+            encode(&worst, &mut vec![0; n]),
+            Err(WireError::BufferTooSmall),
+            "len {n}"
+        );
     }
     // No random report is longer.
     let mut rng = Mix(5);
@@ -217,12 +277,19 @@ fn max_frame_bytes_is_the_worst_case() {
 
 #[test]
 fn message_sizes() {
-    let smallest = Report { frame: 0, timestamp_us: 0, ..typical() };
+    let smallest = Report {
+        frame: 0,
+        timestamp_us: 0,
+        ..typical()
+    };
     assert_eq!(msg(&smallest).len(), 75);
     let t = msg(&typical());
     // frame 12000: 2-byte varint, 600 s in µs: 5-byte varint.
     assert_eq!(t.len(), 80);
-    println!("wire message sizes: smallest 75, typical (frame 12000, 600 s) {}, max {MAX_FRAME_BYTES}", t.len());
+    println!(
+        "wire message sizes: smallest 75, typical (frame 12000, 600 s) {}, max {MAX_FRAME_BYTES}",
+        t.len()
+    );
 }
 
 #[test]
@@ -242,7 +309,13 @@ fn message_layout_by_hand() {
         payload.push(b | 0x80);
     }
     payload.extend_from_slice(&[r.method, r.flags]);
-    for f in r.position_m.iter().chain(&r.velocity_mps).chain(&r.covariance_m2).chain(&r.estimate_m) {
+    for f in r
+        .position_m
+        .iter()
+        .chain(&r.velocity_mps)
+        .chain(&r.covariance_m2)
+        .chain(&r.estimate_m)
+    {
         payload.extend_from_slice(&f.to_le_bytes());
     }
     payload.extend_from_slice(&r.snr_db.to_le_bytes());
@@ -253,12 +326,34 @@ fn message_layout_by_hand() {
 #[test]
 fn typical_and_extreme_reports_round_trip_bit_for_bit() {
     let t = typical();
-    let nans = [0x7FC0_0000u32, 0xFFC0_0000, 0x7F80_0001, 0xFFBF_FFFF, 0x7FFF_FFFF];
+    let nans = [
+        0x7FC0_0000u32,
+        0xFFC0_0000,
+        0x7F80_0001,
+        0xFFBF_FFFF,
+        0x7FFF_FFFF,
+    ];
     let extremes = [
         t,
-        Report { frame: u32::MAX, timestamp_us: u64::MAX, ..t },
-        Report { frame: 0, timestamp_us: 0, method: 0, flags: 0, ..t },
-        Report { frame: 127, timestamp_us: 128, method: 255, flags: 0x7F, ..t },
+        Report {
+            frame: u32::MAX,
+            timestamp_us: u64::MAX,
+            ..t
+        },
+        Report {
+            frame: 0,
+            timestamp_us: 0,
+            method: 0,
+            flags: 0,
+            ..t
+        },
+        Report {
+            frame: 127,
+            timestamp_us: 128,
+            method: 255,
+            flags: 0x7F,
+            ..t
+        },
         Report {
             position_m: [f32::NAN, f32::INFINITY, f32::NEG_INFINITY],
             velocity_mps: [nans[0], nans[1], nans[2]].map(f32::from_bits),
@@ -278,7 +373,14 @@ fn typical_and_extreme_reports_round_trip_bit_for_bit() {
         let (res, st) = decode_all(&m);
         assert_eq!(res.len(), 1);
         assert_same(res[0].as_ref().unwrap(), r);
-        assert_eq!(st, DecoderStats { frames: 1, bytes: m.len() as u64, ..Default::default() });
+        assert_eq!(
+            st,
+            DecoderStats {
+                frames: 1,
+                bytes: m.len() as u64,
+                ..Default::default()
+            }
+        );
     }
 }
 
@@ -317,7 +419,10 @@ fn every_truncation_gives_no_report() {
         assert_eq!(res.len(), expect_err + 1, "cut at {k}");
         if k > 0 {
             let e = res[0].unwrap_err();
-            assert!(matches!(e, WireError::Crc | WireError::Cobs), "cut at {k}: {e:?}");
+            assert!(
+                matches!(e, WireError::Crc | WireError::Cobs),
+                "cut at {k}: {e:?}"
+            );
         }
         assert_same(res[expect_err].as_ref().unwrap(), &typical());
         assert_eq!(st.results(), res.len() as u64);
@@ -332,7 +437,10 @@ fn every_truncation_gives_no_report() {
 fn every_single_byte_corruption_is_detected() {
     let mut rng = Mix(99);
     let reports = [typical(), random_report(&mut rng), random_report(&mut rng)];
-    let next = msg(&Report { frame: 1, ..typical() });
+    let next = msg(&Report {
+        frame: 1,
+        ..typical()
+    });
     for r in &reports {
         let good = msg(r);
         for i in 0..good.len() - 1 {
@@ -346,7 +454,10 @@ fn every_single_byte_corruption_is_detected() {
                 let (res, st) = decode_all(&s);
                 let (last, damaged) = res.split_last().unwrap();
                 // A 0x00 splits the message in two frames; otherwise one bad frame.
-                assert!(!damaged.is_empty() && damaged.len() <= 2, "byte {i} = {v:02X}");
+                assert!(
+                    !damaged.is_empty() && damaged.len() <= 2,
+                    "byte {i} = {v:02X}"
+                );
                 for d in damaged {
                     match d {
                         Err(WireError::Crc | WireError::Cobs | WireError::Malformed) => {}
@@ -354,7 +465,13 @@ fn every_single_byte_corruption_is_detected() {
                     }
                 }
                 // The next message still decodes.
-                assert_same(last.as_ref().unwrap(), &Report { frame: 1, ..typical() });
+                assert_same(
+                    last.as_ref().unwrap(),
+                    &Report {
+                        frame: 1,
+                        ..typical()
+                    },
+                );
                 assert_eq!(st.frames, 1);
             }
         }
@@ -367,7 +484,13 @@ fn every_single_byte_corruption_is_detected() {
         let (res, st) = decode_all(&s);
         assert_eq!(res.len(), 2);
         assert_eq!(res[0], Err(WireError::TooLong));
-        assert_same(res[1].as_ref().unwrap(), &Report { frame: 1, ..typical() });
+        assert_same(
+            res[1].as_ref().unwrap(),
+            &Report {
+                frame: 1,
+                ..typical()
+            },
+        );
         assert_eq!(st.overflows, 1);
     }
 }
@@ -380,7 +503,13 @@ fn noise_before_between_and_after_messages() {
         let mut s = Vec::new();
         let noise = |s: &mut Vec<u8>, rng: &mut Mix| {
             let n = (rng.next() % 300) as usize;
-            s.extend((0..n).map(|_| if rng.next() % 16 == 0 { 0 } else { rng.next() as u8 }));
+            s.extend((0..n).map(|_| {
+                if rng.next().is_multiple_of(16) {
+                    0
+                } else {
+                    rng.next() as u8
+                }
+            }));
         };
         for r in &reports {
             // Noise, then the delimiter that ends it (the line going quiet, or a sender's
@@ -406,8 +535,16 @@ fn noise_before_between_and_after_messages() {
 fn garbage_longer_than_a_frame_then_a_good_message() {
     let good = msg(&typical());
     let mut rng = Mix(8);
-    for garbage_len in [MAX_FRAME_BYTES - 1, MAX_FRAME_BYTES, MAX_FRAME_BYTES + 1, 500, 10_000] {
-        let mut s: Vec<u8> = (0..garbage_len).map(|_| (rng.next() % 255) as u8 + 1).collect();
+    for garbage_len in [
+        MAX_FRAME_BYTES - 1,
+        MAX_FRAME_BYTES,
+        MAX_FRAME_BYTES + 1,
+        500,
+        10_000,
+    ] {
+        let mut s: Vec<u8> = (0..garbage_len)
+            .map(|_| (rng.next() % 255) as u8 + 1)
+            .collect();
         s.push(0);
         s.extend_from_slice(&good);
         let mut d = Decoder::new();
@@ -422,7 +559,11 @@ fn garbage_longer_than_a_frame_then_a_good_message() {
         // A body of MAX_FRAME_BYTES - 1 bytes is still held (and fails its checks); longer
         // overflows.
         if garbage_len < MAX_FRAME_BYTES {
-            assert!(matches!(res[0], Err(WireError::Crc | WireError::Cobs)), "{:?}", res[0]);
+            assert!(
+                matches!(res[0], Err(WireError::Crc | WireError::Cobs)),
+                "{:?}",
+                res[0]
+            );
             assert_eq!(d.stats().overflows, 0);
         } else {
             assert_eq!(res[0], Err(WireError::TooLong));
@@ -456,7 +597,13 @@ fn newer_versions_are_reported_not_misparsed() {
     v1_long[0] = WIRE_VERSION;
     let mut v0 = v1.clone();
     v0[0] = 0;
-    let s = [frame_of_payload(&v2), frame_of_payload(&v1_long), frame_of_payload(&v0), msg(&r)].concat();
+    let s = [
+        frame_of_payload(&v2),
+        frame_of_payload(&v1_long),
+        frame_of_payload(&v0),
+        msg(&r),
+    ]
+    .concat();
     let (res, st) = decode_all(&s);
     assert_eq!(res[0], Err(WireError::Version(2)));
     assert_eq!(res[1], Err(WireError::Malformed));
@@ -464,27 +611,46 @@ fn newer_versions_are_reported_not_misparsed() {
     assert_same(res[3].as_ref().unwrap(), &r);
     assert_eq!(st.version_errors, 2);
     assert_eq!(st.malformed, 1);
-    assert_eq!(decode_frame(&mut frame_of_payload(&[9])), Err(WireError::Version(9)));
+    assert_eq!(
+        decode_frame(&mut frame_of_payload(&[9])),
+        Err(WireError::Version(9))
+    );
 }
 
 #[test]
 fn malformed_payloads_with_a_good_crc() {
     let r = typical();
-    let v1 = postcard::to_slice(&(WIRE_VERSION, r), &mut [0u8; 128]).unwrap().to_vec();
+    let v1 = postcard::to_slice(&(WIRE_VERSION, r), &mut [0u8; 128])
+        .unwrap()
+        .to_vec();
     // Truncated report.
     for k in 1..v1.len() {
-        assert_eq!(decode_frame(&mut frame_of_payload(&v1[..k])), Err(WireError::Malformed), "{k}");
+        assert_eq!(
+            decode_frame(&mut frame_of_payload(&v1[..k])),
+            Err(WireError::Malformed),
+            "{k}"
+        );
     }
     // An over-long varint for `frame` (6 bytes for a u32).
     let mut bad = vec![WIRE_VERSION, 0x80, 0x80, 0x80, 0x80, 0x80, 0x00];
     bad.extend_from_slice(&v1[3..]);
-    assert_eq!(decode_frame(&mut frame_of_payload(&bad)), Err(WireError::Malformed));
+    assert_eq!(
+        decode_frame(&mut frame_of_payload(&bad)),
+        Err(WireError::Malformed)
+    );
     // Too short to carry a CRC.
     for short in [&[0x01][..], &[0x02, 0x11], &[0x05, 1, 2, 3, 4]] {
-        assert_eq!(decode_frame(&mut short.to_vec()), Err(WireError::Crc), "{short:02X?}");
+        assert_eq!(
+            decode_frame(&mut short.to_vec()),
+            Err(WireError::Crc),
+            "{short:02X?}"
+        );
     }
     // A CRC over nothing: version byte missing.
-    assert_eq!(decode_frame(&mut frame_of_payload(&[])), Err(WireError::Crc));
+    assert_eq!(
+        decode_frame(&mut frame_of_payload(&[])),
+        Err(WireError::Crc)
+    );
 }
 
 #[test]

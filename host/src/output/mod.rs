@@ -7,6 +7,8 @@
 //! | radar-to-world transform (radar pose, ENU / NED) | `transform` |
 //! | CSV or JSON lines (stdout or a file; the CSV log is what `mdrone eval --log` scores) | `text` |
 
+pub mod serial;
+
 pub use mdrone_core::output::Report;
 
 /// Somewhere reports go.
