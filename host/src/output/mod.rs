@@ -8,6 +8,7 @@
 //! | CSV or JSON lines (stdout or a file; the CSV log is what `mdrone eval --log` scores) | `text` |
 
 pub mod mavlink;
+pub mod serial;
 pub mod text;
 pub mod transform;
 
