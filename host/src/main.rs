@@ -730,7 +730,7 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
 }
 
 /// Whether `path` is a file that begins with the out-of-box demo's magic word.
-fn starts_with_oob_magic(path: &std::path::Path) -> bool {
+pub(crate) fn starts_with_oob_magic(path: &std::path::Path) -> bool {
     use std::io::Read;
     let mut head = [0u8; 8];
     path.is_file()

@@ -121,3 +121,346 @@ fn track_errors_are_clear() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("no input"));
 }
+
+// ---------------------------------------------------------------------------------------------
+// Live inputs and outputs
+
+use std::collections::BTreeMap;
+use std::io::Read;
+use std::time::{Duration, Instant};
+
+use mdrone::eval::Settings as EvalSettings;
+use mdrone::io::Layout;
+use mdrone::live::fake_dca1000::{packet_count, FakeConfig, FakeDca1000, FaultRates, Faults};
+use mdrone::live::fake_radar::{FakeRadar, FakeRadarBehaviour};
+use mdrone::live::LiveFrame;
+use mdrone::output::text::LogRow;
+use mdrone::track::Pipeline;
+use mdrone_core::output::wire::Decoder;
+use mdrone_core::tracker::TrackerConfig;
+use mdrone_core::{Cq15, RadarConfig};
+use serialport::{SerialPort, TTYPort};
+
+/// A free UDP port on loopback (bound, then released for the process under test).
+fn free_udp_port() -> u16 {
+    std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn simulated_frames(seconds: f64) -> (RadarConfig, Vec<Vec<Cq15>>) {
+    let radar = RadarConfig::default();
+    let sim = mdrone::sim::Simulator::new(mdrone::sim::Scenario::random(7, &radar, seconds));
+    let frames = (0..sim.num_frames())
+        .map(|i| {
+            let mut buf = vec![Cq15::default(); radar.frame_samples()];
+            sim.frame(i, &mut buf).unwrap();
+            buf
+        })
+        .collect();
+    (radar, frames)
+}
+
+fn profile() -> String {
+    format!("{}/profiles/iwr6843isk_3d.cfg", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn rows_of(path: &Path) -> Vec<LogRow> {
+    parse_log(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// The fake DCA1000 streams a simulated flight with lost, reordered and duplicated packets
+/// and a stall; `mdrone track --dca1000` configures it (and the radar, a fake on a PTY) and
+/// tracks. Every frame is reported; exactly the frames that lost bytes are flagged; every
+/// report equals the offline pipeline's on the same frames with the same loss flags.
+#[test]
+fn dca1000_live_against_the_fake_matches_offline() {
+    let (radar, frames) = simulated_frames(3.0);
+    let layout = Layout::new(&radar, false).unwrap();
+    let fb = layout.frame_bytes();
+    let mut stream = Vec::with_capacity(frames.len() * fb);
+    for f in &frames {
+        layout.encode(f, &mut stream).unwrap();
+    }
+    let n = packet_count(stream.len(), 1456);
+    let mut faults = Faults::random(
+        0xD0A,
+        n,
+        FaultRates {
+            drop: 0.002,
+            duplicate: 0.002,
+            reorder: 0.003,
+        },
+    );
+    let stall_at = (n / 2..n)
+        .find(|q| !faults.drop_seqs.contains(q) && !faults.drop_seqs.contains(&(q + 1)))
+        .unwrap();
+    faults.stall = Some((stall_at, Duration::from_millis(120)));
+    let lossy: BTreeMap<u64, u64> = faults.lossy_frames(stream.len(), 1456, fb);
+    assert!(
+        !lossy.is_empty() && lossy.len() < frames.len() / 2,
+        "{lossy:?}"
+    );
+
+    let data_port = free_udp_port();
+    let mut fc = FakeConfig::new(stream, format!("127.0.0.1:{data_port}").parse().unwrap());
+    fc.packet_gap = Duration::from_micros(100);
+    fc.faults = faults.clone();
+    let fake = FakeDca1000::spawn(fc).unwrap();
+    // The radar's CLI port: a fake out-of-box demo on a PTY.
+    let (master, _slave) = TTYPort::pair().unwrap();
+    let cli_path = _slave.name().unwrap();
+    let radar_cli = FakeRadar::spawn(master, None::<std::io::Sink>, FakeRadarBehaviour::default());
+
+    let tmp = tempfile::tempdir().unwrap();
+    let log = tmp.path().join("live.csv");
+    let o = mdrone(&[
+        "track",
+        "--dca1000",
+        "--dca-addr",
+        &fake.config_addr().to_string(),
+        "--host-addr",
+        "127.0.0.1:0",
+        "--data-addr",
+        &format!("127.0.0.1:{data_port}"),
+        "--cfg",
+        &profile(),
+        "--cli-port",
+        &cli_path,
+        "--method",
+        "fft3d",
+        "--idle-stop-s",
+        "2",
+        "--out",
+        &format!("csv:{}", log.display()),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    // The DCA1000 was driven through TI's sequence, the radar configured and stopped.
+    let cmds = fake.commands();
+    assert_eq!(cmds.first(), Some(&0x09), "{cmds:?}");
+    assert!(
+        cmds.contains(&0x03) && cmds.contains(&0x0B) && cmds.contains(&0x05),
+        "{cmds:?}"
+    );
+    assert_eq!(cmds.last(), Some(&0x06), "stop record at the end: {cmds:?}");
+    let seen = radar_cli.received();
+    assert!(seen.iter().any(|c| c.starts_with("profileCfg")), "{seen:?}");
+    assert!(seen.iter().any(|c| c == "sensorStart"), "{seen:?}");
+    assert_eq!(
+        seen.last().map(String::as_str),
+        Some("sensorStop"),
+        "{seen:?}"
+    );
+    assert!(err.contains(&format!("{} frames", frames.len())), "{err}");
+    assert!(
+        err.contains(&format!("{} lost", faults.drop_seqs.len())),
+        "{err}"
+    );
+
+    let rows = rows_of(&log);
+    assert_eq!(rows.len(), frames.len());
+    // Offline: the same frames, the same loss, through the library's pipeline.
+    let mut p = Pipeline::adc(
+        Method::Fft3d,
+        &radar,
+        &EvalSettings::default(),
+        TrackerConfig::for_method(Method::Fft3d),
+    )
+    .unwrap();
+    for (i, row) in rows.iter().enumerate() {
+        assert_eq!(row.frame, i as u64);
+        let lost = lossy.get(&(i as u64)).copied().unwrap_or(0);
+        assert_eq!(row.lossy, lost > 0, "frame {i}");
+        let f = LiveFrame {
+            index: i as u64,
+            // A lossy frame's samples do not reach the tracker, only its flag does.
+            samples: frames[i].clone(),
+            lost_bytes: lost,
+            completed_at: Instant::now(),
+        };
+        let r = p.process_adc(&f).unwrap();
+        assert_eq!(row.valid, r.is_valid(), "frame {i}");
+        // Without a track a report carries the estimate, and a lossy frame's estimate is made
+        // of zero-filled samples here and of whole ones offline.
+        let comparable = lost == 0 || r.has(mdrone_core::output::flags::TRACK_EXISTS);
+        for k in 0..3 {
+            if comparable {
+                assert!(
+                    (row.position_m[k] - r.position_m[k]).abs() <= 0.6e-4,
+                    "frame {i} (lost {lost}): {row:?} vs {r:?}"
+                );
+            }
+            if lost == 0 {
+                assert!(
+                    (row.estimate_m[k] - r.estimate_m[k]).abs() <= 0.6e-4,
+                    "frame {i}"
+                );
+            }
+        }
+        if lost > 0 {
+            assert!(
+                !row.estimate_valid,
+                "a lossy frame's estimate is never valid"
+            );
+        }
+    }
+}
+
+/// The serial wire format through a PTY, read back by the core's no_std decoder; MAVLink to a
+/// UDP "autopilot", decoded with the mavlink crate. Both equal the run's CSV log.
+#[test]
+fn serial_and_mavlink_outputs_carry_the_log() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cap = capture(tmp.path());
+    let log = tmp.path().join("t.csv");
+    let (mut master, slave) = TTYPort::pair().unwrap();
+    let path = slave.name().unwrap();
+    master.set_timeout(Duration::from_millis(200)).unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut dec = Decoder::new();
+        let mut got = Vec::new();
+        let mut buf = [0u8; 4096];
+        let mut idle = 0;
+        while idle < 10 {
+            match master.read(&mut buf) {
+                Ok(0) => idle += 1,
+                Ok(n) => {
+                    idle = 0;
+                    dec.feed(&buf[..n], |r| got.push(r.expect("a good message")));
+                }
+                Err(_) => idle += 1,
+            }
+        }
+        got
+    });
+    let autopilot = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    autopilot
+        .set_read_timeout(Some(Duration::from_millis(500)))
+        .unwrap();
+    let o = mdrone(&[
+        "track",
+        "--replay",
+        cap.to_str().unwrap(),
+        "--pace",
+        "fast",
+        "--method",
+        "fft3d",
+        "--out",
+        &format!("serial:{path}"),
+        "--out",
+        &format!("mavlink:udp:{}", autopilot.local_addr().unwrap()),
+        "--out",
+        &format!("csv:{}", log.display()),
+        "--radar-pose",
+        "0,0,1.5",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows = rows_of(&log);
+    let wire = reader.join().unwrap();
+    assert_eq!(wire.len(), rows.len());
+    for (w, r) in wire.iter().zip(&rows) {
+        assert_eq!(u64::from(w.frame), r.frame);
+        assert_eq!(w.is_valid(), r.valid);
+        for k in 0..3 {
+            assert!((w.position_m[k] - r.position_m[k]).abs() <= 0.6e-4);
+        }
+    }
+    // MAVLink: one VISION_POSITION_ESTIMATE per confirmed frame, in NED (radar 1.5 m up,
+    // boresight north): x = north = y_radar, y = east = x_radar, z = down = -(z_radar + 1.5).
+    use mavlink::dialects::common::MavMessage;
+    let confirmed: Vec<&LogRow> = rows.iter().filter(|r| r.valid).collect();
+    assert!(confirmed.len() > 40, "{} confirmed", confirmed.len());
+    let mut got = Vec::new();
+    let mut buf = [0u8; 512];
+    while let Ok(n) = autopilot.recv(&mut buf) {
+        let mut reader = mavlink::MavlinkReader::new(&buf[..n]);
+        if let Ok((h, MavMessage::VISION_POSITION_ESTIMATE(m))) =
+            reader.read_message::<MavMessage>(mavlink::MavlinkVersion::V2)
+        {
+            assert_eq!((h.system_id, h.component_id), (1, 197));
+            got.push(m);
+        }
+    }
+    assert_eq!(got.len(), confirmed.len());
+    for (m, r) in got.iter().zip(&confirmed) {
+        assert!((m.x - r.position_m[1]).abs() < 1e-3, "{m:?} {r:?}");
+        assert!((m.y - r.position_m[0]).abs() < 1e-3, "{m:?} {r:?}");
+        assert!((m.z + r.position_m[2] + 1.5).abs() < 1e-3, "{m:?} {r:?}");
+        assert_eq!(m.usec, (r.t_s * 1e6).round() as u64);
+    }
+}
+
+/// `mdrone track --uart`: the radar (a fake out-of-box demo on two PTYs) is configured over its
+/// CLI port and streams point clouds on its data port; every frame's position equals DBSCAN's
+/// on the frames sent (what `mdrone eval --tlv` computes).
+#[test]
+fn uart_point_clouds_from_a_fake_radar() {
+    use mdrone::io::tlv::{encode_frame, TlvPoint};
+    // Three clouds a frame: a drone-like cluster moving along x, plus scattered points.
+    let clouds: Vec<Vec<TlvPoint>> = (0..30)
+        .map(|k| {
+            let x = -0.5 + 0.03 * k as f32;
+            let mut pts: Vec<TlvPoint> = (0..6)
+                .map(|i| TlvPoint::new(x + 0.02 * i as f32, 2.0, 0.3, 0.5))
+                .collect();
+            pts.push(TlvPoint::new(3.0, 5.0, -1.0, 0.0));
+            pts
+        })
+        .collect();
+    let bytes: Vec<Vec<u8>> = clouds
+        .iter()
+        .enumerate()
+        .map(|(i, p)| encode_frame(i as u32, p, None))
+        .collect();
+    let (cli_master, cli_slave) = TTYPort::pair().unwrap();
+    let (data_master, data_slave) = TTYPort::pair().unwrap();
+    let behaviour = FakeRadarBehaviour {
+        frames: bytes,
+        frame_period: Duration::from_millis(20),
+        ..FakeRadarBehaviour::default()
+    };
+    let _radar = FakeRadar::spawn(cli_master, Some(data_master), behaviour);
+    let tmp = tempfile::tempdir().unwrap();
+    let log = tmp.path().join("uart.csv");
+    let o = mdrone(&[
+        "track",
+        "--uart",
+        &data_slave.name().unwrap(),
+        "--cli-port",
+        &cli_slave.name().unwrap(),
+        "--cfg",
+        &profile(),
+        "--frames",
+        "30",
+        "--out",
+        &format!("csv:{}", log.display()),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows = rows_of(&log);
+    assert_eq!(rows.len(), 30);
+    let frames: Vec<mdrone::io::tlv::OobFrame> = {
+        let all: Vec<u8> = clouds
+            .iter()
+            .enumerate()
+            .flat_map(|(i, p)| encode_frame(i as u32, p, None))
+            .collect();
+        mdrone::io::tlv::read_all(&all).0
+    };
+    let offline = eval::locate_in_oob_frames(
+        &frames,
+        &mdrone_core::estimators::pointcloud::PointCloudConfig::default().dbscan,
+    );
+    for (row, e) in rows.iter().zip(&offline) {
+        assert_eq!(row.frame, u64::from(e.frame_number));
+        assert_eq!(row.method, Method::PointCloud);
+        let p = e.position_m.expect("the cluster is found");
+        assert!(row.estimate_valid);
+        for k in 0..3 {
+            assert!((row.estimate_m[k] - p[k]).abs() <= 0.6e-4, "{row:?} {p:?}");
+        }
+    }
+    assert!(rows.last().unwrap().valid, "the track is confirmed");
+}

@@ -39,6 +39,7 @@
 
 pub mod capture;
 pub mod dca1000;
+pub mod serial_port;
 pub mod sidecar;
 pub mod tlv;
 pub mod truth;

@@ -140,24 +140,20 @@ pub fn open_port(
     read_timeout: Duration,
     role: PortRole,
 ) -> Result<Box<dyn serialport::SerialPort>, PortOpenError> {
-    serialport::new(path, baud)
-        .timeout(read_timeout)
-        .open()
-        .map_err(|e| {
-            let path = path.to_string();
-            let detail = e.description.clone();
-            match e.kind {
-                serialport::ErrorKind::Io(io::ErrorKind::NotFound) => {
-                    PortOpenError::NoSuchDevice { path, role }
-                }
-                serialport::ErrorKind::Io(io::ErrorKind::PermissionDenied) => {
-                    PortOpenError::PermissionDenied { path }
-                }
-                // serialport reports a held TIOCEXCL (EBUSY) or a held lock as `NoDevice`.
-                serialport::ErrorKind::NoDevice => PortOpenError::Busy { path, detail },
-                _ => PortOpenError::Other { path, role, detail },
-            }
-        })
+    use crate::io::serial_port::SerialError as E;
+    crate::io::serial_port::open(path, baud, read_timeout).map_err(|e| match e {
+        E::Missing { path } => PortOpenError::NoSuchDevice { path, role },
+        E::Permission { path } => PortOpenError::PermissionDenied { path },
+        e @ E::Busy { .. } => PortOpenError::Busy {
+            path: path.to_string(),
+            detail: e.to_string(),
+        },
+        E::Other { path, message } => PortOpenError::Other {
+            path,
+            role,
+            detail: message,
+        },
+    })
 }
 
 /// What ended a reply.

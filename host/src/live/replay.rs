@@ -94,3 +94,60 @@ impl FrameStream for Replay {
         self.stats
     }
 }
+
+/// A point-cloud stream (a recorded UART `.dat` read by
+/// [`TlvSource`](super::tlv_uart::TlvSource)) handed out at one frame per `period_s` when
+/// [`Pace::RealTime`], or as it comes when [`Pace::Fast`].
+pub struct PacedPoints<S> {
+    inner: S,
+    pace: Pace,
+    period_s: f64,
+    start: Option<Instant>,
+    next: u64,
+    held: Option<super::PointFrame>,
+}
+
+impl<S: super::PointStream> PacedPoints<S> {
+    /// Pace `inner`.
+    pub fn new(inner: S, pace: Pace, period_s: f64) -> Self {
+        Self {
+            inner,
+            pace,
+            period_s,
+            start: None,
+            next: 0,
+            held: None,
+        }
+    }
+}
+
+impl<S: super::PointStream> super::PointStream for PacedPoints<S> {
+    fn next_points(&mut self, timeout: Duration) -> Result<Option<super::PointFrame>> {
+        let frame = match self.held.take() {
+            Some(f) => f,
+            None => match self.inner.next_points(timeout)? {
+                Some(f) => f,
+                None => return Ok(None),
+            },
+        };
+        if self.pace == Pace::RealTime {
+            let now = Instant::now();
+            let start = *self.start.get_or_insert(now);
+            let due = start + Duration::from_secs_f64(self.next as f64 * self.period_s);
+            if due > now + timeout {
+                std::thread::sleep(timeout);
+                self.held = Some(frame);
+                return Ok(None);
+            }
+            std::thread::sleep(due.saturating_duration_since(now));
+        }
+        self.next += 1;
+        Ok(Some(super::PointFrame {
+            received_at: Instant::now(),
+            ..frame
+        }))
+    }
+    fn stats(&self) -> LinkStats {
+        self.inner.stats()
+    }
+}
