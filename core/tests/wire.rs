@@ -30,27 +30,8 @@ fn typical() -> Report {
     }
 }
 
-/// Every field's bits, so NaN payloads compare too.
-fn bits(r: &Report) -> Vec<u64> {
-    let mut v = vec![
-        u64::from(r.frame),
-        r.timestamp_us,
-        u64::from(r.method),
-        u64::from(r.flags),
-    ];
-    let floats = r
-        .position_m
-        .iter()
-        .chain(&r.velocity_mps)
-        .chain(&r.covariance_m2)
-        .chain(&r.estimate_m)
-        .chain(core::iter::once(&r.snr_db));
-    v.extend(floats.map(|f| u64::from(f.to_bits())));
-    v
-}
-
 fn assert_same(a: &Report, b: &Report) {
-    assert_eq!(bits(a), bits(b), "{a:?} != {b:?}");
+    assert_eq!(a.bits(), b.bits(), "{a:?} != {b:?}");
 }
 
 fn msg(r: &Report) -> Vec<u8> {

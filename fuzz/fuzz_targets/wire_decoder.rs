@@ -10,27 +10,7 @@
 
 use libfuzzer_sys::fuzz_target;
 use mdrone_core::output::wire::{decode_frame, encode, Decoder, MAX_FRAME_BYTES};
-use mdrone_core::output::Report;
 
-/// Every field's bits, so NaN payloads compare too.
-fn bits(r: &Report) -> [u64; 20] {
-    let mut out = [0u64; 20];
-    out[0] = u64::from(r.frame);
-    out[1] = r.timestamp_us;
-    out[2] = u64::from(r.method);
-    out[3] = u64::from(r.flags);
-    let floats = r
-        .position_m
-        .iter()
-        .chain(&r.velocity_mps)
-        .chain(&r.covariance_m2)
-        .chain(&r.estimate_m)
-        .chain([&r.snr_db]);
-    for (o, f) in out[4..].iter_mut().zip(floats) {
-        *o = u64::from(f.to_bits());
-    }
-    out
-}
 
 fuzz_target!(|data: &[u8]| {
     let mut decoder = Decoder::new();
@@ -41,7 +21,7 @@ fuzz_target!(|data: &[u8]| {
             let mut buf = [0u8; MAX_FRAME_BYTES];
             let n = encode(&report, &mut buf).expect("MAX_FRAME_BYTES holds any report");
             let again = decode_frame(&mut buf[..n]).expect("a re-encoded report decodes");
-            assert_eq!(bits(&again), bits(&report));
+            assert_eq!(again.bits(), report.bits());
         }
         Err(_) => errors += 1,
     });

@@ -105,23 +105,6 @@ fn reports(n: usize) -> Vec<Report> {
         .collect()
 }
 
-fn bits(r: &Report) -> Vec<u64> {
-    let mut v = vec![
-        u64::from(r.frame),
-        r.timestamp_us,
-        u64::from(r.method),
-        u64::from(r.flags),
-    ];
-    let fl = r
-        .position_m
-        .iter()
-        .chain(&r.velocity_mps)
-        .chain(&r.covariance_m2)
-        .chain(&r.estimate_m);
-    v.extend(fl.chain([&r.snr_db]).map(|f| u64::from(f.to_bits())));
-    v
-}
-
 /// The bytes a [`WireSink`] writes for `reports`: a leading delimiter, then the messages.
 fn wire_len(reports: &[Report]) -> usize {
     let mut buf = [0u8; MAX_FRAME_BYTES];
@@ -137,7 +120,7 @@ fn decode_all(bytes: &[u8], want: &[Report]) {
     d.feed(bytes, |r| got.push(r.expect("a good message")));
     assert_eq!(got.len(), want.len());
     for (g, w) in got.iter().zip(want) {
-        assert_eq!(bits(g), bits(w));
+        assert_eq!(g.bits(), w.bits());
     }
     let st = d.stats();
     assert_eq!(st.frames as usize, want.len());

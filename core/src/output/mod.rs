@@ -128,6 +128,26 @@ impl Report {
     pub fn method(&self) -> Option<Method> {
         Method::from_code(self.method)
     }
+    /// Every field as bits (the floats by `to_bits`), in field order: what "the same report"
+    /// means for a receiver, NaN payloads and signed zeros included.
+    pub fn bits(&self) -> [u64; 20] {
+        let mut out = [0u64; 20];
+        out[0] = u64::from(self.frame);
+        out[1] = self.timestamp_us;
+        out[2] = u64::from(self.method);
+        out[3] = u64::from(self.flags);
+        let floats = self
+            .position_m
+            .iter()
+            .chain(&self.velocity_mps)
+            .chain(&self.covariance_m2)
+            .chain(&self.estimate_m)
+            .chain(core::iter::once(&self.snr_db));
+        for (o, f) in out[4..].iter_mut().zip(floats) {
+            *o = u64::from(f.to_bits());
+        }
+        out
+    }
     /// The full 3 × 3 covariance, row-major.
     pub fn covariance_3x3(&self) -> [f32; 9] {
         let c = &self.covariance_m2;

@@ -53,6 +53,13 @@ pub use truth::TruthSample;
 
 use crate::tiprofile::CfgError;
 
+/// Whether an I/O error only means "nothing arrived yet" (a read timeout, a non-blocking
+/// read with nothing to read, an interrupted call): the caller tries again.
+pub fn is_wait(e: &std::io::Error) -> bool {
+    use std::io::ErrorKind as K;
+    matches!(e.kind(), K::WouldBlock | K::TimedOut | K::Interrupted)
+}
+
 fn list_paths(paths: &[PathBuf]) -> String {
     paths
         .iter()

@@ -628,13 +628,7 @@ impl<P: Read + Write> RadarCli<P> {
                     self.buf.extend_from_slice(&chunk[..n.min(chunk.len())]);
                     return Ok(true);
                 }
-                Err(e)
-                    if matches!(
-                        e.kind(),
-                        io::ErrorKind::TimedOut
-                            | io::ErrorKind::WouldBlock
-                            | io::ErrorKind::Interrupted
-                    ) => {}
+                Err(e) if crate::io::is_wait(&e) => {}
                 Err(e) => return Err(e),
             }
         }

@@ -583,14 +583,9 @@ impl Dca1000Control {
             let (n, from) = match self.socket.recv_from(&mut buf) {
                 Ok(r) => r,
                 Err(e)
-                    if matches!(
-                        e.kind(),
-                        io::ErrorKind::WouldBlock
-                            | io::ErrorKind::TimedOut
-                            | io::ErrorKind::Interrupted
-                            // An ICMP "port unreachable" from an earlier send.
-                            | io::ErrorKind::ConnectionRefused
-                    ) =>
+                    if crate::io::is_wait(&e)
+                        // An ICMP "port unreachable" from an earlier send.
+                        || e.kind() == io::ErrorKind::ConnectionRefused =>
                 {
                     continue
                 }
@@ -1439,13 +1434,9 @@ fn reader(
         match socket.recv_from(&mut buf) {
             Ok((n, _)) => asm.push(&buf[..n], Instant::now(), &mut |f| d.deliver(f)),
             Err(e)
-                if matches!(
-                    e.kind(),
-                    io::ErrorKind::WouldBlock
-                        | io::ErrorKind::TimedOut
-                        | io::ErrorKind::Interrupted
-                        | io::ErrorKind::ConnectionRefused
-                ) => {}
+                if crate::io::is_wait(&e)
+                        // An ICMP "port unreachable" from an earlier send.
+                        || e.kind() == io::ErrorKind::ConnectionRefused => {}
             Err(e) => {
                 if let Ok(mut g) = shared.error.lock() {
                     *g = Some(format!("DCA1000 data socket: {e}"));

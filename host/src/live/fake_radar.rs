@@ -233,16 +233,7 @@ fn serve_cli<C: Read + Write>(sh: &Shared, mut cli: C, b: &FakeRadarBehaviour) -
         let n = match cli.read(&mut chunk) {
             Ok(0) => return Ok(()),
             Ok(n) => n,
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    io::ErrorKind::TimedOut
-                        | io::ErrorKind::WouldBlock
-                        | io::ErrorKind::Interrupted
-                ) =>
-            {
-                continue
-            }
+            Err(e) if crate::io::is_wait(&e) => continue,
             Err(e) => return Err(e),
         };
         for &byte in &chunk[..n.min(chunk.len())] {

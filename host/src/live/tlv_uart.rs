@@ -13,7 +13,7 @@
 //! board unplugged) is an error saying so, then [`StreamEnd`]. A port that goes quiet is not
 //! an end: `next_points` returns `Ok(None)` at its timeout and can be called again.
 
-use std::io::{self, Read};
+use std::io::Read;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
@@ -195,11 +195,7 @@ fn read_frames<R: Read>(r: R, tx: &SyncSender<PointFrame>, c: &Counters) {
             }
             Ok(None) => return,
             // A quiet port: the reader keeps its state, so just read on.
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock
-                ) => {}
+            Err(e) if crate::io::is_wait(&e) => {}
             Err(e) => {
                 *c.error.lock().unwrap_or_else(|p| p.into_inner()) = Some(e.to_string());
                 return;
@@ -223,7 +219,7 @@ mod tests {
                 None,
             ));
         }
-        let mut s = TlvSource::from_reader(io::Cursor::new(bytes));
+        let mut s = TlvSource::from_reader(std::io::Cursor::new(bytes));
         for n in 1..=3u32 {
             let f = s.next_points(Duration::from_secs(10)).unwrap().unwrap();
             assert_eq!(f.frame_number, n);
@@ -242,7 +238,7 @@ mod tests {
         for n in 1..=10u32 {
             bytes.extend(encode_frame(n, &[], None));
         }
-        let mut s = TlvSource::from_reader_with_queue(io::Cursor::new(bytes), 3);
+        let mut s = TlvSource::from_reader_with_queue(std::io::Cursor::new(bytes), 3);
         // Let the reader decode everything before taking any frame (a wait, not a timing test).
         let deadline = Instant::now() + Duration::from_secs(30);
         while s.stats().frames < 10 && Instant::now() < deadline {
@@ -269,8 +265,8 @@ mod tests {
 
     struct Failing;
     impl Read for Failing {
-        fn read(&mut self, _: &mut [u8]) -> io::Result<usize> {
-            Err(io::Error::other("device disconnected"))
+        fn read(&mut self, _: &mut [u8]) -> std::io::Result<usize> {
+            Err(std::io::Error::other("device disconnected"))
         }
     }
 
