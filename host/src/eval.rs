@@ -430,19 +430,11 @@ pub fn run_source(
 /// The tracker's view of an estimate: the track's position where a track exists, else the
 /// estimate's own; valid only on a confirmed track; a bad frame stays a bad frame.
 fn tracked_estimate(e: &Estimate, t: &Track) -> Estimate {
-    let mut out = *e;
-    if t.state != TrackState::None {
-        let [x, y, z] = t.position_m;
-        let r = (x * x + y * y + z * z).sqrt();
-        out.position_m = t.position_m;
-        out.range_m = r;
-        out.az_deg = x.atan2(y).to_degrees();
-        out.el_deg = if r > 0.0 {
-            (z / r).clamp(-1.0, 1.0).asin().to_degrees()
-        } else {
-            0.0
-        };
-    }
+    let mut out = if t.state != TrackState::None {
+        e.at_position(t.position_m)
+    } else {
+        *e
+    };
     out.validity = match (e.validity, t.is_valid()) {
         (Validity::BadFrame, _) => Validity::BadFrame,
         (_, true) => Validity::Valid,
@@ -851,34 +843,55 @@ pub struct OobEstimate {
     pub position_m: Option<[f32; 3]>,
 }
 
-/// Locate the drone in every frame of a device's point-cloud stream with mdrone's DBSCAN.
-/// Frames with more than [`mdrone_core::estimators::dbscan::MAX_POINTS`] points are
-/// clustered on their first `MAX_POINTS` (as the firmware would).
+/// DBSCAN on one device point cloud: the largest cluster's size and centroid, if there is a
+/// cluster. Points with a non-finite coordinate are left out (a corrupt point must not make a
+/// centroid NaN); a cloud with more than [`mdrone_core::estimators::dbscan::MAX_POINTS`]
+/// points is clustered on its first `MAX_POINTS` (as the firmware would).
+pub fn largest_cluster(
+    db: &mut mdrone_core::estimators::dbscan::Dbscan<
+        { mdrone_core::estimators::dbscan::MAX_POINTS },
+    >,
+    params: &mdrone_core::estimators::dbscan::DbscanParams,
+    cloud: &[crate::io::tlv::TlvPoint],
+) -> (usize, Option<(usize, [f32; 3])>) {
+    use mdrone_core::estimators::dbscan::Point;
+    let pts: Vec<Point> = cloud
+        .iter()
+        .filter(|p| p.x_m.is_finite() && p.y_m.is_finite() && p.z_m.is_finite())
+        .map(|p| Point {
+            position_m: [p.x_m, p.y_m, p.z_m],
+            doppler_m_s: if p.doppler_mps.is_finite() {
+                p.doppler_mps
+            } else {
+                0.0
+            },
+            snr_db: p.snr_db.filter(|s| s.is_finite()).unwrap_or(0.0),
+        })
+        .collect();
+    db.run(&pts, params);
+    (
+        pts.len(),
+        db.largest(&pts).map(|c| (c.points, c.centroid_m)),
+    )
+}
+
+/// Locate the drone in every frame of a device's point-cloud stream with mdrone's DBSCAN
+/// ([`largest_cluster`]).
 pub fn locate_in_oob_frames(
     frames: &[crate::io::tlv::OobFrame],
     params: &mdrone_core::estimators::dbscan::DbscanParams,
 ) -> Vec<OobEstimate> {
-    use mdrone_core::estimators::dbscan::{Dbscan, Point, MAX_POINTS};
+    use mdrone_core::estimators::dbscan::{Dbscan, MAX_POINTS};
     let mut db = Box::new(Dbscan::<MAX_POINTS>::new());
     frames
         .iter()
         .map(|f| {
-            let pts: Vec<Point> = f
-                .points
-                .iter()
-                .map(|p| Point {
-                    position_m: [p.x_m, p.y_m, p.z_m],
-                    doppler_m_s: p.doppler_mps,
-                    snr_db: p.snr_db.unwrap_or(0.0),
-                })
-                .collect();
-            db.run(&pts, params);
-            let c = db.largest(&pts);
+            let (points, c) = largest_cluster(&mut db, params, &f.points);
             OobEstimate {
                 frame_number: f.header.frame_number,
-                points: pts.len(),
-                cluster_points: c.map_or(0, |c| c.points),
-                position_m: c.map(|c| c.centroid_m),
+                points,
+                cluster_points: c.map_or(0, |c| c.0),
+                position_m: c.map(|c| c.1),
             }
         })
         .collect()

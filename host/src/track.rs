@@ -19,12 +19,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::Result;
-use mdrone_core::estimators::dbscan::{Dbscan, DbscanParams, Point, MAX_POINTS};
+use mdrone_core::estimators::dbscan::{Dbscan, DbscanParams, MAX_POINTS};
 use mdrone_core::output::{flags, Report};
 use mdrone_core::tracker::{Track, TrackState, Tracker, TrackerConfig};
 use mdrone_core::{AdcFrame, Estimate, Estimator, Method, RadarConfig, Validity};
 
-use crate::eval::{make_estimator, Arith, Settings, Variant};
+use crate::eval::{largest_cluster, make_estimator, Arith, Settings, Variant};
 use crate::io::tlv::TlvPoint;
 use crate::live::{FrameStream, LinkStats, LiveFrame, PointFrame, PointStream, StreamEnd};
 use crate::output::Sink;
@@ -211,39 +211,14 @@ impl Pipeline {
     }
 }
 
-/// The drone in a device point cloud: DBSCAN's largest cluster (the first
-/// [`MAX_POINTS`] points of a larger cloud, as the firmware would).
+/// The drone in a device point cloud: DBSCAN's largest cluster ([`largest_cluster`]), valid
+/// when there is one; its SNR field carries the cluster's size.
 fn locate_points(db: &mut Dbscan<MAX_POINTS>, params: &DbscanParams, pts: &[TlvPoint]) -> Estimate {
-    let pts: Vec<Point> = pts
-        .iter()
-        .filter(|p| p.x_m.is_finite() && p.y_m.is_finite() && p.z_m.is_finite())
-        .map(|p| Point {
-            position_m: [p.x_m, p.y_m, p.z_m],
-            doppler_m_s: if p.doppler_mps.is_finite() {
-                p.doppler_mps
-            } else {
-                0.0
-            },
-            snr_db: p.snr_db.filter(|s| s.is_finite()).unwrap_or(0.0),
-        })
-        .collect();
-    db.run(&pts, params);
-    match db.largest(&pts) {
-        Some(c) => {
-            let [x, y, z] = c.centroid_m;
-            let r = (x * x + y * y + z * z).sqrt();
-            let mut e = Estimate::invalid(Validity::Valid);
-            e.position_m = c.centroid_m;
-            e.range_m = r;
-            e.az_deg = x.atan2(y).to_degrees();
-            e.el_deg = if r > 0.0 {
-                (z / r).clamp(-1.0, 1.0).asin().to_degrees()
-            } else {
-                0.0
-            };
-            e.snr_db = c.points as f32;
-            e
-        }
+    match largest_cluster(db, params, pts).1 {
+        Some((n, centroid_m)) => Estimate {
+            snr_db: n as f32,
+            ..Estimate::invalid(Validity::Valid).at_position(centroid_m)
+        },
         None => Estimate::invalid(Validity::NoTarget),
     }
 }

@@ -143,6 +143,24 @@ impl Estimate {
             saturated: false,
         }
     }
+    /// This estimate moved to `position_m` (range, azimuth and elevation follow; the rest is
+    /// kept): the tracker's or a cluster's position as an estimate.
+    pub fn at_position(self, position_m: [f32; 3]) -> Self {
+        let [x, y, z] = position_m;
+        let r = libm::sqrtf(x * x + y * y + z * z);
+        let deg = 180.0 / core::f32::consts::PI;
+        Self {
+            position_m,
+            range_m: r,
+            az_deg: libm::atan2f(x, y) * deg,
+            el_deg: if r > 0.0 {
+                libm::asinf((z / r).clamp(-1.0, 1.0)) * deg
+            } else {
+                0.0
+            },
+            ..self
+        }
+    }
     /// Whether the estimate can be used.
     pub fn is_valid(&self) -> bool {
         self.validity == Validity::Valid
