@@ -464,3 +464,77 @@ fn uart_point_clouds_from_a_fake_radar() {
     }
     assert!(rows.last().unwrap().valid, "the track is confirmed");
 }
+
+/// A recorded UART stream replays at the frame rate, and Ctrl-C (SIGINT) ends a live run
+/// cleanly with the summary.
+#[test]
+fn uart_stream_replay_and_ctrl_c() {
+    use mdrone::io::tlv::{encode_frame, TlvPoint};
+    let tmp = tempfile::tempdir().unwrap();
+    let dat = tmp.path().join("clouds.dat");
+    let bytes: Vec<u8> = (0..40u32)
+        .flat_map(|k| {
+            let x = 0.02 * k as f32;
+            let pts: Vec<TlvPoint> = (0..5)
+                .map(|i| TlvPoint::new(x + 0.03 * i as f32, 2.5, 0.2, 0.4))
+                .collect();
+            encode_frame(k, &pts, None)
+        })
+        .collect();
+    std::fs::write(&dat, bytes).unwrap();
+    let log = tmp.path().join("dat.csv");
+    let o = mdrone(&[
+        "track",
+        "--replay",
+        dat.to_str().unwrap(),
+        "--pace",
+        "fast",
+        "--out",
+        &format!("csv:{}", log.display()),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("40 frames") && err.contains("end of stream"),
+        "{err}"
+    );
+    let rows = rows_of(&log);
+    assert_eq!(rows.len(), 40);
+    assert!(rows
+        .iter()
+        .all(|r| r.estimate_valid && r.method == Method::PointCloud));
+
+    // Real time: 40 frames take 4 s; SIGINT once a few lines are out (the handler is in place
+    // before the first) stops it with the summary.
+    use std::io::BufRead;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_mdrone"))
+        .args(["track", "--replay", dat.to_str().unwrap(), "--out", "csv"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut out = std::io::BufReader::new(child.stdout.take().unwrap());
+    let mut lines = 0usize;
+    let mut line = String::new();
+    while lines < 4 && out.read_line(&mut line).unwrap() > 0 {
+        lines += 1;
+        line.clear();
+    }
+    // SAFETY: kill(2) on our own child's pid with a valid signal number.
+    #[allow(unsafe_code)]
+    let rc = unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) };
+    assert_eq!(rc, 0);
+    while out.read_line(&mut line).unwrap() > 0 {
+        lines += 1;
+        line.clear();
+    }
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("(stopped)") && err.contains("latency"),
+        "{err}"
+    );
+    // The header and fewer than the 40 frames: the run was paced and stopped early.
+    assert!((4..41).contains(&lines), "{lines} lines before Ctrl-C");
+}
