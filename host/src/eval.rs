@@ -587,6 +587,29 @@ pub fn error_cm(e: &Estimate, t: &Truth) -> f64 {
     d.sqrt() * 100.0
 }
 
+/// One scored frame of one variant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Scored {
+    /// 3-D error, cm.
+    pub error_cm: f64,
+    /// The estimator flagged the estimate valid.
+    pub valid: bool,
+    /// The drone's true range from the radar, m.
+    pub range_m: f64,
+}
+
+/// Frame `r` of variant `vi` as it is scored: `None` when the frame has no truth, the drone is
+/// out of view, or the estimator refused the frame (bad frame).
+pub fn scored(r: &FrameResult, vi: usize) -> Option<Scored> {
+    let o = r.outcomes.get(vi)?;
+    let t = r.truth.filter(|t| t.in_view)?;
+    (o.estimate.validity != Validity::BadFrame).then(|| Scored {
+        error_cm: error_cm(&o.estimate, &t),
+        valid: o.estimate.validity == Validity::Valid,
+        range_m: t.position_m.iter().map(|v| v * v).sum::<f64>().sqrt(),
+    })
+}
+
 /// Statistics per variant over `results` (frames without truth or out of view are skipped;
 /// invalid estimates are counted, not scored).
 pub fn statistics(variants: &[Variant], results: &[FrameResult]) -> Vec<Stats> {
@@ -601,18 +624,13 @@ pub fn statistics(variants: &[Variant], results: &[FrameResult]) -> Vec<Stats> {
                     continue;
                 };
                 secs += o.seconds;
-                let Some(t) = r.truth.filter(|t| t.in_view) else {
-                    continue;
-                };
-                frames += 1;
-                match o.estimate.validity {
-                    mdrone_core::Validity::BadFrame => {}
-                    v => {
-                        let e = error_cm(&o.estimate, &t);
-                        errs.push(e);
-                        if v == mdrone_core::Validity::Valid {
-                            valid_errs.push(e);
-                        }
+                if r.truth.is_some_and(|t| t.in_view) {
+                    frames += 1;
+                }
+                if let Some(s) = scored(r, vi) {
+                    errs.push(s.error_cm);
+                    if s.valid {
+                        valid_errs.push(s.error_cm);
                     }
                 }
             }

@@ -11,6 +11,7 @@ pub mod io;
 pub mod live;
 pub mod net;
 pub mod output;
+pub mod report;
 pub mod sim;
 pub mod tiprofile;
 pub mod track;

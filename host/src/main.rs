@@ -43,6 +43,9 @@ enum Cmd {
     Quantize(QuantizeArgs),
     /// The paper's ablation (Fig. 11): train the network's variants and print their errors.
     Ablation(AblationArgs),
+    /// The paper's evaluation as a folder: Table II with and without the tracker, the error CDF,
+    /// error against distance, sample trajectories (issue 8, first part).
+    Report(ReportArgs),
     /// Track the drone live (DCA1000, UART point clouds, or a replay) and stream its position.
     Track(track_cmd::TrackArgs),
 }
@@ -419,6 +422,16 @@ struct EvalArgs {
 }
 
 #[derive(Args)]
+struct ReportArgs {
+    /// The evaluation to report (its per-frame results are reused from --out/frames).
+    #[command(flatten)]
+    eval: EvalArgs,
+    /// The report folder.
+    #[arg(long, default_value = "out/report")]
+    report_out: PathBuf,
+}
+
+#[derive(Args)]
 struct SimArgs {
     #[command(flatten)]
     data: DatasetArgs,
@@ -475,6 +488,7 @@ fn main() -> Result<()> {
         Cmd::Quantize(a) => quantize(a),
         Cmd::Ablation(a) => ablation(a),
         Cmd::Track(a) => track_cmd::track(a),
+        Cmd::Report(a) => report(a),
     }
 }
 
@@ -657,18 +671,10 @@ fn parse_split(s: &str) -> Result<Split> {
     })
 }
 
-fn eval_cmd(a: EvalArgs) -> Result<()> {
-    let methods = parse_methods(&a.methods)?;
-    let vs = variants(&methods, a.float);
-    if let (Some(input), Some(log)) = (&a.input, &a.log) {
-        return eval_log(log, input, a.input_cfg.as_deref(), &a);
-    }
-    if let Some(input) = &a.input {
-        if a.tlv || starts_with_oob_magic(input) {
-            return eval_oob_stream(input, &a);
-        }
-        return eval_capture(input, a.input_cfg.as_deref(), &a, &vs);
-    }
+/// The per-frame results of `vs` on the simulated split of `a`, resumed from (and saved to)
+/// `a.out/frames`.
+fn eval_split(a: &EvalArgs, vs: &[Variant]) -> Result<(Vec<Variant>, Vec<FrameResult>)> {
+    let vs = vs.to_vec();
     let spec = a.data.spec(&a.radar)?;
     let split = parse_split(&a.split)?;
     let ids = spec.ids(Some(split));
@@ -716,6 +722,58 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
         all.extend(r);
     }
     pb.finish_and_clear();
+    Ok((vs, all))
+}
+
+fn report(a: ReportArgs) -> Result<()> {
+    let e = &a.eval;
+    let methods = parse_methods(&e.methods)?;
+    let (vs, mut all) = eval_split(e, &variants(&methods, e.float))?;
+    let vs = with_tracker(&vs, &mut all, e.no_tracker)?;
+    let spec = e.data.spec(&e.radar)?;
+    let commit = std::process::Command::new("git")
+        .args(["rev-parse", "--short", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map_or("unknown".to_string(), |o| {
+            String::from_utf8_lossy(&o.stdout).trim().to_string()
+        });
+    let settings = e.pointcloud.settings()?.tag();
+    let provenance = format!(
+        "Made by `mdrone report` (mdrone {}, commit {commit}) from the simulated {} split: dataset \
+         seed {:#x}, {} sequences of {} s, {} frames scored, radar {}; estimator settings: {}.",
+        env!("CARGO_PKG_VERSION"),
+        e.split,
+        spec.master_seed,
+        spec.sequences,
+        spec.seconds,
+        all.len(),
+        e.radar.cfg.as_ref().map_or("IWR6843ISK 3-D default profile".to_string(), |p| p.display().to_string()),
+        if settings.is_empty() { "defaults" } else { &settings },
+    );
+    let files = mdrone::report::write(&a.report_out, &vs, &all, &provenance)?;
+    println!(
+        "report: {} files in {}",
+        files.len(),
+        a.report_out.display()
+    );
+    Ok(())
+}
+
+fn eval_cmd(a: EvalArgs) -> Result<()> {
+    let methods = parse_methods(&a.methods)?;
+    let vs = variants(&methods, a.float);
+    if let (Some(input), Some(log)) = (&a.input, &a.log) {
+        return eval_log(log, input, a.input_cfg.as_deref(), &a);
+    }
+    if let Some(input) = &a.input {
+        if a.tlv || starts_with_oob_magic(input) {
+            return eval_oob_stream(input, &a);
+        }
+        return eval_capture(input, a.input_cfg.as_deref(), &a, &vs);
+    }
+    let (vs, mut all) = eval_split(&a, &vs)?;
     if a.tune_tracker {
         tune_tracker(&vs, &all, &a.out.join("tracker_tuning.md"))?;
     }

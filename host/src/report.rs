@@ -1,0 +1,342 @@
+//! `mdrone report` (issue 8, first part): the paper's evaluation as a folder of Markdown, CSV
+//! and SVG (plotters) from per-frame results: Table II with and without the tracker beside the
+//! paper, the error CDF with the 90th percentiles (Fig. 9), mean error against distance in
+//! 0.1 m bins (Fig. 12) and a sample trajectory per method in three projected views (Fig. 10).
+//! Every file is made from the results given; the folder's `README.md` states the seed, the
+//! settings and the commit they came from.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use plotters::prelude::*;
+
+use crate::eval::{self, FrameResult, Variant};
+
+/// Colours for up to 12 rows (repeating after).
+const PALETTE: [RGBColor; 12] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+    RGBColor(0, 0, 0),
+    RGBColor(255, 187, 120),
+];
+
+/// Sorted errors of variant `vi`, cm.
+fn sorted_errors(results: &[FrameResult], vi: usize) -> Vec<f64> {
+    let mut e: Vec<f64> = results
+        .iter()
+        .filter_map(|r| eval::scored(r, vi))
+        .map(|s| s.error_cm)
+        .collect();
+    e.sort_by(f64::total_cmp);
+    e
+}
+
+fn quantile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
+}
+
+fn plot_err(e: impl std::fmt::Display) -> anyhow::Error {
+    anyhow::anyhow!("drawing: {e}")
+}
+
+/// The CDF of every variant's errors: `cdf.csv` (the error at each percent) and `cdf.svg`.
+fn cdf(dir: &Path, variants: &[Variant], results: &[FrameResult]) -> Result<Vec<PathBuf>> {
+    let errs: Vec<Vec<f64>> = (0..variants.len())
+        .map(|vi| sorted_errors(results, vi))
+        .collect();
+    let mut csv = String::from("method,percent,error_cm\n");
+    for (v, e) in variants.iter().zip(&errs) {
+        for pct in 0..=100 {
+            csv += &format!(
+                "{},{pct},{:.3}\n",
+                v.label(),
+                quantile(e, pct as f64 / 100.0)
+            );
+        }
+    }
+    let csv_path = dir.join("cdf.csv");
+    std::fs::write(&csv_path, csv)?;
+    let svg_path = dir.join("cdf.svg");
+    {
+        let root = SVGBackend::new(&svg_path, (900, 600)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let x_max = 200.0;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                "CDF of the 3-D error (the paper's Fig. 9)",
+                ("sans-serif", 22),
+            )
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0.0..x_max, 0.0..1.0)
+            .map_err(plot_err)?;
+        chart
+            .configure_mesh()
+            .x_desc("error (cm)")
+            .y_desc("fraction of frames")
+            .draw()
+            .map_err(plot_err)?;
+        for (k, (v, e)) in variants.iter().zip(&errs).enumerate() {
+            if e.is_empty() {
+                continue;
+            }
+            let color = PALETTE[k % PALETTE.len()];
+            let n = e.len() as f64;
+            let pts: Vec<(f64, f64)> = e
+                .iter()
+                .enumerate()
+                .map(|(i, &x)| (x.min(x_max), (i + 1) as f64 / n))
+                .collect();
+            let p90 = quantile(e, 0.9);
+            chart
+                .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                .map_err(plot_err)?
+                .label(format!("{} (p90 {p90:.1} cm)", v.label()))
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+            // The 90th percentile, marked on the curve.
+            chart
+                .draw_series([Circle::new((p90.min(x_max), 0.9), 4, color.filled())])
+                .map_err(plot_err)?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(plot_err)?;
+        root.present().map_err(plot_err)?;
+    }
+    Ok(vec![csv_path, svg_path])
+}
+
+/// Mean error against the true range in 0.1 m bins: `distance.csv` and `distance.svg`.
+fn distance(dir: &Path, variants: &[Variant], results: &[FrameResult]) -> Result<Vec<PathBuf>> {
+    const BIN_M: f64 = 0.1;
+    let mut csv = String::from("method,range_from_m,range_to_m,frames,mean_error_cm\n");
+    let mut curves = Vec::new();
+    for (vi, v) in variants.iter().enumerate() {
+        let mut bins: std::collections::BTreeMap<i64, (usize, f64)> = Default::default();
+        for s in results.iter().filter_map(|r| eval::scored(r, vi)) {
+            let b = bins.entry((s.range_m / BIN_M).floor() as i64).or_default();
+            b.0 += 1;
+            b.1 += s.error_cm;
+        }
+        let mut curve = Vec::new();
+        for (&b, &(n, sum)) in &bins {
+            let from = b as f64 * BIN_M;
+            let mean = sum / n as f64;
+            csv += &format!(
+                "{},{from:.1},{:.1},{n},{mean:.3}\n",
+                v.label(),
+                from + BIN_M
+            );
+            curve.push((from + BIN_M / 2.0, mean));
+        }
+        curves.push(curve);
+    }
+    let csv_path = dir.join("distance.csv");
+    std::fs::write(&csv_path, csv)?;
+    let svg_path = dir.join("distance.svg");
+    {
+        let x_max = curves.iter().flatten().map(|p| p.0).fold(1.0f64, f64::max) + BIN_M;
+        let y_max = curves
+            .iter()
+            .flatten()
+            .map(|p| p.1)
+            .fold(10.0f64, f64::max)
+            .min(300.0);
+        let root = SVGBackend::new(&svg_path, (900, 600)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                "Mean error against distance (the paper's Fig. 12)",
+                ("sans-serif", 22),
+            )
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0.0..x_max, 0.0..y_max)
+            .map_err(plot_err)?;
+        chart
+            .configure_mesh()
+            .x_desc("distance from the radar (m)")
+            .y_desc("mean error (cm)")
+            .draw()
+            .map_err(plot_err)?;
+        for (k, (v, c)) in variants.iter().zip(&curves).enumerate() {
+            let color = PALETTE[k % PALETTE.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    c.iter().map(|&(x, y)| (x, y.min(y_max))),
+                    color.stroke_width(2),
+                ))
+                .map_err(plot_err)?
+                .label(v.label())
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(plot_err)?;
+        root.present().map_err(plot_err)?;
+    }
+    Ok(vec![csv_path, svg_path])
+}
+
+/// One variant's estimates against the truth on the first sequence, three projected views:
+/// `trajectory_<row>.svg`.
+fn trajectory(dir: &Path, vi: usize, v: &Variant, results: &[FrameResult]) -> Result<PathBuf> {
+    let Some(first) = results.iter().map(|r| r.sequence).min() else {
+        anyhow::bail!("no frames");
+    };
+    let mut frames: Vec<&FrameResult> = results.iter().filter(|r| r.sequence == first).collect();
+    frames.sort_by_key(|r| r.frame);
+    let truth: Vec<[f64; 3]> = frames
+        .iter()
+        .filter_map(|r| r.truth.filter(|t| t.in_view).map(|t| t.position_m))
+        .collect();
+    let est: Vec<[f64; 3]> = frames
+        .iter()
+        .filter(|r| eval::scored(r, vi).is_some())
+        .filter_map(|r| r.outcomes.get(vi))
+        .map(|o| o.estimate.position_m.map(f64::from))
+        .collect();
+    let name = v
+        .label()
+        .to_lowercase()
+        .split(|c: char| !c.is_ascii_alphanumeric())
+        .filter(|w| !w.is_empty())
+        .collect::<Vec<_>>()
+        .join("_");
+    let path = dir.join(format!("trajectory_{name}.svg"));
+    let target = path.clone();
+    let root = SVGBackend::new(&target, (1500, 520)).into_drawing_area();
+    root.fill(&WHITE).map_err(plot_err)?;
+    let root = root
+        .titled(
+            &format!(
+                "{}: sequence {first}, estimates (dots) against the truth (line)",
+                v.label()
+            ),
+            ("sans-serif", 20),
+        )
+        .map_err(plot_err)?;
+    let panels = root.split_evenly((1, 3));
+    let views = [
+        (0usize, 1usize, "x (m)", "y (m)"),
+        (0, 2, "x (m)", "z (m)"),
+        (1, 2, "y (m)", "z (m)"),
+    ];
+    for (area, (a, b, xa, yb)) in panels.iter().zip(views) {
+        let range = |k: usize| {
+            let (lo, hi) = truth
+                .iter()
+                .map(|p| p[k])
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+                    (l.min(v), h.max(v))
+                });
+            if lo.is_finite() {
+                (lo - 0.5)..(hi + 0.5)
+            } else {
+                -1.0..1.0
+            }
+        };
+        let (rx, ry) = (range(a), range(b));
+        let mut chart = ChartBuilder::on(area)
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(45)
+            .build_cartesian_2d(rx.clone(), ry.clone())
+            .map_err(plot_err)?;
+        chart
+            .configure_mesh()
+            .x_desc(xa)
+            .y_desc(yb)
+            .draw()
+            .map_err(plot_err)?;
+        chart
+            .draw_series(LineSeries::new(
+                truth.iter().map(|p| (p[a], p[b])),
+                BLACK.stroke_width(2),
+            ))
+            .map_err(plot_err)?;
+        chart
+            .draw_series(
+                est.iter()
+                    .filter(|p| rx.contains(&p[a]) && ry.contains(&p[b]))
+                    .map(|p| Circle::new((p[a], p[b]), 2, PALETTE[0].filled())),
+            )
+            .map_err(plot_err)?;
+    }
+    root.present().map_err(plot_err)?;
+    Ok(path)
+}
+
+/// Write the report of `results` (rows `variants`) into `dir`; `provenance` (seed, settings,
+/// commit) heads its `README.md`. Returns the files written.
+pub fn write(
+    dir: &Path,
+    variants: &[Variant],
+    results: &[FrameResult],
+    provenance: &str,
+) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let stats = eval::table_order(eval::statistics(variants, results));
+    let mut files = Vec::new();
+    let table = eval::markdown(&stats);
+    for (name, text) in [
+        ("table.md", table.clone()),
+        ("table.csv", eval::csv(&stats)),
+    ] {
+        let p = dir.join(name);
+        std::fs::write(&p, text)?;
+        files.push(p);
+    }
+    files.extend(cdf(dir, variants, results)?);
+    files.extend(distance(dir, variants, results)?);
+    let mut trajectories = Vec::new();
+    for (vi, v) in variants.iter().enumerate() {
+        let p = trajectory(dir, vi, v, results)?;
+        trajectories.push(p.clone());
+        files.push(p);
+    }
+    let file_name = |p: &PathBuf| {
+        p.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    let mut md = format!(
+        "# mdrone evaluation report\n\n{provenance}\n\n## Table II: error per method\n\n{table}\n\
+         ## Error CDF (Fig. 9)\n\n![CDF](cdf.svg)\n\nData: `cdf.csv`.\n\n\
+         ## Mean error against distance (Fig. 12)\n\n![distance](distance.svg)\n\nData: `distance.csv`.\n\n\
+         ## Sample trajectories (Fig. 10)\n\n"
+    );
+    for t in &trajectories {
+        let n = file_name(t);
+        md += &format!("![{n}]({n})\n\n");
+    }
+    let p = dir.join("README.md");
+    std::fs::write(&p, md)?;
+    files.push(p);
+    Ok(files)
+}

@@ -1,0 +1,95 @@
+//! `mdrone report` on a tiny split: every file is produced and parses, and the tables agree
+//! with the evaluation's.
+
+use std::process::Command;
+
+#[test]
+fn report_on_a_tiny_split_writes_every_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (ev, rep) = (tmp.path().join("ev"), tmp.path().join("rep"));
+    let o = Command::new(env!("CARGO_BIN_EXE_mdrone"))
+        .args([
+            "report",
+            "--sequences",
+            "10",
+            "--seconds",
+            "2",
+            "--methods",
+            "fft3d,net",
+        ])
+        .arg("--out")
+        .arg(&ev)
+        .arg("--report-out")
+        .arg(&rep)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let read =
+        |n: &str| std::fs::read_to_string(rep.join(n)).unwrap_or_else(|e| panic!("{n}: {e}"));
+    // Four rows: 3D FFT and the network, each with and without the tracker.
+    let table = read("table.csv");
+    let rows: Vec<&str> = table.lines().skip(1).collect();
+    assert_eq!(rows.len(), 4, "{table}");
+    for r in &rows {
+        let f: Vec<&str> = r.split(',').collect();
+        assert_eq!(f.len(), 13, "{r}");
+        let frames: usize = f[3].parse().unwrap();
+        assert!(frames > 0, "{r}");
+        let mean: f64 = f[5].parse().unwrap();
+        assert!(mean.is_finite() && mean > 0.0, "{r}");
+    }
+    assert!(read("table.md").contains("3D FFT + tracker"));
+    // CDF: 101 points a row, errors rising.
+    let cdf = read("cdf.csv");
+    assert_eq!(cdf.lines().count(), 1 + 4 * 101);
+    for row in ["3D FFT", "Network + tracker"] {
+        let e: Vec<f64> = cdf
+            .lines()
+            .filter(|l| l.starts_with(&format!("{row},")))
+            .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+            .collect();
+        assert_eq!(e.len(), 101);
+        assert!(e.windows(2).all(|w| w[0] <= w[1]), "{row}: {e:?}");
+    }
+    // Distance bins of 0.1 m whose frame counts add up to the table's.
+    let dist = read("distance.csv");
+    let n3d: usize = dist
+        .lines()
+        .filter(|l| l.starts_with("3D FFT,"))
+        .map(|l| l.split(',').nth(3).unwrap().parse::<usize>().unwrap())
+        .sum();
+    let t3d: usize = rows
+        .iter()
+        .find(|r| r.starts_with("fft3d,q15,0,"))
+        .map(|r| r.split(',').nth(3).unwrap().parse().unwrap())
+        .unwrap();
+    assert_eq!(n3d, t3d);
+    for l in dist.lines().skip(1) {
+        let f: Vec<f64> = l.split(',').skip(1).map(|v| v.parse().unwrap()).collect();
+        assert!((f[1] - f[0] - 0.1).abs() < 1e-9, "{l}");
+    }
+    // Every figure is an SVG document, and the README shows each one.
+    let readme = read("README.md");
+    assert!(
+        readme.contains("seed 0x") && readme.contains("commit"),
+        "{readme}"
+    );
+    let svgs: Vec<String> = std::fs::read_dir(&rep)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".svg"))
+        .collect();
+    assert_eq!(svgs.len(), 2 + 4, "{svgs:?}");
+    for n in &svgs {
+        let s = read(n);
+        assert!(
+            s.starts_with("<svg") && s.trim_end().ends_with("</svg>"),
+            "{n}"
+        );
+        assert!(
+            s.contains("<polyline") || s.contains("<path"),
+            "{n} draws nothing"
+        );
+        assert!(readme.contains(&format!("]({n})")), "{n} not in the README");
+    }
+}
