@@ -732,7 +732,7 @@ fn report(a: ReportArgs) -> Result<()> {
     let vs = with_tracker(&vs, &mut all, e.no_tracker)?;
     let spec = e.data.spec(&e.radar)?;
     let commit = std::process::Command::new("git")
-        .args(["rev-parse", "--short", "HEAD"])
+        .args(["describe", "--always", "--dirty"])
         .output()
         .ok()
         .filter(|o| o.status.success())

@@ -94,9 +94,12 @@ fn cdf(dir: &Path, variants: &[Variant], results: &[FrameResult]) -> Result<Vec<
             }
             let color = PALETTE[k % PALETTE.len()];
             let n = e.len() as f64;
+            // At most ~400 points a curve: the shape is the same, the file small.
+            let step = (e.len() / 400).max(1);
             let pts: Vec<(f64, f64)> = e
                 .iter()
                 .enumerate()
+                .filter(|(i, _)| i % step == 0 || i + 1 == e.len())
                 .map(|(i, &x)| (x.min(x_max), (i + 1) as f64 / n))
                 .collect();
             let p90 = quantile(e, 0.9);
