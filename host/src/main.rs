@@ -845,17 +845,18 @@ fn with_tracker(vs: &[Variant], results: &mut [FrameResult], skip: bool) -> Resu
 fn tune_tracker(vs: &[Variant], results: &[FrameResult], path: &std::path::Path) -> Result<()> {
     let tuned = eval::tune_tracker(vs, results)?;
     let mut md = String::from(
-        "| method | accel_psd (m²/s³) | meas_std_m | gate_chi2 | max_misses | mean error (cm) | untuned (cm) |\n|---|---|---|---|---|---|---|\n",
+        "| method | accel_psd (m²/s³) | meas_std_m | gate_chi2 | max_misses | mean error (cm) | with the settings in use (cm) |\n|---|---|---|---|---|---|---|\n",
     );
+    // The tracked rows with the settings in use now (`TrackerConfig::for_method`), once.
+    let mut rs: Vec<FrameResult> = results.to_vec();
+    let now = eval::add_tracked(
+        vs,
+        &mut rs,
+        &mdrone_core::tracker::TrackerConfig::for_method,
+    )?;
+    let current = eval::statistics(&now, &rs);
     for (v, c, err) in &tuned {
-        let mut rs: Vec<FrameResult> = results.to_vec();
-        let now = eval::add_tracked(
-            vs,
-            &mut rs,
-            &mdrone_core::tracker::TrackerConfig::for_method,
-        )?;
-        let st = eval::statistics(&now, &rs);
-        let cur = st
+        let cur = current
             .iter()
             .find(|s| {
                 s.variant.tracked && s.variant.method == v.method && s.variant.arith == v.arith

@@ -161,7 +161,7 @@ impl Pipeline {
     }
 
     fn finish(&mut self, index: u64, estimate: &Estimate, lossy: bool) -> Report {
-        let first = *self.first.get_or_insert(index);
+        self.first.get_or_insert(index);
         // Frames the link lost entirely: one miss each (beyond the drop limit nothing changes).
         if let Some(last) = self.last {
             let gap = index.saturating_sub(last).saturating_sub(1);
@@ -198,7 +198,7 @@ impl Pipeline {
                 misses: 0,
             }
         };
-        let since = index.saturating_sub(self.first.unwrap_or(first));
+        let since = index.saturating_sub(self.first.unwrap_or(index));
         let timestamp_us = (since as f64 * self.frame_period_s * 1e6).round() as u64;
         Report::new(
             index as u32,
