@@ -1,5 +1,6 @@
 //! Per-frame costs on the host (single thread): one simulated frame, one Q15 256-point FFT,
-//! and each estimator on a simulated frame (MUSIC also with its whole pseudo-spectrum), in the
+//! the preprocessing (range FFT and clutter removal, all loops and the network's chirps), and
+//! each estimator on a simulated frame (MUSIC also with its whole pseudo-spectrum), in the
 //! Q15 product and the f32 reference; the network (shipped model) whole, its heatmaps alone,
 //! its int8 inference alone, and the f32 reference network.
 //! `cargo bench -p mdrone-benches` prints the medians the README and the issue notes quote.
@@ -57,6 +58,38 @@ fn bench_sim(c: &mut Criterion) {
             sim.frame(i, &mut buf).expect("frame")
         })
     });
+}
+
+/// The preprocessing every estimator starts with: range FFT and static-clutter removal into
+/// the range cube (`Frontend::process`), all loops; and as the network's front end, 4 chirps.
+fn preprocess<S: Sample>(c: &mut Criterion, name: &str) {
+    use mdrone_core::dsp::Frontend;
+    let (radar, frame) = simulated_frame();
+    let p = ProcessingConfig::default();
+    let view = AdcFrame::new(&radar, &frame).expect("frame");
+    let n = mdrone_core::dsp::storage_len::<S>(&radar, &p).expect("config");
+    let mut g = c.benchmark_group("preprocess");
+    let mut fe = Frontend::<S, _>::new(&radar, &p, vec![S::ZERO; n]).expect("setup");
+    g.bench_function(BenchmarkId::new("all_loops", name), |b| {
+        b.iter(|| fe.process(black_box(&view)).map(|r| r.2))
+    });
+    // The shipped model's chirps, as `Network::new` keeps them.
+    let hm = mdrone_core::nn::blob::Model::parse(mdrone::net::NetModel::shipped().blob)
+        .expect("shipped blob")
+        .header
+        .heatmap_config();
+    let kept = hm.chirp_loops(radar.loops());
+    let kept = &kept[..hm.chirps.min(kept.len())];
+    let mut fe = Frontend::<S, _>::keeping(&radar, &p, vec![S::ZERO; n], kept).expect("setup");
+    g.bench_function(BenchmarkId::new("net_chirps", name), |b| {
+        b.iter(|| fe.process(black_box(&view)).map(|r| r.2))
+    });
+    g.finish();
+}
+
+fn bench_preprocess(c: &mut Criterion) {
+    preprocess::<Cq15>(c, "q15");
+    preprocess::<Cf32>(c, "f32");
 }
 
 fn estimator<S: Sample>(c: &mut Criterion, name: &str) {
@@ -152,6 +185,6 @@ fn bench_network(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
-    targets = bench_fft, bench_sim, bench_estimators, bench_network
+    targets = bench_fft, bench_sim, bench_preprocess, bench_estimators, bench_network
 }
 criterion_main!(benches);

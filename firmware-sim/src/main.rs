@@ -36,6 +36,9 @@ enum Command {
         /// Per-frame lines and the firmware's defmt log.
         #[arg(long, short)]
         verbose: bool,
+        /// Also write the table as CSV here (what `mdrone report` reads for its Table III).
+        #[arg(long)]
+        csv: Option<PathBuf>,
     },
     /// Bytes per region and the sections of the ELF.
     Memory,
@@ -56,6 +59,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let path = cli.elf.unwrap_or_else(default_elf_path);
+    let cli_elf = path.clone();
     let fw = match Firmware::load(&path) {
         Ok(f) => f,
         Err(e) => {
@@ -97,6 +101,7 @@ fn main() -> ExitCode {
             only,
             frames: nframes,
             verbose,
+            csv,
         } => {
             let methods: Vec<Method> = if only.is_empty() {
                 Method::ALL.to_vec()
@@ -134,6 +139,28 @@ fn main() -> ExitCode {
                 }
             }
             print!("{}", report::render(&reports, verbose));
+            if let Some(path) = csv {
+                let provenance = format!(
+                    "mdrone-fwsim {} report, commit {}: firmware {} ({} bytes), {} standard frames, Cortex-R4F cost model with +{} L3 wait states, {} MHz",
+                    env!("CARGO_PKG_VERSION"),
+                    mdrone::report::git_commit(),
+                    cli_elf.display(),
+                    std::fs::metadata(&cli_elf).map_or(0, |m| m.len()),
+                    set.len(),
+                    mdrone_fwsim::cost::L3_WAIT_STATES,
+                    mdrone_fwsim::abi::CLOCK_HZ / 1e6,
+                );
+                let text = report::csv(&reports, &provenance);
+                if let Err(e) = path
+                    .parent()
+                    .filter(|d| !d.as_os_str().is_empty())
+                    .map_or(Ok(()), std::fs::create_dir_all)
+                    .and_then(|()| std::fs::write(&path, text))
+                {
+                    eprintln!("error: writing {}: {e}", path.display());
+                    return ExitCode::from(2);
+                }
+            }
             if reports.iter().all(|r| r.passed()) {
                 println!("\nall budgets met, every estimate bit-identical to the host");
                 ExitCode::SUCCESS

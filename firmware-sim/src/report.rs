@@ -255,6 +255,28 @@ fn kib(b: u64) -> String {
     format!("{:.1} KiB", b as f64 / 1024.0)
 }
 
+/// The table as the CSV `mdrone report` reads for its Table III
+/// (`mdrone::report::timing::parse_fwsim_csv`): `provenance` as `#` lines, then
+/// [`mdrone::report::timing::FWSIM_CSV_HEADER`] and a row per estimator.
+pub fn csv(reports: &[MethodReport], provenance: &str) -> String {
+    let mut s: String = provenance.lines().map(|l| format!("# {l}\n")).collect();
+    s += mdrone::report::timing::FWSIM_CSV_HEADER;
+    s.push('\n');
+    for r in reports {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{}",
+            r.method.name(),
+            r.frames.len(),
+            r.median_cycles(),
+            r.max_cycles(),
+            CLOCK_HZ,
+            r.parity_count()
+        );
+    }
+    s
+}
+
 /// The report table (one row per estimator), the budgets, and details.
 pub fn render(reports: &[MethodReport], verbose: bool) -> String {
     let mut s = String::new();

@@ -160,3 +160,33 @@ fn entries_refuse_frames_before_setup_and_unknown_operations() {
     assert_eq!((rb.magic, rb.frame_counter), (abi::MAGIC, 0));
     assert!(rb.panic.is_none());
 }
+
+/// `mdrone-fwsim report --csv` writes what `mdrone report` reads for its Table III: the same
+/// cycles as the library's report, the clock, the parity count and the provenance.
+#[test]
+fn report_csv_is_what_mdrone_report_reads() {
+    let _ = firmware(); // a clear message when the ELF is missing
+    let tmp = std::env::temp_dir().join(format!("mdrone-fwsim-csv-{}", std::process::id()));
+    let csv = tmp.join("fwsim.csv");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_mdrone-fwsim"))
+        .args(["report", "--only", "fft2d,net", "--frames", "2", "--csv"])
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let _ = std::fs::remove_dir_all(&tmp);
+    let f = mdrone::report::timing::parse_fwsim_csv(&text).unwrap();
+    assert_eq!(f.clock_hz, abi::CLOCK_HZ);
+    assert!(f.provenance.iter().any(|p| p.contains("2 standard frames")));
+    let two = &frames()[..2];
+    for (row, m) in f.rows.iter().zip([Method::Fft2d, Method::Net]) {
+        let r = run_method(firmware(), m, two).unwrap();
+        assert_eq!(row.method, m);
+        assert_eq!(row.frames, 2);
+        assert_eq!(row.median_cycles, r.median_cycles());
+        assert_eq!(row.max_cycles, r.max_cycles());
+        assert_eq!(row.parity_frames, 2);
+    }
+    assert_eq!(f.rows.len(), 2);
+}

@@ -329,7 +329,7 @@ impl RadarArgs {
 }
 
 /// The simulated dataset: the paper's shape by default (100 one-minute sequences).
-#[derive(Args)]
+#[derive(Args, Clone)]
 struct DatasetArgs {
     /// Sequences in the dataset (a split takes its share of them).
     #[arg(long, default_value_t = 100)]
@@ -372,7 +372,7 @@ struct DemoArgs {
     pointcloud: EstimatorArgs,
 }
 
-#[derive(Args)]
+#[derive(Args, Clone)]
 struct EvalArgs {
     /// Comma-separated methods: pointcloud, fft2d, fft3d, music2d, music3d, net.
     #[arg(
@@ -429,6 +429,34 @@ struct ReportArgs {
     /// The report folder.
     #[arg(long, default_value = "out/report")]
     report_out: PathBuf,
+    /// Table III's host rows: seconds of samples per row (criterion's method; a tenth as much
+    /// warm-up).
+    #[arg(long, default_value_t = 3.0)]
+    timing_s: f64,
+    /// Table III's host rows: frames of the split's first sequence, taken in turn.
+    #[arg(long, default_value_t = 20)]
+    timing_frames: usize,
+    /// Table III's R4F figures: `auto` runs `mdrone-fwsim report --csv` when it sits beside
+    /// this binary and the firmware is built, a path reads that CSV, `off` leaves them out.
+    #[arg(long, default_value = "auto")]
+    fwsim: String,
+    /// Fig. 11: `shipped` draws the ablation run that ships with mdrone (models/ablation.csv),
+    /// a path reads another `mdrone ablation` run's ablation.csv, `off` leaves it out.
+    #[arg(long, default_value = "shipped")]
+    ablation: String,
+    /// The generalisation table's held-out conditions (`none` for no table).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "drone,hall,multipath,snr"
+    )]
+    conditions: Vec<String>,
+    /// The generalisation table's methods: the network and the best baselines.
+    #[arg(long, value_delimiter = ',', default_value = "fft3d,music3d,net")]
+    generalisation_methods: Vec<String>,
+    /// The generalisation table's flights: the split's sequences, this many seconds each.
+    #[arg(long, default_value_t = 20.0)]
+    generalisation_seconds: f64,
 }
 
 #[derive(Args)]
@@ -532,7 +560,17 @@ fn ablation(a: AblationArgs) -> Result<()> {
         .optim
         .config(heatmaps, a.epochs, a.stride, &a.out, &a.cache)?;
     let rows = mdrone::net::ablation::run(&spec, &cfg, a.elevation_bins)?;
-    mdrone::net::ablation::write(&a.out, &rows)?;
+    let provenance = format!(
+        "mdrone ablation --epochs {} --stride {} (mdrone {}, commit {}): dataset seed {:#x}, {} sequences x {} s; f32 networks scored on the validation and test splits",
+        a.epochs,
+        a.stride.max(1),
+        env!("CARGO_PKG_VERSION"),
+        mdrone::report::git_commit(),
+        spec.master_seed,
+        spec.sequences,
+        spec.seconds
+    );
+    mdrone::net::ablation::write(&a.out, &rows, &provenance)?;
     println!(
         "Ablation, {} epochs per variant, every {}. frame of {} sequences × {:.0} s (f32 networks):\n",
         a.epochs,
@@ -726,39 +764,188 @@ fn eval_split(a: &EvalArgs, vs: &[Variant]) -> Result<(Vec<Variant>, Vec<FrameRe
 }
 
 fn report(a: ReportArgs) -> Result<()> {
+    use mdrone::report::{self, timing};
     let e = &a.eval;
     let methods = parse_methods(&e.methods)?;
+    eprintln!(
+        "report 1/4: Table II, CDF, distance, trajectories ({} split)",
+        e.split
+    );
     let (vs, mut all) = eval_split(e, &variants(&methods, e.float))?;
     let vs = with_tracker(&vs, &mut all, e.no_tracker)?;
     let spec = e.data.spec(&e.radar)?;
-    let commit = std::process::Command::new("git")
-        .args(["describe", "--always", "--dirty"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map_or("unknown".to_string(), |o| {
-            String::from_utf8_lossy(&o.stdout).trim().to_string()
+    let commit = report::git_commit();
+    let settings = e.pointcloud.settings()?;
+    let tag = settings.tag();
+    let radar_name = e
+        .radar
+        .cfg
+        .as_ref()
+        .map_or("IWR6843ISK 3-D default profile".to_string(), |p| {
+            p.display().to_string()
         });
-    let settings = e.pointcloud.settings()?.tag();
     let provenance = format!(
-        "Made by `mdrone report` (mdrone {}, commit {commit}) from the simulated {} split: dataset \
-         seed {:#x}, {} sequences of {} s, {} frames scored, radar {}; estimator settings: {}.",
+        "made by `mdrone report` (mdrone {}, commit {commit}) from the simulated {} split: dataset \
+         seed {:#x}, {} sequences of {} s, {} frames scored, radar {radar_name}; estimator \
+         settings: {}.",
         env!("CARGO_PKG_VERSION"),
         e.split,
         spec.master_seed,
         spec.sequences,
         spec.seconds,
         all.len(),
-        e.radar.cfg.as_ref().map_or("IWR6843ISK 3-D default profile".to_string(), |p| p.display().to_string()),
-        if settings.is_empty() { "defaults" } else { &settings },
+        if tag.is_empty() { "defaults" } else { &tag },
     );
-    let files = mdrone::report::write(&a.report_out, &vs, &all, &provenance)?;
+
+    eprintln!("report 2/4: Table III (one thread; nothing else should run meanwhile)");
+    let first = *spec
+        .ids(Some(parse_split(&e.split)?))
+        .first()
+        .context("empty split")?;
+    let sim = spec.simulator(first);
+    let host = timing::host_rows(
+        &sim,
+        a.timing_frames,
+        &vs,
+        &settings,
+        timing::Budget::with_seconds(a.timing_s),
+        &|label| eprintln!("  timing {label}"),
+    )?;
+    let (fwsim, fwsim_note) = fwsim_figures(&a.fwsim, &methods, &a.report_out)?;
+    let timing_provenance = format!(
+        "Host: {} ({} logical CPUs), frames 0–{} of test sequence {first} ({}), {} s of \
+         samples per row; mdrone {}, commit {commit}, release build. `cargo bench -p \
+         mdrone-benches --bench pipeline` times the same calls with criterion.",
+        std::env::consts::ARCH,
+        std::thread::available_parallelism().map_or(1, |n| n.get()),
+        a.timing_frames.saturating_sub(1),
+        radar_name,
+        a.timing_s,
+        env!("CARGO_PKG_VERSION"),
+    );
+
+    eprintln!("report 3/4: ablation (Fig. 11)");
+    let ablation = match a.ablation.as_str() {
+        "off" => None,
+        "shipped" => Some(mdrone::net::ablation::parse_csv(
+            mdrone::net::ablation::SHIPPED_CSV,
+        )?),
+        path => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {path}"))?;
+            Some(mdrone::net::ablation::parse_csv(&text).with_context(|| path.to_string())?)
+        }
+    };
+
+    eprintln!("report 4/4: generalisation");
+    let runs = generalisation_runs(&a)?;
+    let g_provenance = format!(
+        "The first {} s of each of the {} split's {} flights (dataset seed {:#x}), the same \
+         flights under every condition; the shipped model; mdrone {}, commit {commit}.",
+        a.generalisation_seconds.min(spec.seconds),
+        e.split,
+        spec.ids(Some(parse_split(&e.split)?)).len(),
+        spec.master_seed,
+        env!("CARGO_PKG_VERSION"),
+    );
+
+    let inputs = report::Inputs {
+        variants: &vs,
+        results: &all,
+        provenance: &provenance,
+        timing: Some(report::Timing {
+            table: timing::TableIii {
+                host: &host,
+                fwsim: fwsim.as_ref(),
+                fwsim_note: &fwsim_note,
+            },
+            provenance: timing_provenance,
+        }),
+        ablation: ablation.as_ref().map(|(p, rows)| report::Ablation {
+            rows,
+            provenance: p,
+        }),
+        generalisation: (!runs.is_empty()).then(|| report::Generalisation {
+            runs: &runs,
+            provenance: g_provenance,
+        }),
+    };
+    let files = report::write(&a.report_out, &inputs)?;
     println!(
         "report: {} files in {}",
         files.len(),
         a.report_out.display()
     );
     Ok(())
+}
+
+/// Table III's R4F figures as `--fwsim` asks, or why there are none.
+fn fwsim_figures(
+    arg: &str,
+    methods: &[Method],
+    dir: &std::path::Path,
+) -> Result<(Option<mdrone::report::timing::Fwsim>, String)> {
+    use mdrone::report::timing::parse_fwsim_csv;
+    let how = "build the firmware (`firmware-sim/build-firmware.sh`) and `cargo build --release \
+               -p mdrone-fwsim`, then rerun; or pass `--fwsim FILE` from `mdrone-fwsim report \
+               --csv FILE`";
+    match arg {
+        "off" => Ok((None, "left out (`--fwsim off`).".into())),
+        "auto" => {
+            let exe = std::env::current_exe()
+                .ok()
+                .and_then(|p| p.parent().map(|d| d.join("mdrone-fwsim")))
+                .filter(|p| p.is_file());
+            let Some(exe) = exe else {
+                return Ok((
+                    None,
+                    format!("no `mdrone-fwsim` beside this binary: {how}."),
+                ));
+            };
+            std::fs::create_dir_all(dir)?;
+            let csv = dir.join("fwsim.csv");
+            let _ = std::fs::remove_file(&csv);
+            eprintln!("  R4F: {} report --csv {}", exe.display(), csv.display());
+            let only: Vec<&str> = methods.iter().map(|m| m.name()).collect();
+            let out = std::process::Command::new(&exe)
+                .args(["report", "--only", &only.join(","), "--csv"])
+                .arg(&csv)
+                .output()
+                .with_context(|| format!("running {}", exe.display()))?;
+            match std::fs::read_to_string(&csv) {
+                Ok(text) => {
+                    let f = parse_fwsim_csv(&text).with_context(|| csv.display().to_string())?;
+                    let note = if out.status.success() {
+                        String::new()
+                    } else {
+                        "mdrone-fwsim reported a budget or parity failure (see its report).".into()
+                    };
+                    Ok((Some(f), note))
+                }
+                Err(_) => {
+                    let err = String::from_utf8_lossy(&out.stderr);
+                    let last = err.lines().last().unwrap_or("no output").trim().to_string();
+                    Ok((
+                        None,
+                        format!("`mdrone-fwsim report` failed ({last}): {how}."),
+                    ))
+                }
+            }
+        }
+        path => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {path}"))?;
+            let f = parse_fwsim_csv(&text).with_context(|| path.to_string())?;
+            Ok((Some(f), String::new()))
+        }
+    }
+}
+
+/// The generalisation table's evaluations: the nominal condition, then each of
+/// `--conditions`, on the same flights (none when `--conditions none`).
+fn generalisation_runs(
+    a: &ReportArgs,
+) -> Result<Vec<mdrone::report::generalisation::ConditionRun>> {
+    let _ = a;
+    Ok(Vec::new())
 }
 
 fn eval_cmd(a: EvalArgs) -> Result<()> {

@@ -1,5 +1,6 @@
 //! `mdrone report` on a tiny split: every file is produced and parses, and the tables agree
-//! with the evaluation's.
+//! with the evaluation's. The R4F column is filled from a `mdrone-fwsim report --csv` file
+//! given with `--fwsim` (firmware-sim/tests checks that `mdrone-fwsim` writes what this reads).
 
 use std::process::Command;
 
@@ -7,6 +8,15 @@ use std::process::Command;
 fn report_on_a_tiny_split_writes_every_file() {
     let tmp = tempfile::tempdir().unwrap();
     let (ev, rep) = (tmp.path().join("ev"), tmp.path().join("rep"));
+    let fwsim = tmp.path().join("fwsim.csv");
+    std::fs::write(
+        &fwsim,
+        format!(
+            "# mdrone-fwsim test input\n{}\nfft3d,21,18314955,19121188,200000000,21\n",
+            mdrone::report::timing::FWSIM_CSV_HEADER
+        ),
+    )
+    .unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_mdrone"))
         .args([
             "report",
@@ -16,7 +26,15 @@ fn report_on_a_tiny_split_writes_every_file() {
             "2",
             "--methods",
             "fft3d,net",
+            "--timing-s",
+            "0.05",
+            "--timing-frames",
+            "3",
+            "--generalisation-seconds",
+            "1",
         ])
+        .arg("--fwsim")
+        .arg(&fwsim)
         .arg("--out")
         .arg(&ev)
         .arg("--report-out")
@@ -79,7 +97,8 @@ fn report_on_a_tiny_split_writes_every_file() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .filter(|n| n.ends_with(".svg"))
         .collect();
-    assert_eq!(svgs.len(), 2 + 4, "{svgs:?}");
+    // CDF, distance, 4 trajectories, the ablation.
+    assert_eq!(svgs.len(), 2 + 4 + 1, "{svgs:?}");
     for n in &svgs {
         let s = read(n);
         assert!(
@@ -92,4 +111,63 @@ fn report_on_a_tiny_split_writes_every_file() {
         );
         assert!(readme.contains(&format!("]({n})")), "{n} not in the README");
     }
+    // Table III: the simulator, the preprocessing and the 2 untracked rows, each timed; the
+    // R4F figures where the fwsim CSV has the method, the paper's time beside each estimator.
+    let timing = read("timing.csv");
+    let t: Vec<Vec<&str>> = timing
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(t.len(), 4, "{timing}");
+    for r in &t {
+        assert_eq!(r.len(), 15, "{r:?}");
+        let (ms, lo, hi): (f64, f64, f64) = (
+            r[2].parse().unwrap(),
+            r[3].parse().unwrap(),
+            r[4].parse().unwrap(),
+        );
+        assert!(ms > 0.0 && lo <= ms && ms <= hi, "{r:?}");
+        assert!(r[6].parse::<usize>().unwrap() >= 10, "samples {r:?}");
+    }
+    let fft3d = t.iter().find(|r| r[1] == "fft3d").unwrap();
+    assert_eq!(fft3d[8], "18314955");
+    assert_eq!(fft3d[10], "91.575");
+    assert_eq!(fft3d[14], "123");
+    let net = t.iter().find(|r| r[1] == "net").unwrap();
+    assert_eq!(
+        (net[8], net[14]),
+        ("", "43"),
+        "no R4F figures given for the network"
+    );
+    assert!(read("timing.md").contains("mdrone-fwsim test input"));
+    assert!(readme.contains("## Table III") && readme.contains("Simulator frame"));
+    // The ablation: the shipped run's six variants.
+    let abl = read("ablation.csv");
+    let (_, rows) = mdrone::net::ablation::parse_csv(&abl).unwrap();
+    assert_eq!(rows.len(), mdrone::net::ablation::VARIANTS.len());
+    // The generalisation table: every held-out condition and the nominal one, for each of the
+    // default methods the split was evaluated with, each row scored.
+    let g = read("generalisation.csv");
+    let g: Vec<Vec<&str>> = g.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    let conditions = ["nominal", "drone", "hall", "multipath", "snr"];
+    assert_eq!(g.len(), conditions.len() * 3, "{g:?}");
+    for c in conditions {
+        for m in ["fft3d", "music3d", "net"] {
+            let r = g
+                .iter()
+                .find(|r| r[0] == c && r[1] == m)
+                .unwrap_or_else(|| panic!("{c} {m}"));
+            let (frames, mean, tracked): (usize, f64, f64) = (
+                r[3].parse().unwrap(),
+                r[5].parse().unwrap(),
+                r[7].parse().unwrap(),
+            );
+            assert!(
+                frames > 0 && mean.is_finite() && tracked.is_finite(),
+                "{r:?}"
+            );
+        }
+    }
+    assert!(readme.contains("## Generalisation"));
 }

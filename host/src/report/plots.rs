@@ -1,13 +1,8 @@
-//! `mdrone report` (issue 8, first part): the paper's evaluation as a folder of Markdown, CSV
-//! and SVG (plotters) from per-frame results: Table II with and without the tracker beside the
-//! paper, the error CDF with the 90th percentiles (Fig. 9), mean error against distance in
-//! 0.1 m bins (Fig. 12) and a sample trajectory per method in three projected views (Fig. 10).
-//! Every file is made from the results given; the folder's `README.md` states the seed, the
-//! settings and the commit they came from.
+//! The report's figures (plotters, SVG, no system fonts needed) and the CSV data behind each.
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use plotters::prelude::*;
 
 use crate::eval::{self, FrameResult, Variant};
@@ -29,7 +24,7 @@ const PALETTE: [RGBColor; 12] = [
 ];
 
 /// Sorted errors of variant `vi`, cm.
-fn sorted_errors(results: &[FrameResult], vi: usize) -> Vec<f64> {
+pub(super) fn sorted_errors(results: &[FrameResult], vi: usize) -> Vec<f64> {
     let mut e: Vec<f64> = results
         .iter()
         .filter_map(|r| eval::scored(r, vi))
@@ -39,7 +34,7 @@ fn sorted_errors(results: &[FrameResult], vi: usize) -> Vec<f64> {
     e
 }
 
-fn quantile(sorted: &[f64], p: f64) -> f64 {
+pub(super) fn quantile(sorted: &[f64], p: f64) -> f64 {
     if sorted.is_empty() {
         return f64::NAN;
     }
@@ -51,7 +46,11 @@ fn plot_err(e: impl std::fmt::Display) -> anyhow::Error {
 }
 
 /// The CDF of every variant's errors: `cdf.csv` (the error at each percent) and `cdf.svg`.
-fn cdf(dir: &Path, variants: &[Variant], results: &[FrameResult]) -> Result<Vec<PathBuf>> {
+pub(super) fn cdf(
+    dir: &Path,
+    variants: &[Variant],
+    results: &[FrameResult],
+) -> Result<Vec<PathBuf>> {
     let errs: Vec<Vec<f64>> = (0..variants.len())
         .map(|vi| sorted_errors(results, vi))
         .collect();
@@ -128,7 +127,11 @@ fn cdf(dir: &Path, variants: &[Variant], results: &[FrameResult]) -> Result<Vec<
 }
 
 /// Mean error against the true range in 0.1 m bins: `distance.csv` and `distance.svg`.
-fn distance(dir: &Path, variants: &[Variant], results: &[FrameResult]) -> Result<Vec<PathBuf>> {
+pub(super) fn distance(
+    dir: &Path,
+    variants: &[Variant],
+    results: &[FrameResult],
+) -> Result<Vec<PathBuf>> {
     const BIN_M: f64 = 0.1;
     let mut csv = String::from("method,range_from_m,range_to_m,frames,mean_error_cm\n");
     let mut curves = Vec::new();
@@ -208,7 +211,12 @@ fn distance(dir: &Path, variants: &[Variant], results: &[FrameResult]) -> Result
 
 /// One variant's estimates against the truth on the first sequence, three projected views:
 /// `trajectory_<row>.svg`.
-fn trajectory(dir: &Path, vi: usize, v: &Variant, results: &[FrameResult]) -> Result<PathBuf> {
+pub(super) fn trajectory(
+    dir: &Path,
+    vi: usize,
+    v: &Variant,
+    results: &[FrameResult],
+) -> Result<PathBuf> {
     let Some(first) = results.iter().map(|r| r.sequence).min() else {
         anyhow::bail!("no frames");
     };
@@ -295,51 +303,95 @@ fn trajectory(dir: &Path, vi: usize, v: &Variant, results: &[FrameResult]) -> Re
     Ok(path)
 }
 
-/// Write the report of `results` (rows `variants`) into `dir`; `provenance` (seed, settings,
-/// commit) heads its `README.md`. Returns the files written.
-pub fn write(
-    dir: &Path,
-    variants: &[Variant],
-    results: &[FrameResult],
-    provenance: &str,
-) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let stats = eval::table_order(eval::statistics(variants, results));
-    let mut files = Vec::new();
-    let table = eval::markdown(&stats);
-    for (name, text) in [
-        ("table.md", table.clone()),
-        ("table.csv", eval::csv(&stats)),
-    ] {
-        let p = dir.join(name);
-        std::fs::write(&p, text)?;
-        files.push(p);
+/// The ablation's bars (the paper's Fig. 11): each variant's validation and test mean error,
+/// `ablation.svg`.
+pub(super) fn ablation_bars(dir: &Path, rows: &[crate::net::ablation::Summary]) -> Result<PathBuf> {
+    let path = dir.join("ablation.svg");
+    let n = rows.len().max(1);
+    let x_max = rows
+        .iter()
+        .flat_map(|r| [r.val_mean_cm, r.test_mean_cm])
+        .filter(|v| v.is_finite())
+        .fold(10.0f64, f64::max)
+        * 1.15;
+    let names: Vec<String> = rows
+        .iter()
+        .map(|r| {
+            let chirps = if r.chirps == 1 { "chirp" } else { "chirps" };
+            format!("{} ({} {chirps})", r.name, r.chirps)
+        })
+        .collect();
+    {
+        let root = SVGBackend::new(&path, (1100, 120 + 70 * n as u32)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                "Ablation: mean error per variant (the paper's Fig. 11)",
+                ("sans-serif", 22),
+            )
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(400)
+            .build_cartesian_2d(0.0..x_max, (n as f64 - 0.5)..-0.5)
+            .map_err(plot_err)?;
+        chart
+            .configure_mesh()
+            .disable_y_mesh()
+            .y_labels(n)
+            .y_label_formatter(&|y: &f64| {
+                let i = y.round();
+                if (y - i).abs() < 1e-6 && i >= 0.0 {
+                    names.get(i as usize).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            })
+            .x_desc("mean error (cm)")
+            .draw()
+            .map_err(plot_err)?;
+        for (k, (what, color)) in [("validation", PALETTE[0]), ("test", PALETTE[1])]
+            .into_iter()
+            .enumerate()
+        {
+            let off = if k == 0 { -0.19 } else { 0.19 };
+            let value = |r: &crate::net::ablation::Summary| {
+                if k == 0 {
+                    r.val_mean_cm
+                } else {
+                    r.test_mean_cm
+                }
+            };
+            chart
+                .draw_series(rows.iter().enumerate().map(|(i, r)| {
+                    let y = i as f64 + off;
+                    Rectangle::new(
+                        [(0.0, y - 0.17), (value(r).min(x_max), y + 0.17)],
+                        color.filled(),
+                    )
+                }))
+                .map_err(plot_err)?
+                .label(what)
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 15, y + 5)], color.filled())
+                });
+            chart
+                .draw_series(rows.iter().enumerate().map(|(i, r)| {
+                    Text::new(
+                        format!("{:.2}", value(r)),
+                        (value(r).min(x_max) + x_max * 0.01, i as f64 + off - 0.12),
+                        ("sans-serif", 13),
+                    )
+                }))
+                .map_err(plot_err)?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(plot_err)?;
+        root.present().map_err(plot_err)?;
     }
-    files.extend(cdf(dir, variants, results)?);
-    files.extend(distance(dir, variants, results)?);
-    let mut trajectories = Vec::new();
-    for (vi, v) in variants.iter().enumerate() {
-        let p = trajectory(dir, vi, v, results)?;
-        trajectories.push(p.clone());
-        files.push(p);
-    }
-    let file_name = |p: &PathBuf| {
-        p.file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default()
-    };
-    let mut md = format!(
-        "# mdrone evaluation report\n\n{provenance}\n\n## Table II: error per method\n\n{table}\n\
-         ## Error CDF (Fig. 9)\n\n![CDF](cdf.svg)\n\nData: `cdf.csv`.\n\n\
-         ## Mean error against distance (Fig. 12)\n\n![distance](distance.svg)\n\nData: `distance.csv`.\n\n\
-         ## Sample trajectories (Fig. 10)\n\n"
-    );
-    for t in &trajectories {
-        let n = file_name(t);
-        md += &format!("![{n}]({n})\n\n");
-    }
-    let p = dir.join("README.md");
-    std::fs::write(&p, md)?;
-    files.push(p);
-    Ok(files)
+    Ok(path)
 }

@@ -1,0 +1,165 @@
+//! `mdrone report`: the paper's section VI as a folder of Markdown, CSV and SVG (plotters):
+//! - Table II with and without the tracker beside the paper (`table.md`, `table.csv`);
+//! - the error CDF with the 90th percentiles (Fig. 9: `cdf.svg`, `cdf.csv`);
+//! - a sample trajectory per method in three projected views (Fig. 10: `trajectory_*.svg`);
+//! - the ablation's bars (Fig. 11: `ablation.svg`, `ablation.csv`);
+//! - mean error against distance in 0.1 m bins (Fig. 12: `distance.svg`, `distance.csv`);
+//! - Table III, time per frame on the host and on the R4F (`timing.md`, `timing.csv`; [`timing`]);
+//! - the generalisation table, held-out simulator conditions (`generalisation.md`, `.csv`;
+//!   [`generalisation`]).
+//!
+//! Every file is made from the inputs given; the folder's `README.md` embeds the figures and
+//! states, for each, the seed, the settings and the commit it came from.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+
+use crate::eval::{self, FrameResult, Variant};
+
+pub mod generalisation;
+mod plots;
+pub mod timing;
+
+/// Table III's inputs.
+pub struct Timing<'a> {
+    /// The table.
+    pub table: timing::TableIii<'a>,
+    /// Which frames, which budget, which commit.
+    pub provenance: String,
+}
+
+/// The ablation's inputs.
+pub struct Ablation<'a> {
+    /// Its rows.
+    pub rows: &'a [crate::net::ablation::Summary],
+    /// How the run was made (the CSV's `#` lines).
+    pub provenance: &'a [String],
+}
+
+/// The generalisation table's inputs.
+pub struct Generalisation<'a> {
+    /// The nominal condition first, then the held-out ones.
+    pub runs: &'a [generalisation::ConditionRun],
+    /// Which flights, methods and commit.
+    pub provenance: String,
+}
+
+/// Everything one report shows; the optional parts are left out of the folder when `None`.
+pub struct Inputs<'a> {
+    /// Table II's rows (tracked rows included).
+    pub variants: &'a [Variant],
+    /// Their per-frame results on the test split.
+    pub results: &'a [FrameResult],
+    /// The seed, settings and commit of `results`.
+    pub provenance: &'a str,
+    /// Table III.
+    pub timing: Option<Timing<'a>>,
+    /// Fig. 11.
+    pub ablation: Option<Ablation<'a>>,
+    /// The generalisation table.
+    pub generalisation: Option<Generalisation<'a>>,
+}
+
+/// The commit of the source tree this binary was built from (`git describe --always
+/// --dirty` there, so a tree with changes is marked), or "unknown" when it is not a git
+/// checkout any more.
+pub fn git_commit() -> String {
+    std::process::Command::new("git")
+        .arg("-C")
+        .arg(env!("CARGO_MANIFEST_DIR"))
+        .args(["describe", "--always", "--dirty"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map_or("unknown".to_string(), |o| {
+            String::from_utf8_lossy(&o.stdout).trim().to_string()
+        })
+}
+
+fn file_name(p: &Path) -> String {
+    p.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+/// Write the report into `dir`. Returns the files written.
+pub fn write(dir: &Path, inputs: &Inputs<'_>) -> Result<Vec<PathBuf>> {
+    let (variants, results) = (inputs.variants, inputs.results);
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let mut files = Vec::new();
+    let put = |name: &str, text: String, files: &mut Vec<PathBuf>| -> Result<()> {
+        let p = dir.join(name);
+        std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))?;
+        files.push(p);
+        Ok(())
+    };
+    let stats = eval::table_order(eval::statistics(variants, results));
+    let table = eval::markdown(&stats);
+    put("table.md", table.clone(), &mut files)?;
+    put("table.csv", eval::csv(&stats), &mut files)?;
+    files.extend(plots::cdf(dir, variants, results)?);
+    files.extend(plots::distance(dir, variants, results)?);
+    let mut trajectories = Vec::new();
+    for (vi, v) in variants.iter().enumerate() {
+        let p = plots::trajectory(dir, vi, v, results)?;
+        trajectories.push(p.clone());
+        files.push(p);
+    }
+    let prov = inputs.provenance;
+    let mut md = format!(
+        "# mdrone evaluation report\n\n\
+         Tables II, the CDF, the distance plot and the trajectories: {prov}\n\n\
+         ## Table II: error per method\n\n{table}\n\
+         ## Error CDF (Fig. 9)\n\n![CDF](cdf.svg)\n\nData: `cdf.csv`. {prov}\n\n\
+         ## Sample trajectories (Fig. 10)\n\n{prov}\n\n"
+    );
+    for t in &trajectories {
+        let n = file_name(t);
+        md += &format!("![{n}]({n})\n\n");
+    }
+    md += "## Ablation (Fig. 11)\n\n";
+    match &inputs.ablation {
+        Some(a) => {
+            let svg = plots::ablation_bars(dir, a.rows)?;
+            files.push(svg);
+            let csv = crate::net::ablation::csv(a.rows, &a.provenance.join("\n"));
+            put("ablation.csv", csv, &mut files)?;
+            md += "![ablation](ablation.svg)\n\nData: `ablation.csv`. From `mdrone ablation`: ";
+            md += &a.provenance.join(" ");
+            md += "\n\nThe paper (Fig. 11): self-attention improves each architecture, the LSTM \
+                   over chirps improves on the single-chirp 2D CNN, and its choice, 2D CNN + \
+                   self-attention + LSTM, is the best of its variants.\n\n";
+        }
+        None => md += "Not included in this report.\n\n",
+    }
+    md += &format!(
+        "## Mean error against distance (Fig. 12)\n\n![distance](distance.svg)\n\nData: \
+         `distance.csv`. {prov}\n\n## Table III: time per frame\n\n"
+    );
+    match &inputs.timing {
+        Some(t) => {
+            let text = t.table.markdown();
+            put("timing.md", text.clone(), &mut files)?;
+            put("timing.csv", t.table.csv(), &mut files)?;
+            md += &format!("{text}\n{}\n\n", t.provenance);
+        }
+        None => md += "Not included in this report.\n\n",
+    }
+    md += "## Generalisation: held-out conditions\n\n";
+    match &inputs.generalisation {
+        Some(g) => {
+            let text = generalisation::markdown(g.runs);
+            put("generalisation.md", text.clone(), &mut files)?;
+            put(
+                "generalisation.csv",
+                generalisation::csv(g.runs),
+                &mut files,
+            )?;
+            md += &format!("{text}\n{}\n", g.provenance);
+        }
+        None => md += "Not included in this report.\n",
+    }
+    put("README.md", md, &mut files)?;
+    Ok(files)
+}
