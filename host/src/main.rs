@@ -423,7 +423,8 @@ struct EvalArgs {
 
 #[derive(Args)]
 struct ReportArgs {
-    /// The evaluation to report (its per-frame results are reused from --out/frames).
+    /// The evaluation to report (its per-frame results are reused from --out/frames); its rows
+    /// always include the f32 references (`--float` is implied).
     #[command(flatten)]
     eval: EvalArgs,
     /// The report folder.
@@ -771,7 +772,9 @@ fn report(a: ReportArgs) -> Result<()> {
         "report 1/4: Table II, CDF, distance, trajectories ({} split)",
         e.split
     );
-    let (vs, mut all) = eval_split(e, &variants(&methods, e.float))?;
+    // Always with the f32 reference rows: the paper's Table II has the network in float, and
+    // the int8 / Q15 rows are read against their reference.
+    let (vs, mut all) = eval_split(e, &variants(&methods, true))?;
     let vs = with_tracker(&vs, &mut all, e.no_tracker)?;
     let spec = e.data.spec(&e.radar)?;
     let commit = report::git_commit();

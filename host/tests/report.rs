@@ -44,10 +44,11 @@ fn report_on_a_tiny_split_writes_every_file() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let read =
         |n: &str| std::fs::read_to_string(rep.join(n)).unwrap_or_else(|e| panic!("{n}: {e}"));
-    // Four rows: 3D FFT and the network, each with and without the tracker.
+    // Eight rows: 3D FFT and the network, in Q15 / int8 and f32, each with and without the
+    // tracker.
     let table = read("table.csv");
     let rows: Vec<&str> = table.lines().skip(1).collect();
-    assert_eq!(rows.len(), 4, "{table}");
+    assert_eq!(rows.len(), 8, "{table}");
     for r in &rows {
         let f: Vec<&str> = r.split(',').collect();
         assert_eq!(f.len(), 13, "{r}");
@@ -56,10 +57,11 @@ fn report_on_a_tiny_split_writes_every_file() {
         let mean: f64 = f[5].parse().unwrap();
         assert!(mean.is_finite() && mean > 0.0, "{r}");
     }
-    assert!(read("table.md").contains("3D FFT + tracker"));
+    let md = read("table.md");
+    assert!(md.contains("3D FFT + tracker") && md.contains("Network (f32) + tracker"));
     // CDF: 101 points a row, errors rising.
     let cdf = read("cdf.csv");
-    assert_eq!(cdf.lines().count(), 1 + 4 * 101);
+    assert_eq!(cdf.lines().count(), 1 + 8 * 101);
     for row in ["3D FFT", "Network + tracker"] {
         let e: Vec<f64> = cdf
             .lines()
@@ -97,8 +99,8 @@ fn report_on_a_tiny_split_writes_every_file() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .filter(|n| n.ends_with(".svg"))
         .collect();
-    // CDF, distance, 4 trajectories, the ablation.
-    assert_eq!(svgs.len(), 2 + 4 + 1, "{svgs:?}");
+    // CDF, distance, 8 trajectories, the ablation.
+    assert_eq!(svgs.len(), 2 + 8 + 1, "{svgs:?}");
     for n in &svgs {
         let s = read(n);
         assert!(
@@ -130,7 +132,7 @@ fn report_on_a_tiny_split_writes_every_file() {
         assert!(ms > 0.0 && lo <= ms && ms <= hi, "{r:?}");
         assert!(r[6].parse::<usize>().unwrap() >= 10, "samples {r:?}");
     }
-    let fft3d = t.iter().find(|r| r[1] == "fft3d").unwrap();
+    let fft3d = t.iter().find(|r| r[0] == "3D FFT").unwrap();
     assert_eq!(fft3d[8], "18314955");
     assert_eq!(fft3d[10], "91.575");
     assert_eq!(fft3d[14], "123");

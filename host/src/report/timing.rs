@@ -22,7 +22,7 @@ use rand::{Rng, SeedableRng};
 use mdrone_core::dsp::Frontend;
 use mdrone_core::{AdcFrame, Cq15, Sample};
 
-use crate::eval::{self, Settings, Variant};
+use crate::eval::{self, Arith, Settings, Variant};
 use crate::sim::rng::SimRng;
 use crate::sim::Simulator;
 
@@ -233,6 +233,9 @@ pub struct HostRow {
     pub label: String,
     /// The method, for a row of an estimator.
     pub method: Option<Method>,
+    /// The row is the product's arithmetic (Q15, the network int8), what the firmware runs:
+    /// the R4F's figures and the paper's are shown beside it only.
+    pub product: bool,
     /// The measurement.
     pub m: Measurement,
 }
@@ -249,9 +252,9 @@ pub struct TableIii<'a> {
 }
 
 impl TableIii<'_> {
-    fn r4f(&self, m: Option<Method>) -> Option<(&FwsimRow, f64)> {
+    fn r4f(&self, r: &HostRow) -> Option<(&FwsimRow, f64)> {
         let f = self.fwsim?;
-        let m = m?;
+        let m = r.method.filter(|_| r.product)?;
         f.rows
             .iter()
             .find(|r| r.method == m)
@@ -264,7 +267,7 @@ impl TableIii<'_> {
             "| method | host ms/frame | 95 % CI | samples × iterations | R4F M cycles/frame (median / max) | R4F ms/frame (median / max) | R4F parity with host | paper (ms) |\n|---|---|---|---|---|---|---|---|\n",
         );
         for r in self.host {
-            let (cy, ms, par) = match self.r4f(r.method) {
+            let (cy, ms, par) = match self.r4f(r) {
                 Some((f, clock)) => (
                     format!(
                         "{:.2} / {:.2}",
@@ -282,7 +285,7 @@ impl TableIii<'_> {
             };
             let paper = r
                 .method
-                .filter(|_| !r.label.contains("f32"))
+                .filter(|_| r.product)
                 .map_or("—".to_string(), |m| format!("{}", paper_ms(m)));
             let _ = writeln!(
                 s,
@@ -320,22 +323,20 @@ impl TableIii<'_> {
             "label,method,host_ms,host_ci_low_ms,host_ci_high_ms,host_std_ms,samples,iterations,r4f_median_cycles,r4f_max_cycles,r4f_median_ms,r4f_max_ms,r4f_parity_frames,r4f_frames,paper_ms\n",
         );
         for r in self.host {
-            let r4f = self
-                .r4f(r.method)
-                .map_or(",,,,,".to_string(), |(f, clock)| {
-                    format!(
-                        "{},{},{:.3},{:.3},{},{}",
-                        f.median_cycles,
-                        f.max_cycles,
-                        f.median_cycles as f64 / clock * 1e3,
-                        f.max_cycles as f64 / clock * 1e3,
-                        f.parity_frames,
-                        f.frames
-                    )
-                });
+            let r4f = self.r4f(r).map_or(",,,,,".to_string(), |(f, clock)| {
+                format!(
+                    "{},{},{:.3},{:.3},{},{}",
+                    f.median_cycles,
+                    f.max_cycles,
+                    f.median_cycles as f64 / clock * 1e3,
+                    f.max_cycles as f64 / clock * 1e3,
+                    f.parity_frames,
+                    f.frames
+                )
+            });
             let paper = r
                 .method
-                .filter(|_| !r.label.contains("f32"))
+                .filter(|_| r.product)
                 .map_or(String::new(), |m| format!("{}", paper_ms(m)));
             let _ = writeln!(
                 s,
@@ -378,15 +379,20 @@ pub fn host_rows(
         .collect::<Result<_, _>>()
         .map_err(|e| anyhow::anyhow!("a simulated frame: {e:?}"))?;
     let mut rows = Vec::new();
-    let mut row = |label: String, method, f: &mut dyn FnMut()| {
+    let mut row = |label: String, method, product, f: &mut dyn FnMut()| {
         progress(&label);
         let m = measure(f, budget, 0x7461_626c_6533 ^ rows.len() as u64);
-        rows.push(HostRow { label, method, m });
+        rows.push(HostRow {
+            label,
+            method,
+            product,
+            m,
+        });
     };
     {
         let mut out = vec![Cq15::ZERO; radar.frame_samples()];
         let mut i = 0;
-        row("Simulator frame".into(), None, &mut || {
+        row("Simulator frame".into(), None, false, &mut || {
             i = (i + 1) % n;
             let _ = std::hint::black_box(sim.frame(i, &mut out));
         });
@@ -400,6 +406,7 @@ pub fn host_rows(
         row(
             "Preprocessing (range FFT + clutter removal), Q15".into(),
             None,
+            true,
             &mut || {
                 i = (i + 1) % n;
                 let _ = std::hint::black_box(fe.process(&views[i]).map(|r| r.2));
@@ -409,10 +416,15 @@ pub fn host_rows(
     for &v in variants.iter().filter(|v| !v.tracked) {
         let mut e = eval::make_estimator(v, &radar, settings)?;
         let mut i = 0;
-        row(v.label(), Some(v.method), &mut || {
-            i = (i + 1) % n;
-            std::hint::black_box(e.estimate(&views[i]));
-        });
+        row(
+            v.label(),
+            Some(v.method),
+            v.arith == Arith::Q15,
+            &mut || {
+                i = (i + 1) % n;
+                std::hint::black_box(e.estimate(&views[i]));
+            },
+        );
     }
     Ok(rows)
 }
