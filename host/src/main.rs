@@ -800,6 +800,17 @@ fn report(a: ReportArgs) -> Result<()> {
         if tag.is_empty() { "defaults" } else { &tag },
     );
 
+    let figure_note = format!(
+        "mdrone report, mdrone {} commit {commit}: simulated {} split, dataset seed {:#x}, {} \
+         sequences × {} s, {radar_name}, estimator settings {}",
+        env!("CARGO_PKG_VERSION"),
+        e.split,
+        spec.master_seed,
+        spec.sequences,
+        spec.seconds,
+        if tag.is_empty() { "default" } else { &tag },
+    );
+
     eprintln!("report 2/4: Table III (one thread; nothing else should run meanwhile)");
     let first = *spec
         .ids(Some(parse_split(&e.split)?))
@@ -855,6 +866,7 @@ fn report(a: ReportArgs) -> Result<()> {
         variants: &vs,
         results: &all,
         provenance: &provenance,
+        figure_note: &figure_note,
         timing: Some(report::Timing {
             table: timing::TableIii {
                 host: &host,

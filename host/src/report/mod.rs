@@ -53,6 +53,8 @@ pub struct Inputs<'a> {
     pub results: &'a [FrameResult],
     /// The seed, settings and commit of `results`.
     pub provenance: &'a str,
+    /// The same in a few words, written along the bottom of each figure of `results`.
+    pub figure_note: &'a str,
     /// Table III.
     pub timing: Option<Timing<'a>>,
     /// Fig. 11.
@@ -98,11 +100,11 @@ pub fn write(dir: &Path, inputs: &Inputs<'_>) -> Result<Vec<PathBuf>> {
     let table = eval::markdown(&stats);
     put("table.md", table.clone(), &mut files)?;
     put("table.csv", eval::csv(&stats), &mut files)?;
-    files.extend(plots::cdf(dir, variants, results)?);
-    files.extend(plots::distance(dir, variants, results)?);
+    files.extend(plots::cdf(dir, variants, results, inputs.figure_note)?);
+    files.extend(plots::distance(dir, variants, results, inputs.figure_note)?);
     let mut trajectories = Vec::new();
     for (vi, v) in variants.iter().enumerate() {
-        let p = plots::trajectory(dir, vi, v, results)?;
+        let p = plots::trajectory(dir, vi, v, results, inputs.figure_note)?;
         trajectories.push(p.clone());
         files.push(p);
     }
@@ -121,7 +123,7 @@ pub fn write(dir: &Path, inputs: &Inputs<'_>) -> Result<Vec<PathBuf>> {
     md += "## Ablation (Fig. 11)\n\n";
     match &inputs.ablation {
         Some(a) => {
-            let svg = plots::ablation_bars(dir, a.rows)?;
+            let svg = plots::ablation_bars(dir, a.rows, &a.provenance.join(" "))?;
             files.push(svg);
             let csv = crate::net::ablation::csv(a.rows, &a.provenance.join("\n"));
             put("ablation.csv", csv, &mut files)?;

@@ -45,11 +45,45 @@ fn plot_err(e: impl std::fmt::Display) -> anyhow::Error {
     anyhow::anyhow!("drawing: {e}")
 }
 
+/// Fill `root` white and write `note` (where the figure came from) along its bottom, wrapped
+/// at about 150 characters a line; returns the area above it for the figure.
+fn with_note<'a>(
+    root: DrawingArea<SVGBackend<'a>, plotters::coord::Shift>,
+    note: &str,
+) -> Result<DrawingArea<SVGBackend<'a>, plotters::coord::Shift>> {
+    root.fill(&WHITE).map_err(plot_err)?;
+    let mut lines = vec![String::new()];
+    for word in note.split_whitespace() {
+        let last = lines.last_mut().expect("one line");
+        if !last.is_empty() && last.len() + word.len() >= 150 {
+            lines.push(word.to_string());
+        } else {
+            if !last.is_empty() {
+                last.push(' ');
+            }
+            last.push_str(word);
+        }
+    }
+    let (_, h) = root.dim_in_pixel();
+    let line_px = 14;
+    let top = h as i32 - line_px * lines.len() as i32 - 6;
+    for (i, l) in lines.iter().enumerate() {
+        root.draw(&Text::new(
+            l.clone(),
+            (10, top + line_px * i as i32),
+            ("sans-serif", 11).into_font().color(&RGBColor(90, 90, 90)),
+        ))
+        .map_err(plot_err)?;
+    }
+    Ok(root.split_vertically(top.max(1) as u32 - 2).0)
+}
+
 /// The CDF of every variant's errors: `cdf.csv` (the error at each percent) and `cdf.svg`.
 pub(super) fn cdf(
     dir: &Path,
     variants: &[Variant],
     results: &[FrameResult],
+    note: &str,
 ) -> Result<Vec<PathBuf>> {
     let errs: Vec<Vec<f64>> = (0..variants.len())
         .map(|vi| sorted_errors(results, vi))
@@ -68,8 +102,10 @@ pub(super) fn cdf(
     std::fs::write(&csv_path, csv)?;
     let svg_path = dir.join("cdf.svg");
     {
-        let root = SVGBackend::new(&svg_path, (900, 600)).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_err)?;
+        let root = with_note(
+            SVGBackend::new(&svg_path, (900, 600)).into_drawing_area(),
+            note,
+        )?;
         let x_max = 200.0;
         let mut chart = ChartBuilder::on(&root)
             .caption(
@@ -131,6 +167,7 @@ pub(super) fn distance(
     dir: &Path,
     variants: &[Variant],
     results: &[FrameResult],
+    note: &str,
 ) -> Result<Vec<PathBuf>> {
     const BIN_M: f64 = 0.1;
     let mut csv = String::from("method,range_from_m,range_to_m,frames,mean_error_cm\n");
@@ -166,8 +203,10 @@ pub(super) fn distance(
             .map(|p| p.1)
             .fold(10.0f64, f64::max)
             .min(300.0);
-        let root = SVGBackend::new(&svg_path, (900, 600)).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_err)?;
+        let root = with_note(
+            SVGBackend::new(&svg_path, (900, 600)).into_drawing_area(),
+            note,
+        )?;
         let mut chart = ChartBuilder::on(&root)
             .caption(
                 "Mean error against distance (the paper's Fig. 12)",
@@ -216,6 +255,7 @@ pub(super) fn trajectory(
     vi: usize,
     v: &Variant,
     results: &[FrameResult],
+    note: &str,
 ) -> Result<PathBuf> {
     let Some(first) = results.iter().map(|r| r.sequence).min() else {
         anyhow::bail!("no frames");
@@ -241,8 +281,10 @@ pub(super) fn trajectory(
         .join("_");
     let path = dir.join(format!("trajectory_{name}.svg"));
     let target = path.clone();
-    let root = SVGBackend::new(&target, (1500, 520)).into_drawing_area();
-    root.fill(&WHITE).map_err(plot_err)?;
+    let root = with_note(
+        SVGBackend::new(&target, (1500, 540)).into_drawing_area(),
+        note,
+    )?;
     let root = root
         .titled(
             &format!(
@@ -305,7 +347,11 @@ pub(super) fn trajectory(
 
 /// The ablation's bars (the paper's Fig. 11): each variant's validation and test mean error,
 /// `ablation.svg`.
-pub(super) fn ablation_bars(dir: &Path, rows: &[crate::net::ablation::Summary]) -> Result<PathBuf> {
+pub(super) fn ablation_bars(
+    dir: &Path,
+    rows: &[crate::net::ablation::Summary],
+    note: &str,
+) -> Result<PathBuf> {
     let path = dir.join("ablation.svg");
     let n = rows.len().max(1);
     let x_max = rows
@@ -322,8 +368,10 @@ pub(super) fn ablation_bars(dir: &Path, rows: &[crate::net::ablation::Summary]) 
         })
         .collect();
     {
-        let root = SVGBackend::new(&path, (1100, 120 + 70 * n as u32)).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_err)?;
+        let root = with_note(
+            SVGBackend::new(&path, (1100, 150 + 70 * n as u32)).into_drawing_area(),
+            note,
+        )?;
         let mut chart = ChartBuilder::on(&root)
             .caption(
                 "Ablation: mean error per variant (the paper's Fig. 11)",
