@@ -172,4 +172,17 @@ fn report_on_a_tiny_split_writes_every_file() {
         }
     }
     assert!(readme.contains("## Generalisation"));
+    // The same as one HTML page: every figure, every table.
+    let html = read("index.html");
+    for n in &svgs {
+        assert!(
+            html.contains(&format!("<img src=\"{n}\"")),
+            "{n} not in index.html"
+        );
+    }
+    assert_eq!(
+        html.matches("<table>").count(),
+        readme.lines().filter(|l| l.starts_with("|---")).count(),
+        "one HTML table per Markdown table"
+    );
 }

@@ -8,8 +8,9 @@
 //! - the generalisation table, held-out simulator conditions (`generalisation.md`, `.csv`;
 //!   [`generalisation`]).
 //!
-//! Every file is made from the inputs given; the folder's `README.md` embeds the figures and
-//! states, for each, the seed, the settings and the commit it came from.
+//! Every file is made from the inputs given; the folder's `README.md` (and the same as
+//! `index.html`) embeds the figures and states, for each, the seed, the settings and the commit
+//! it came from.
 
 use std::path::{Path, PathBuf};
 
@@ -18,6 +19,7 @@ use anyhow::{Context, Result};
 use crate::eval::{self, FrameResult, Variant};
 
 pub mod generalisation;
+pub mod html;
 mod plots;
 pub mod timing;
 
@@ -162,6 +164,11 @@ pub fn write(dir: &Path, inputs: &Inputs<'_>) -> Result<Vec<PathBuf>> {
         }
         None => md += "Not included in this report.\n",
     }
+    put(
+        "index.html",
+        html::page("mdrone evaluation report", &md),
+        &mut files,
+    )?;
     put("README.md", md, &mut files)?;
     Ok(files)
 }
