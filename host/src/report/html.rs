@@ -79,7 +79,11 @@ pub fn page(title: &str, markdown: &str) -> String {
             list.push(item);
             continue;
         }
-        flush(&mut body, &mut para, &mut table, &mut list);
+        let text = !t.is_empty() && !t.starts_with('#') && !t.starts_with("![");
+        // A text line continues its paragraph; anything else ends what came before.
+        if !text || !table.is_empty() || !list.is_empty() {
+            flush(&mut body, &mut para, &mut table, &mut list);
+        }
         if t.is_empty() {
             continue;
         }
