@@ -27,10 +27,20 @@
 //!
 //! # Rotors and rpm (§2.2, §5)
 //! Hover rpm from T = C_T ρ n² D⁴ (table §2.2: Tello-class 3" ≈ 13 000 rpm, 250 g 5" ≈ 7 900,
-//! Phantom-class 9.4" ≈ 5 200). In flight each motor's thrust follows the flatness-derived
+//! Phantom-class 9.4" ≈ 5 200; the held-out [`DroneClass::Heavy`] 13" ≈ 3 800). In flight each motor's thrust follows the flatness-derived
 //! total thrust m·|a + g| and the body torques J·α + ω × Jω needed for the attitude changes,
 //! through the X-quad mixer; rpm ∝ √thrust. Diagonal pairs spin the same way (CW/CCW pairs).
 //! Each motor has a fixed trim (balance, ±2 %) and a slow wander (±1–3 % in hover, §5 \[U\]).
+//!
+//! # The held-out class
+//! [`DroneClass::Heavy`] is not in [`DroneClass::ALL`], so [`super::Scenario::random`] (the
+//! training data) never draws it; [`super::conditions::Condition::HeldOutDrone`] puts it in a
+//! scene. A DJI-Matrice-100-class camera/industrial quad \[U\]: 2.4 kg, 0.65 m diagonal
+//! wheelbase, two-blade 13" (0.33 m) props; hover rpm from the same T = C_T ρ n² D⁴ with
+//! C_T ≈ 0.1 (§2.2): ≈ 3 800 rpm, tip speed ≈ 66 m/s; body −9.5 dBsm (3GPP Rel-19 large UAV
+//! −9.60 dBsm with σ = 5.32 dB, not agreed; §2.4), blade peak −22 dBsm (a 0.14 m blade: ≈ 3 dB
+//! above the 0.1 m PEC strip estimate of §2.4 minus the plastic/CFRP |Γ|² \[U\]), landing gear
+//! (two skids 0.2 m below the body) and a gimbal camera; six thin-wire segments per blade.
 
 use super::geom::{self, Vec3};
 use super::rng::SimRng;
@@ -49,11 +59,18 @@ pub enum DroneClass {
     FiveInch,
     /// DJI Phantom-class, 1.38 kg, 9.4" (0.24 m) props, hover ≈ 5 200 rpm.
     Phantom,
+    /// Held-out (not in [`DroneClass::ALL`]): DJI Matrice-100-class camera/industrial quad,
+    /// 2.4 kg, 0.65 m wheelbase, 13" (0.33 m) two-blade props, hover ≈ 3 800 rpm (module
+    /// docs).
+    Heavy,
 }
 
 impl DroneClass {
     /// All classes, in the order [`super::Scenario::random`] draws them.
     pub const ALL: [DroneClass; 3] = [DroneClass::Tello, DroneClass::FiveInch, DroneClass::Phantom];
+    /// The classes the training data never contains (evaluation only, see
+    /// [`super::conditions::Condition::HeldOutDrone`]).
+    pub const HELD_OUT: [DroneClass; 1] = [DroneClass::Heavy];
 }
 
 /// How a body scatterer's return depends on the viewing direction.
@@ -112,18 +129,20 @@ pub struct Wander {
 pub struct Drone {
     /// Size class it was built from.
     pub class: DroneClass,
-    /// Take-off mass, kg (Tello 0.08, 5" 0.25, Phantom 1.38; §2.2).
+    /// Take-off mass, kg (Tello 0.08, 5" 0.25, Phantom 1.38, §2.2; held-out Heavy 2.4).
     pub mass_kg: f64,
     /// Body centre to motor axis, m (half the diagonal wheelbase: Tello ≈ 0.057, 5" ≈ 0.11,
-    /// Phantom ≈ 0.175; §2.3 "props on a 0.25–0.35 m diagonal wheelbase" \[U\]).
+    /// Phantom ≈ 0.175; §2.3 "props on a 0.25–0.35 m diagonal wheelbase" \[U\]; held-out
+    /// Heavy 0.325).
     pub arm_length_m: f64,
     /// Propeller radius, m (half the diameter of §2.2).
     pub prop_radius_m: f64,
-    /// Blades per propeller (2 on all three classes).
+    /// Blades per propeller (2 on every class).
     pub blades_per_prop: usize,
     /// Blade root radius as a fraction of the propeller radius (hub, 0.12–0.2) \[U\].
     pub blade_root_fraction: f64,
-    /// Thin-wire segments per blade (3–6; each ≲ 2.5 cm so the segment sinc stays valid).
+    /// Thin-wire segments per blade (3–6; each ≲ 2.5 cm so the segment sinc stays valid; 6 on
+    /// the 13" Heavy class).
     pub segments_per_blade: usize,
     /// Height of the rotor plane above the body origin, m.
     pub prop_height_m: f64,
@@ -213,6 +232,16 @@ impl Drone {
                 -25.0,
                 0.06,
             ),
+            DroneClass::Heavy => (
+                2.4,
+                0.325,
+                0.33,
+                3_800.0,
+                [0.26, 0.16, 0.10],
+                -9.5,
+                -22.0,
+                0.07,
+            ),
         };
         let mut drone = Drone {
             class,
@@ -221,7 +250,13 @@ impl Drone {
             prop_radius_m: d / 2.0,
             blades_per_prop: 2,
             blade_root_fraction: 0.15,
-            segments_per_blade: if d > 0.2 { 5 } else { 3 },
+            segments_per_blade: if d > 0.3 {
+                6
+            } else if d > 0.2 {
+                5
+            } else {
+                3
+            },
             prop_height_m: h,
             hover_rpm: rpm,
             spin: [-1.0, 1.0, -1.0, 1.0],
@@ -254,7 +289,8 @@ impl Drone {
 
     /// A class's drone with its per-sequence variation drawn from `rng`: RCS ±3 dB (§2.4
     /// "randomised blade material/reflectivity"), hover rpm ±8 %, motor trims, rpm wander,
-    /// rotor phases, fluctuation σ 3–4 dB.
+    /// rotor phases, fluctuation σ 3–4 dB (4.5–5.5 dB for the held-out Heavy class: 3GPP's
+    /// large UAV, §2.4).
     pub fn random(class: DroneClass, rng: &mut SimRng) -> Drone {
         let mut d = Drone::nominal(class);
         let body_offset = rng.random_range(-3.0..3.0);
@@ -284,7 +320,11 @@ impl Drone {
         for p in &mut d.rotor_phase_rad {
             *p = rng.random_range(0.0..std::f64::consts::TAU);
         }
-        d.fluctuation_db = rng.random_range(3.0..4.0);
+        d.fluctuation_db = if class == DroneClass::Heavy {
+            rng.random_range(4.5..5.5)
+        } else {
+            rng.random_range(3.0..4.0)
+        };
         d.vibration_m = rng.random_range(5e-6..30e-6);
         d.vibration_phase_rad = rng.random_range(0.0..std::f64::consts::TAU);
         d.occlusion_loss_db = rng.random_range(10.0..20.0);
@@ -419,22 +459,28 @@ fn airframe(class: DroneClass, arm: f64, fus: Vec3, body_rcs_dbsm: f64) -> Vec<B
             true,
         ));
     }
-    if class == DroneClass::Phantom {
+    // Landing skids (y offset, depth below the body, length) and gimbal camera position.
+    let gear = match class {
+        DroneClass::Phantom => Some((0.09, 0.12, 0.2, [0.07, 0.0, -0.06])),
+        DroneClass::Heavy => Some((0.18, 0.2, 0.35, [0.1, 0.0, -0.1])),
+        DroneClass::Tello | DroneClass::FiveInch => None,
+    };
+    if let Some((y, depth, length, camera)) = gear {
         // Landing skids: two horizontal tubes below the body along x.
         for side in [-1.0, 1.0] {
             parts.push((
-                [0.0, side * 0.09, -0.12],
+                [0.0, side * y, -depth],
                 0.04,
                 Aspect::Cylinder {
                     axis: [1.0, 0.0, 0.0],
-                    length_m: 0.2,
+                    length_m: length,
                     diffuse: 0.2,
                 },
                 true,
             ));
         }
         // Gimbal camera under the nose.
-        parts.push(([0.07, 0.0, -0.06], 0.05, Aspect::Isotropic, true));
+        parts.push((camera, 0.05, Aspect::Isotropic, true));
     }
     let total: f64 = parts.iter().map(|p| p.1).sum();
     parts
@@ -506,7 +552,7 @@ mod tests {
 
     #[test]
     fn hover_rpm_at_hover_thrust() {
-        for c in DroneClass::ALL {
+        for c in DroneClass::ALL.into_iter().chain(DroneClass::HELD_OUT) {
             let d = Drone::nominal(c);
             let rpm = d.motor_rpm(d.mass_kg * G_M_S2, [0.0; 3], 0.0);
             for r in rpm {
@@ -523,7 +569,7 @@ mod tests {
 
     #[test]
     fn body_rcs_adds_up() {
-        for c in DroneClass::ALL {
+        for c in DroneClass::ALL.into_iter().chain(DroneClass::HELD_OUT) {
             let d = Drone::nominal(c);
             let total: f64 = d
                 .body
@@ -534,8 +580,40 @@ mod tests {
                 DroneClass::Tello => -20.0,
                 DroneClass::FiveInch => -16.0,
                 DroneClass::Phantom => -12.0,
+                DroneClass::Heavy => -9.5,
             };
             assert!((10.0 * total.log10() - want).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn held_out_class_is_outside_the_training_classes() {
+        let heavy = Drone::nominal(DroneClass::Heavy);
+        assert!(!DroneClass::ALL.contains(&DroneClass::Heavy));
+        for c in DroneClass::ALL {
+            let d = Drone::nominal(c);
+            // Bigger, heavier, slower-turning rotors than every training class even after
+            // the ±8 % rpm draw.
+            assert!(heavy.mass_kg > d.mass_kg && heavy.arm_length_m > d.arm_length_m);
+            assert!(heavy.prop_radius_m > d.prop_radius_m);
+            assert!(heavy.hover_rpm * 1.08 < d.hover_rpm * 0.92);
+        }
+        // Hover rpm from T = C_T ρ n² D⁴ with C_T = 0.1 (§2.2) within 2 %.
+        let n =
+            (heavy.mass_kg * G_M_S2 / 4.0 / (0.1 * 1.225 * (2.0 * heavy.prop_radius_m).powi(4)))
+                .sqrt();
+        assert!(
+            (n * 60.0 / heavy.hover_rpm - 1.0).abs() < 0.02,
+            "{}",
+            n * 60.0
+        );
+        // Blade segments stay ≲ 2.5 cm.
+        let blade = heavy.prop_radius_m * (1.0 - heavy.blade_root_fraction);
+        assert!(blade / heavy.segments_per_blade as f64 <= 0.025);
+        let mut rng = crate::sim::rng::stream(5, crate::sim::rng::Purpose::Drone, 0);
+        let d = Drone::random(DroneClass::Heavy, &mut rng);
+        assert_eq!(d.class, DroneClass::Heavy);
+        assert!((4.5..5.5).contains(&d.fluctuation_db));
+        assert!((heavy.hover_rpm * 0.92..heavy.hover_rpm * 1.08).contains(&d.hover_rpm));
     }
 }

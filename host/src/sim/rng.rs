@@ -47,6 +47,9 @@ pub enum Purpose {
     MocapNoise = 10,
     /// Motor rpm trims and fluctuations.
     Rotor = 11,
+    /// Draws of a held-out evaluation condition ([`super::conditions::Condition::apply`];
+    /// index = the condition's stream index), so the nominal streams are never consumed.
+    Condition = 12,
 }
 
 /// The stream for `(seed, purpose, index)`.

@@ -320,12 +320,15 @@ impl Scenario {
     /// | clutter | walls' mirror points, 8–16 front-wall, 8–16 side-wall, 15–30 floor, 5–12 ceiling, 2–5 corner, 3–8 furniture clusters, 4 mocap tripods | §3.2 |
     /// | leakage | 400–2500 LSB ±3 dB per pair, 4–14 cm | §1.4 \[U\] |
     /// | breathing | nominal [`Breathing::NOMINAL`] × 0.5–2 per group | §3.2 \[U\] |
-    /// | receiver | NF 12–15 dB, system loss 5–15 dB, noise 3–6 LSB rms, IQ image −40…−30 dB per RX | §1.3, §7.5 |
+    /// | receiver | NF 12–15 dB, system loss 4–10 dB, noise 3–6 LSB rms, IQ image −40…−30 dB per RX | §1.3, §7.5 |
     /// | antennas | −6 dB at ±50–60° az / ±18–28° el; per element q × N(1, 5 %), gain N(0, 0.5 dB); peak 5.2–6.8 dBi | §3.3, §1.3 |
     /// | calibration residual | gain N(0, 0.8 dB), phase N(0, 4°) per virtual channel; range bias −1.3…−0.3 cm | §1.4, §3.4 |
     /// | mocap | noise 0.5–1 mm, 0.1–0.3°; extrinsic N(0, 2 mm), N(0, 0.08°); frame-0 offset 0…(period − active) | §5 |
     /// | drone | class uniform over [`DroneClass::ALL`]; see [`Drone::random`] | §2.2, §2.4 |
-    /// | flight | v_max 0.6–2 m/s, a_max 1.5–3 m/s², hover probability 0.2–0.6, dwell 0.5–4 s; waypoints at 1.3–4 m, ±42° az, ±13° el (radar frame), ≥ 0.45 m above the floor | §5 |
+    /// | flight | v_max 0.6–2 m/s, a_max 1.5–3 m/s², hover probability 0.1–0.3, dwell 0.5–2 s; waypoints at 1.3–4 m, ±42° az, ±13° el (radar frame), ≥ 0.45 m above the floor | §5 |
+    ///
+    /// The held-out evaluation conditions ([`super::conditions::Condition`]) are applied on top
+    /// of this and lie outside these ranges.
     pub fn random(seed: u64, radar: &RadarConfig, seconds: f64) -> Scenario {
         let mut s = Scenario::empty(radar)
             .with_seed(seed)
@@ -460,8 +463,18 @@ impl Scenario {
         let mut rd = stream(seed, Purpose::Drone, 0);
         let class = DroneClass::ALL[rd.random_range(0..DroneClass::ALL.len())];
         let drone = Drone::random(class, &mut rd);
-        let mut rt = stream(seed, Purpose::Trajectory, 0);
-        let mount = s.mount;
+        s.trajectory = s.random_flight(&drone).expect("the room is set");
+        s.drone = Some(drone);
+        s
+    }
+
+    /// The flight [`Scenario::random`] draws for `drone` in this scenario's room, mount and
+    /// duration, from the seed's [`Purpose::Trajectory`] stream (the drone's half-span sets
+    /// the wall clearance); `None` without a room.
+    pub(crate) fn random_flight(&self, drone: &Drone) -> Option<Trajectory> {
+        let room = self.room?;
+        let mut rt = stream(self.seed, Purpose::Trajectory, 0);
+        let mount = self.mount;
         let sample = move |rng: &mut SimRng| {
             let r = rng.random_range(FLIGHT_RANGE_M.0..FLIGHT_RANGE_M.1);
             let az = rng.random_range(-FLIGHT_AZ_DEG..FLIGHT_AZ_DEG).to_radians();
@@ -494,9 +507,7 @@ impl Scenario {
             sample: &sample,
             allowed: &allowed,
         };
-        s.trajectory = trajectory::random_flight(&mut rt, s.duration_s, &lim);
-        s.drone = Some(drone);
-        s
+        Some(trajectory::random_flight(&mut rt, self.duration_s, &lim))
     }
 
     /// The physical element positions of this scenario's board.
