@@ -7,9 +7,13 @@
 //! The split is fixed by the id alone and never depends on the number of sequences:
 //! `id % 10` in `0..=7` → [`Split::Train`], `8` → [`Split::Validation`], `9` → [`Split::Test`]
 //! (80/10/10 for 100 sequences).
+//!
+//! [`DatasetSpec::condition`] applies a held-out evaluation [`Condition`] on top of every
+//! sequence's scenario (default [`Condition::Nominal`], the training distribution): the same
+//! seeds and split, so a condition's test split is the nominal test split under that setting.
 
 use crate::sim::rng::splitmix64;
-use crate::sim::{Scenario, Simulator};
+use crate::sim::{Condition, Scenario, Simulator};
 use mdrone_core::RadarConfig;
 
 /// Which part of the dataset a sequence belongs to.
@@ -50,6 +54,9 @@ pub struct DatasetSpec {
     pub seconds: f64,
     /// Radar configuration (default [`RadarConfig::default`], the ISK 3-D profile).
     pub radar: RadarConfig,
+    /// Held-out evaluation condition applied to every scenario (default
+    /// [`Condition::Nominal`]: [`Scenario::random`] unchanged).
+    pub condition: Condition,
 }
 
 impl Default for DatasetSpec {
@@ -59,6 +66,7 @@ impl Default for DatasetSpec {
             sequences: 100,
             seconds: 60.0,
             radar: RadarConfig::default(),
+            condition: Condition::Nominal,
         }
     }
 }
@@ -74,13 +82,16 @@ impl DatasetSpec {
             .collect()
     }
 
-    /// The scenario of sequence `id`.
+    /// The scenario of sequence `id`: [`Scenario::random`] with [`DatasetSpec::condition`]
+    /// applied.
     pub fn scenario(&self, id: u32) -> Scenario {
-        Scenario::random(
+        let mut s = Scenario::random(
             sequence_seed(self.master_seed, id),
             &self.radar,
             self.seconds,
-        )
+        );
+        self.condition.apply(&mut s);
+        s
     }
 
     /// The simulator of sequence `id`.
@@ -134,5 +145,30 @@ mod tests {
         assert_eq!(sim.scenario().seed, sequence_seed(spec.master_seed, 3));
         assert_eq!(sim.num_frames(), 5);
         assert_eq!(*sim.scenario(), spec.scenario(3));
+    }
+
+    #[test]
+    fn dataset_condition_applies_on_top_of_the_nominal_scenario() {
+        let nominal = DatasetSpec {
+            seconds: 0.5,
+            ..DatasetSpec::default()
+        };
+        assert_eq!(nominal.condition, Condition::Nominal);
+        let seed = sequence_seed(nominal.master_seed, 9);
+        assert_eq!(
+            nominal.scenario(9),
+            Scenario::random(seed, &nominal.radar, 0.5)
+        );
+        for c in Condition::HELD_OUT {
+            let spec = DatasetSpec {
+                condition: c,
+                ..nominal.clone()
+            };
+            let mut want = nominal.scenario(9);
+            c.apply(&mut want);
+            assert_eq!(spec.scenario(9), want, "{c}");
+            assert_ne!(spec.scenario(9), nominal.scenario(9), "{c}");
+            assert_eq!(spec.ids(Some(Split::Test)), nominal.ids(Some(Split::Test)));
+        }
     }
 }

@@ -340,6 +340,11 @@ struct DatasetArgs {
     /// Dataset master seed.
     #[arg(long, default_value_t = DatasetSpec::DEFAULT_SEED)]
     seed: u64,
+    /// Held-out evaluation condition applied to every sequence: nominal (the training
+    /// distribution), drone (held-out 2.4 kg 13" drone class), hall (large metal-clad hall),
+    /// multipath (steel floor, glass walls, no roughness loss), snr (system loss +10 dB).
+    #[arg(long, default_value = "nominal")]
+    condition: mdrone::sim::Condition,
 }
 
 impl DatasetArgs {
@@ -349,6 +354,7 @@ impl DatasetArgs {
             sequences: self.sequences,
             seconds: self.seconds,
             radar: radar.radar()?,
+            condition: self.condition,
         })
     }
 }

@@ -12,6 +12,7 @@ fn spec() -> DatasetSpec {
         sequences: 10,
         seconds: 1.2,
         radar: RadarConfig::default(),
+        condition: mdrone::sim::Condition::Nominal,
     }
 }
 

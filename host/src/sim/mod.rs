@@ -31,7 +31,8 @@
 //! - [`drone`]: extended body (aspect-dependent scatterers, ≈ −15 dBsm total, log-normal
 //!   per-frame fluctuation), four two-blade propellers at the arm tips as rotating thin-wire
 //!   segments (V. C. Chen's sinc model, §2.1) plus persistent tip/hub points, per-motor rpm from
-//!   the manoeuvre, CW/CCW pairs, fuselage occlusion (§3.5). Three classes (§2.2).
+//!   the manoeuvre, CW/CCW pairs, fuselage occlusion (§3.5). Three training classes (§2.2)
+//!   and one held out for evaluation.
 //! - [`trajectory`]: smooth minimum-jerk flights with hover dwells inside the field of view,
 //!   attitude from the acceleration (§5).
 //! - [`environment`]: floor/ceiling/wall reflectors with ITU-R P.2040 Fresnel coefficients,
@@ -39,6 +40,11 @@
 //!   with breathing and the TX→RX leakage tone (§3.2, §1.4).
 //! - [`frontend`]: antenna patterns, calibration residual, link budget, thermal noise,
 //!   HPF/LPF response, IQ imbalance, int16 clipping (§1.3, §3.3, §3.4).
+//!
+//! # Held-out evaluation conditions
+//! [`conditions`]: settings the training data ([`Scenario::random`]) never contains, applied on
+//! top of it ([`Condition`]): a held-out drone class, a large metal-clad hall, strong
+//! multipath, 10 dB lower SNR.
 //!
 //! # Determinism and speed
 //! Every random draw comes from a stream seeded by (scenario seed, purpose, index) ([`rng`]);
@@ -59,6 +65,7 @@
 //! assert_eq!(truth.index, 0);
 //! ```
 
+pub mod conditions;
 pub mod drone;
 pub mod environment;
 pub mod frontend;
@@ -73,6 +80,7 @@ pub mod truth;
 #[cfg(test)]
 mod tests;
 
+pub use conditions::Condition;
 pub use drone::{Drone, DroneClass};
 pub use environment::{
     Breathing, ClutterGroup, Leakage, Material, Polarization, Reflector, Room, StaticScatterer,

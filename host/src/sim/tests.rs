@@ -772,3 +772,145 @@ fn sim_fft3d_baseline_diagnostic() {
     println!("moving: mean {m_mean:.1} cm, median {m_med:.1} cm ({m_n} frames)");
     println!("hovering: mean {h_mean:.1} cm, median {h_med:.1} cm ({h_n} frames)");
 }
+
+/// Range–Doppler power (FFT over loops, summed over the virtual channels) of range bins
+/// `lo..hi`, `[bin - lo][doppler]`.
+fn range_doppler(cube: &Cube, lo: usize, hi: usize) -> Vec<Vec<f64>> {
+    let loops = cube.len();
+    let fft = FftPlanner::new().plan_fft_forward(loops);
+    (lo..hi)
+        .map(|b| {
+            let mut pw = vec![0.0; loops];
+            for c in 0..cube[0].len() {
+                let mut v: Vec<Complex64> = cube.iter().map(|l| l[c][b]).collect();
+                fft.process(&mut v);
+                for (p, x) in pw.iter_mut().zip(&v) {
+                    *p += x.norm_sqr();
+                }
+            }
+            pw
+        })
+        .collect()
+}
+
+/// Every evaluation condition gives frames that are not clipped or empty and in which the
+/// flying drone stands out of the static-removed range–Doppler map (two frames where it moves
+/// at ≥ 0.4 m/s, so the clutter removal keeps its body); the held-out room and surfaces do
+/// change the frames; low SNR lowers the drone's range–Doppler peak by about its 10 dB.
+#[test]
+fn sim_conditions_frames_show_the_drone() {
+    let r = radar();
+    let rb = r.range_bin_m(r.samples());
+    let (lo, hi) = ((0.8 / rb) as usize, (5.0 / rb) as usize);
+    for seed in [3u64, 11] {
+        let mut peaks = Vec::new();
+        let mut first_frames = Vec::new();
+        for c in Condition::ALL {
+            let mut sc = Scenario::random(seed, &r, 12.0);
+            c.apply(&mut sc);
+            let sim = Simulator::new(sc);
+            let moving: Vec<usize> = (0..sim.num_frames())
+                .filter(|&i| {
+                    let t = sim.frame_time_s(i);
+                    geom::norm(sim.scenario().trajectory.state(t).velocity_m_s) > 0.4
+                })
+                .take(2)
+                .collect();
+            assert_eq!(moving.len(), 2, "{c} seed {seed}");
+            let mut peak_sum = 0.0;
+            for (n, i) in moving.into_iter().enumerate() {
+                let (f, t) = make(&sim, i);
+                assert!(t.in_view && t.position_m.iter().all(|x| x.is_finite()));
+                assert!(
+                    t.clipped_words * 1000 < 2 * f.len(),
+                    "{c} seed {seed}: {} words clipped",
+                    t.clipped_words
+                );
+                let nonzero = f.iter().filter(|x| x.re != 0 || x.im != 0).count();
+                assert!(
+                    nonzero * 10 > 9 * f.len(),
+                    "{c}: {nonzero} non-zero samples"
+                );
+                let rd = range_doppler(&remove_static(&range_cube(&r, &f)), lo, hi);
+                let k = (geom::norm(t.position_m) / rb).round() as usize - lo;
+                let peak = rd[k - 3..k + 4]
+                    .iter()
+                    .flatten()
+                    .cloned()
+                    .fold(0.0, f64::max);
+                let mut all: Vec<f64> = rd.iter().flatten().cloned().collect();
+                all.sort_by(f64::total_cmp);
+                let margin_db = 10.0 * (peak / all[all.len() / 2]).log10();
+                println!("{c} seed {seed} frame {i}: drone {margin_db:.1} dB over the median");
+                // Before the angle FFT's up to 10.8 dB of channel integration.
+                assert!(
+                    margin_db > 6.0,
+                    "{c} seed {seed} frame {i}: {margin_db:.1} dB"
+                );
+                peak_sum += peak;
+                if n == 0 {
+                    first_frames.push(f);
+                }
+            }
+            peaks.push(peak_sum);
+        }
+        // ALL order: nominal, drone, hall, multipath, snr; the same scene and frames
+        // otherwise. The changed surroundings change the static range profile (walls, their
+        // mirror returns) by many dB somewhere.
+        let profile = |f: &[Cq15]| range_profile(&range_cube(&r, f));
+        let p0 = profile(&first_frames[0]);
+        for c in [2, 3] {
+            let pc = profile(&first_frames[c]);
+            let db = p0
+                .iter()
+                .zip(&pc)
+                .map(|(a, b)| (10.0 * (b / a).log10()).abs())
+                .fold(0.0, f64::max);
+            println!(
+                "seed {seed} {}: range profile changes by up to {db:.1} dB",
+                Condition::ALL[c]
+            );
+            assert!(db > 6.0, "seed {seed} {}: {db:.1} dB", Condition::ALL[c]);
+        }
+        let drop_db = 10.0 * (peaks[0] / peaks[4]).log10();
+        println!("seed {seed}: low SNR drone peak {drop_db:.1} dB lower");
+        assert!(
+            (8.0..11.0).contains(&drop_db),
+            "seed {seed}: {drop_db:.1} dB"
+        );
+    }
+}
+
+/// Strong multipath: the drone's image paths (frame with reflectors minus frame without,
+/// noise and clutter off, signal raised 30 dB above the int16 rounding) carry several dB more
+/// energy than in the nominal room.
+#[test]
+fn sim_condition_multipath_strengthens_the_drone_images() {
+    let r = radar();
+    for seed in [3u64, 11] {
+        let mut energy = Vec::new();
+        for c in [Condition::Nominal, Condition::StrongMultipath] {
+            let mut sc = Scenario::random(seed, &r, 1.0)
+                .without_noise()
+                .without_clutter();
+            c.apply(&mut sc);
+            sc.clutter.clear();
+            sc.receiver.system_loss_db = -25.0;
+            let (with, t) = make(&Simulator::new(sc.clone()), 3);
+            let (direct, _) = make(&Simulator::new(sc.without_multipath()), 3);
+            assert_eq!(t.clipped_words, 0);
+            let e: f64 = with
+                .iter()
+                .zip(&direct)
+                .map(|(a, b)| {
+                    let (x, y) = ((a.re - b.re) as f64, (a.im - b.im) as f64);
+                    x * x + y * y
+                })
+                .sum();
+            energy.push(e);
+        }
+        let db = 10.0 * (energy[1] / energy[0]).log10();
+        println!("seed {seed}: drone image paths {db:.1} dB stronger");
+        assert!(db > 6.0, "seed {seed}: {db:.1} dB");
+    }
+}
