@@ -357,6 +357,18 @@ impl DatasetArgs {
             condition: self.condition,
         })
     }
+    /// [`Self::spec`] for training (train, quantize, ablation): refuses a held-out condition,
+    /// which exists to be evaluated on conditions the training never saw.
+    fn training_spec(&self, radar: &RadarArgs) -> Result<DatasetSpec> {
+        if self.condition != mdrone::sim::Condition::Nominal {
+            bail!(
+                "--condition {}: held-out conditions are for evaluation (eval, report, sim); \
+                 training on one would defeat it",
+                self.condition
+            );
+        }
+        self.spec(radar)
+    }
 }
 
 #[derive(Args)]
@@ -530,7 +542,7 @@ fn main() -> Result<()> {
 fn quantize(a: QuantizeArgs) -> Result<()> {
     use mdrone::dataset::Split;
     use mdrone::net::train::{quantised_error_cm, split_data};
-    let spec = a.data.spec(&a.radar)?;
+    let spec = a.data.training_spec(&a.radar)?;
     let float = mdrone::net::FloatNet::load_json(&a.model)?;
     let heatmaps = mdrone::net::train::heatmaps_of(&float.shape);
     let train = split_data(&spec, Split::Train, &heatmaps, a.stride.max(1), &a.cache)?;
@@ -561,7 +573,7 @@ fn quantize(a: QuantizeArgs) -> Result<()> {
 }
 
 fn ablation(a: AblationArgs) -> Result<()> {
-    let spec = a.data.spec(&a.radar)?;
+    let spec = a.data.training_spec(&a.radar)?;
     let heatmaps = mdrone_core::dsp::heatmap::HeatmapConfig::default();
     let cfg = a
         .optim
@@ -592,7 +604,7 @@ fn ablation(a: AblationArgs) -> Result<()> {
 
 fn train(a: TrainArgs) -> Result<()> {
     use mdrone::net::train::{train, Loss};
-    let spec = a.data.spec(&a.radar)?;
+    let spec = a.data.training_spec(&a.radar)?;
     let heatmaps = mdrone_core::dsp::heatmap::HeatmapConfig {
         chirps: a.chirps,
         ..Default::default()
@@ -746,6 +758,11 @@ fn eval_split(a: &EvalArgs, vs: &[Variant]) -> Result<(Vec<Variant>, Vec<FrameRe
             .join("-"),
         settings.tag()
     );
+    // A held-out condition is another dataset (the nominal one keeps its old tag).
+    let tag = match spec.condition {
+        mdrone::sim::Condition::Nominal => tag,
+        c => format!("{tag}_{}", c.name()),
+    };
     let mut all: Vec<FrameResult> = Vec::new();
     for id in ids {
         // Resume: a finished sequence's per-frame results are reused as they are.
@@ -965,8 +982,45 @@ fn fwsim_figures(
 fn generalisation_runs(
     a: &ReportArgs,
 ) -> Result<Vec<mdrone::report::generalisation::ConditionRun>> {
-    let _ = a;
-    Ok(Vec::new())
+    use mdrone::sim::Condition;
+    if a.conditions.iter().any(|c| c == "none") {
+        return Ok(Vec::new());
+    }
+    let mut conditions = vec![Condition::Nominal];
+    for name in &a.conditions {
+        let c: Condition = name
+            .trim()
+            .parse()
+            .map_err(|e: String| anyhow::anyhow!(e))?;
+        if !conditions.contains(&c) {
+            conditions.push(c);
+        }
+    }
+    let methods = parse_methods(&a.generalisation_methods)?;
+    let mut runs = Vec::new();
+    for (k, c) in conditions.into_iter().enumerate() {
+        let mut e = a.eval.clone();
+        e.methods = a.generalisation_methods.clone();
+        e.data.seconds = a.generalisation_seconds.min(a.eval.data.seconds);
+        e.data.condition = c;
+        e.out = a.eval.out.join("generalisation");
+        eprintln!(
+            "  condition {}/{}: {}",
+            k + 1,
+            a.conditions.len() + 1,
+            c.label()
+        );
+        let (vs, mut all) = eval_split(&e, &variants(&methods, false))?;
+        let vs = with_tracker(&vs, &mut all, false)?;
+        runs.push(mdrone::report::generalisation::ConditionRun {
+            name: c.name().to_string(),
+            label: c.label().to_string(),
+            description: c.description().to_string(),
+            variants: vs,
+            results: all,
+        });
+    }
+    Ok(runs)
 }
 
 fn eval_cmd(a: EvalArgs) -> Result<()> {

@@ -113,15 +113,15 @@ fn report_on_a_tiny_split_writes_every_file() {
         );
         assert!(readme.contains(&format!("]({n})")), "{n} not in the README");
     }
-    // Table III: the simulator, the preprocessing and the 2 untracked rows, each timed; the
-    // R4F figures where the fwsim CSV has the method, the paper's time beside each estimator.
+    // Table III: the simulator, the preprocessing and the 4 untracked rows, each timed; the
+    // R4F figures where the fwsim CSV has the method, the paper's time beside each product row.
     let timing = read("timing.csv");
     let t: Vec<Vec<&str>> = timing
         .lines()
         .skip(1)
         .map(|l| l.split(',').collect())
         .collect();
-    assert_eq!(t.len(), 4, "{timing}");
+    assert_eq!(t.len(), 6, "{timing}");
     for r in &t {
         assert_eq!(r.len(), 15, "{r:?}");
         let (ms, lo, hi): (f64, f64, f64) = (
@@ -136,11 +136,17 @@ fn report_on_a_tiny_split_writes_every_file() {
     assert_eq!(fft3d[8], "18314955");
     assert_eq!(fft3d[10], "91.575");
     assert_eq!(fft3d[14], "123");
-    let net = t.iter().find(|r| r[1] == "net").unwrap();
+    let net = t.iter().find(|r| r[0] == "Network").unwrap();
     assert_eq!(
         (net[8], net[14]),
         ("", "43"),
         "no R4F figures given for the network"
+    );
+    let f32 = t.iter().find(|r| r[0] == "3D FFT (f32)").unwrap();
+    assert_eq!(
+        (f32[8], f32[14]),
+        ("", ""),
+        "the firmware runs Q15, not f32"
     );
     assert!(read("timing.md").contains("mdrone-fwsim test input"));
     assert!(readme.contains("## Table III") && readme.contains("Simulator frame"));

@@ -341,7 +341,7 @@ impl TableIii<'_> {
             let _ = writeln!(
                 s,
                 "{},{},{:.4},{:.4},{:.4},{:.4},{},{},{r4f},{paper}",
-                r.label,
+                r.label.replace(',', ";"),
                 r.method.map_or("", Method::name),
                 r.m.slope_s * 1e3,
                 r.m.ci_s.0 * 1e3,
@@ -404,7 +404,7 @@ pub fn host_rows(
         let mut fe = Frontend::<Cq15, _>::new(&radar, p, vec![Cq15::ZERO; len]).map_err(setup)?;
         let mut i = 0;
         row(
-            "Preprocessing (range FFT + clutter removal), Q15".into(),
+            "Preprocessing (range FFT + clutter removal; Q15)".into(),
             None,
             true,
             &mut || {
