@@ -99,8 +99,12 @@ fn report_on_a_tiny_split_writes_every_file() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .filter(|n| n.ends_with(".svg"))
         .collect();
-    // CDF, distance, 8 trajectories, the ablation.
-    assert_eq!(svgs.len(), 2 + 8 + 1, "{svgs:?}");
+    // CDF, distance, a trajectory per method, the ablation.
+    assert_eq!(svgs.len(), 2 + 2 + 1, "{svgs:?}");
+    assert!(
+        svgs.contains(&"trajectory_3d_fft.svg".to_string()),
+        "{svgs:?}"
+    );
     for n in &svgs {
         let s = read(n);
         assert!(

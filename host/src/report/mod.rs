@@ -1,7 +1,8 @@
 //! `mdrone report`: the paper's section VI as a folder of Markdown, CSV and SVG (plotters):
 //! - Table II with and without the tracker beside the paper (`table.md`, `table.csv`);
 //! - the error CDF with the 90th percentiles (Fig. 9: `cdf.svg`, `cdf.csv`);
-//! - a sample trajectory per method in three projected views (Fig. 10: `trajectory_*.svg`);
+//! - a sample trajectory per method, raw and tracked, in three projected views (Fig. 10:
+//!   `trajectory_<method>.svg`);
 //! - the ablation's bars (Fig. 11: `ablation.svg`, `ablation.csv`);
 //! - mean error against distance in 0.1 m bins (Fig. 12: `distance.svg`, `distance.csv`);
 //! - Table III, time per frame on the host and on the R4F (`timing.md`, `timing.csv`; [`timing`]);
@@ -104,9 +105,16 @@ pub fn write(dir: &Path, inputs: &Inputs<'_>) -> Result<Vec<PathBuf>> {
     put("table.csv", eval::csv(&stats), &mut files)?;
     files.extend(plots::cdf(dir, variants, results, inputs.figure_note)?);
     files.extend(plots::distance(dir, variants, results, inputs.figure_note)?);
+    // One figure per method: the product's estimates and its tracked positions.
     let mut trajectories = Vec::new();
-    for (vi, v) in variants.iter().enumerate() {
-        let p = plots::trajectory(dir, vi, v, results, inputs.figure_note)?;
+    for m in mdrone_core::Method::ALL {
+        let find = |tracked: bool| {
+            variants
+                .iter()
+                .position(|v| v.method == m && v.arith == eval::Arith::Q15 && v.tracked == tracked)
+        };
+        let Some(raw) = find(false) else { continue };
+        let p = plots::trajectory(dir, m.label(), raw, find(true), results, inputs.figure_note)?;
         trajectories.push(p.clone());
         files.push(p);
     }
@@ -114,7 +122,8 @@ pub fn write(dir: &Path, inputs: &Inputs<'_>) -> Result<Vec<PathBuf>> {
     let mut md = format!(
         "# mdrone evaluation report\n\n\
          Tables II, the CDF, the distance plot and the trajectories: {prov}\n\n\
-         ## Table II: error per method\n\n{table}\n\
+         ## Table II: error per method\n\n{table}\nms/frame is the estimator's wall time during \
+         the evaluation, which runs frames in parallel: Table III is the careful measurement.\n\n\
          ## Error CDF (Fig. 9)\n\n![CDF](cdf.svg)\n\nData: `cdf.csv`. {prov}\n\n\
          ## Sample trajectories (Fig. 10)\n\n{prov}\n\n"
     );

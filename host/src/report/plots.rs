@@ -248,32 +248,43 @@ pub(super) fn distance(
     Ok(vec![csv_path, svg_path])
 }
 
-/// One variant's estimates against the truth on the first sequence, three projected views:
-/// `trajectory_<row>.svg`.
+/// Frames of the sample trajectory: the first 30 s at 10 Hz.
+const TRAJECTORY_FRAMES: usize = 300;
+
+/// One method's estimates (dots) and, when given, its tracked positions (a line) against the
+/// truth, over the first [`TRAJECTORY_FRAMES`] frames of the first sequence, three projected
+/// views: `trajectory_<method>.svg`. `raw` and `tracked` index the variants of `results`.
 pub(super) fn trajectory(
     dir: &Path,
-    vi: usize,
-    v: &Variant,
+    label: &str,
+    raw: usize,
+    tracked: Option<usize>,
     results: &[FrameResult],
     note: &str,
 ) -> Result<PathBuf> {
     let Some(first) = results.iter().map(|r| r.sequence).min() else {
         anyhow::bail!("no frames");
     };
-    let mut frames: Vec<&FrameResult> = results.iter().filter(|r| r.sequence == first).collect();
+    let mut frames: Vec<&FrameResult> = results
+        .iter()
+        .filter(|r| r.sequence == first && r.frame < TRAJECTORY_FRAMES)
+        .collect();
     frames.sort_by_key(|r| r.frame);
     let truth: Vec<[f64; 3]> = frames
         .iter()
         .filter_map(|r| r.truth.filter(|t| t.in_view).map(|t| t.position_m))
         .collect();
-    let est: Vec<[f64; 3]> = frames
-        .iter()
-        .filter(|r| eval::scored(r, vi).is_some())
-        .filter_map(|r| r.outcomes.get(vi))
-        .map(|o| o.estimate.position_m.map(f64::from))
-        .collect();
-    let name = v
-        .label()
+    let positions = |vi: usize| -> Vec<[f64; 3]> {
+        frames
+            .iter()
+            .filter(|r| eval::scored(r, vi).is_some())
+            .filter_map(|r| r.outcomes.get(vi))
+            .map(|o| o.estimate.position_m.map(f64::from))
+            .collect()
+    };
+    let est = positions(raw);
+    let track = tracked.map(positions).unwrap_or_default();
+    let name = label
         .to_lowercase()
         .split(|c: char| !c.is_ascii_alphanumeric())
         .filter(|w| !w.is_empty())
@@ -285,11 +296,16 @@ pub(super) fn trajectory(
         SVGBackend::new(&target, (1500, 540)).into_drawing_area(),
         note,
     )?;
+    let what = if tracked.is_some() {
+        "estimates (dots) and the tracker (coloured line)"
+    } else {
+        "estimates (dots)"
+    };
     let root = root
         .titled(
             &format!(
-                "{}: sequence {first}, estimates (dots) against the truth (line)",
-                v.label()
+                "{label}: sequence {first}, first {} frames, {what} against the truth (black)",
+                frames.len()
             ),
             ("sans-serif", 20),
         )
@@ -339,6 +355,12 @@ pub(super) fn trajectory(
                     .filter(|p| rx.contains(&p[a]) && ry.contains(&p[b]))
                     .map(|p| Circle::new((p[a], p[b]), 2, PALETTE[0].filled())),
             )
+            .map_err(plot_err)?;
+        chart
+            .draw_series(LineSeries::new(
+                track.iter().map(|p| (p[a], p[b])),
+                PALETTE[3].stroke_width(2),
+            ))
             .map_err(plot_err)?;
     }
     root.present().map_err(plot_err)?;
