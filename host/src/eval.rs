@@ -699,16 +699,24 @@ pub fn paper_mean_cm(m: Method) -> Option<f64> {
     }
 }
 
-/// The table as Markdown.
-pub fn markdown(stats: &[Stats]) -> String {
-    let mut s = String::from(
-        "| method | mean (cm) | STD (cm) | max (cm) | min (cm) | median (cm) | p90 (cm) | valid | mean of valid (cm) | ms/frame | paper mean (cm) |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+/// The table as Markdown; `time` adds the ms/frame column (the estimator's wall time during
+/// the run: a measurement, so a rerun changes it where it changes nothing else).
+pub fn markdown(stats: &[Stats], time: bool) -> String {
+    let ms = if time { " ms/frame |" } else { "" };
+    let mut s = format!(
+        "| method | mean (cm) | STD (cm) | max (cm) | min (cm) | median (cm) | p90 (cm) | valid | mean of valid (cm) |{ms} paper mean (cm) |\n|---|---|---|---|---|---|---|---|---|{}---|\n",
+        if time { "---|" } else { "" }
     );
     for st in stats {
         let paper =
             paper_mean_cm(st.variant.method).map_or("–".to_string(), |p| format!("{p:.2}"));
+        let ms = if time {
+            format!(" {:.2} |", st.ms_per_frame)
+        } else {
+            String::new()
+        };
         s += &format!(
-            "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} % | {:.2} | {:.2} | {} |\n",
+            "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} % | {:.2} |{ms} {} |\n",
             st.variant.label(),
             st.mean_cm,
             st.std_cm,
@@ -718,19 +726,21 @@ pub fn markdown(stats: &[Stats]) -> String {
             st.p90_cm,
             100.0 * st.valid as f64 / st.frames.max(1) as f64,
             st.mean_valid_cm,
-            st.ms_per_frame,
             paper
         );
     }
     s
 }
 
-/// The table as CSV.
-pub fn csv(stats: &[Stats]) -> String {
-    let mut s = String::from("method,arith,tracked,frames,valid,mean_cm,std_cm,max_cm,min_cm,median_cm,p90_cm,mean_valid_cm,ms_per_frame\n");
+/// The table as CSV; `time` adds the `ms_per_frame` column (see [`markdown`]).
+pub fn csv(stats: &[Stats], time: bool) -> String {
+    let mut s = String::from(
+        "method,arith,tracked,frames,valid,mean_cm,std_cm,max_cm,min_cm,median_cm,p90_cm,mean_valid_cm",
+    );
+    s += if time { ",ms_per_frame\n" } else { "\n" };
     for st in stats {
         s += &format!(
-            "{},{},{},{},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.4}\n",
+            "{},{},{},{},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3}",
             st.variant.method.name(),
             st.variant.arith.name(),
             st.variant.tracked as u8,
@@ -743,8 +753,11 @@ pub fn csv(stats: &[Stats]) -> String {
             st.median_cm,
             st.p90_cm,
             st.mean_valid_cm,
-            st.ms_per_frame
         );
+        if time {
+            s += &format!(",{:.4}", st.ms_per_frame);
+        }
+        s.push('\n');
     }
     s
 }

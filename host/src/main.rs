@@ -653,7 +653,7 @@ fn demo(a: DemoArgs) -> Result<()> {
     let results = eval::run_source(&sim, 0, &vs, &settings, &|| pb.inc(1))?;
     pb.finish_and_clear();
     let stats = eval::statistics(&vs, &results);
-    println!("{}", eval::markdown(&stats));
+    println!("{}", eval::markdown(&stats, true));
     println!(
         "{} frames simulated and processed in {:.1} s; ms/frame is single-thread time inside the estimator (Q15 unless marked f32).",
         results.len(),
@@ -778,10 +778,13 @@ fn eval_split(a: &EvalArgs, vs: &[Variant]) -> Result<(Vec<Variant>, Vec<FrameRe
         }
         let sim = spec.simulator(id);
         let r = eval::run_source(&sim, id, &vs, &settings, &|| pb.inc(1))?;
+        let text = eval::frames_csv(&vs, &r);
         let tmp = path.with_extension("csv.tmp");
-        std::fs::write(&tmp, eval::frames_csv(&vs, &r))?;
+        std::fs::write(&tmp, &text)?;
         std::fs::rename(&tmp, &path)?;
-        all.extend(r);
+        // Scored as stored (positions to 0.1 mm), so a first run and a resumed one give the
+        // same figures to the last digit.
+        all.extend(eval::parse_frames_csv(&text, &vs)?);
     }
     pb.finish_and_clear();
     Ok((vs, all))
@@ -998,18 +1001,14 @@ fn generalisation_runs(
     }
     let methods = parse_methods(&a.generalisation_methods)?;
     let mut runs = Vec::new();
+    let total = conditions.len();
     for (k, c) in conditions.into_iter().enumerate() {
         let mut e = a.eval.clone();
         e.methods = a.generalisation_methods.clone();
         e.data.seconds = a.generalisation_seconds.min(a.eval.data.seconds);
         e.data.condition = c;
         e.out = a.eval.out.join("generalisation");
-        eprintln!(
-            "  condition {}/{}: {}",
-            k + 1,
-            a.conditions.len() + 1,
-            c.label()
-        );
+        eprintln!("  condition {}/{total}: {}", k + 1, c.label());
         let (vs, mut all) = eval_split(&e, &variants(&methods, false))?;
         let vs = with_tracker(&vs, &mut all, false)?;
         runs.push(mdrone::report::generalisation::ConditionRun {
@@ -1041,10 +1040,10 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
     }
     let vs = with_tracker(&vs, &mut all, a.no_tracker)?;
     let stats = eval::table_order(eval::statistics(&vs, &all));
-    let md = eval::markdown(&stats);
+    let md = eval::markdown(&stats, true);
     println!("{} split, {} frames:\n{md}", a.split, all.len());
     std::fs::write(a.out.join("table.md"), &md)?;
-    std::fs::write(a.out.join("table.csv"), eval::csv(&stats))?;
+    std::fs::write(a.out.join("table.csv"), eval::csv(&stats, true))?;
     println!("written: {}/table.md, table.csv, frames/", a.out.display());
     Ok(())
 }
@@ -1176,7 +1175,7 @@ fn eval_log(
             input.display()
         );
     }
-    let md = eval::markdown(&stats);
+    let md = eval::markdown(&stats, true);
     println!(
         "{}: {} frames scored against {}\n{md}",
         log.display(),
@@ -1185,7 +1184,7 @@ fn eval_log(
     );
     std::fs::create_dir_all(&a.out)?;
     std::fs::write(a.out.join("log_table.md"), &md)?;
-    std::fs::write(a.out.join("log_table.csv"), eval::csv(&stats))?;
+    std::fs::write(a.out.join("log_table.csv"), eval::csv(&stats, true))?;
     Ok(())
 }
 
@@ -1207,7 +1206,7 @@ fn eval_capture(
             results.len()
         );
     } else {
-        println!("{}", eval::markdown(&stats));
+        println!("{}", eval::markdown(&stats, true));
     }
     std::fs::create_dir_all(&a.out)?;
     std::fs::write(

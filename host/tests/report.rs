@@ -17,31 +17,55 @@ fn report_on_a_tiny_split_writes_every_file() {
         ),
     )
     .unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_mdrone"))
-        .args([
-            "report",
-            "--sequences",
-            "10",
-            "--seconds",
-            "2",
-            "--methods",
-            "fft3d,net",
-            "--timing-s",
-            "0.05",
-            "--timing-frames",
-            "3",
-            "--generalisation-seconds",
-            "1",
-        ])
-        .arg("--fwsim")
-        .arg(&fwsim)
-        .arg("--out")
-        .arg(&ev)
-        .arg("--report-out")
-        .arg(&rep)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = |rep: &std::path::Path| {
+        let o = Command::new(env!("CARGO_BIN_EXE_mdrone"))
+            .args([
+                "report",
+                "--sequences",
+                "10",
+                "--seconds",
+                "2",
+                "--methods",
+                "fft3d,net",
+                "--timing-s",
+                "0.05",
+                "--timing-frames",
+                "3",
+                "--generalisation-seconds",
+                "1",
+            ])
+            .arg("--fwsim")
+            .arg(&fwsim)
+            .arg("--out")
+            .arg(&ev)
+            .arg("--report-out")
+            .arg(rep)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    run(&rep);
+    // A rerun (now from the stored per-frame results) writes the same figures to the last
+    // digit; only Table III's host times are measured afresh.
+    let again = tmp.path().join("again");
+    run(&again);
+    for n in [
+        "table.md",
+        "table.csv",
+        "cdf.csv",
+        "distance.csv",
+        "generalisation.csv",
+        "cdf.svg",
+        "trajectory_network.svg",
+        "ablation.svg",
+    ] {
+        let (a, b) = (rep.join(n), again.join(n));
+        assert_eq!(
+            std::fs::read_to_string(&a).unwrap(),
+            std::fs::read_to_string(&b).unwrap(),
+            "{n} differs on a rerun"
+        );
+    }
     let read =
         |n: &str| std::fs::read_to_string(rep.join(n)).unwrap_or_else(|e| panic!("{n}: {e}"));
     // Eight rows: 3D FFT and the network, in Q15 / int8 and f32, each with and without the
@@ -51,7 +75,7 @@ fn report_on_a_tiny_split_writes_every_file() {
     assert_eq!(rows.len(), 8, "{table}");
     for r in &rows {
         let f: Vec<&str> = r.split(',').collect();
-        assert_eq!(f.len(), 13, "{r}");
+        assert_eq!(f.len(), 12, "{r}");
         let frames: usize = f[3].parse().unwrap();
         assert!(frames > 0, "{r}");
         let mean: f64 = f[5].parse().unwrap();

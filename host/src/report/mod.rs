@@ -100,9 +100,10 @@ pub fn write(dir: &Path, inputs: &Inputs<'_>) -> Result<Vec<PathBuf>> {
         Ok(())
     };
     let stats = eval::table_order(eval::statistics(variants, results));
-    let table = eval::markdown(&stats);
+    // Without the wall-time column, which a rerun would change: Table III is the timing.
+    let table = eval::markdown(&stats, false);
     put("table.md", table.clone(), &mut files)?;
-    put("table.csv", eval::csv(&stats), &mut files)?;
+    put("table.csv", eval::csv(&stats, false), &mut files)?;
     files.extend(plots::cdf(dir, variants, results, inputs.figure_note)?);
     files.extend(plots::distance(dir, variants, results, inputs.figure_note)?);
     // One figure per method: the product's estimates and its tracked positions.
@@ -122,8 +123,7 @@ pub fn write(dir: &Path, inputs: &Inputs<'_>) -> Result<Vec<PathBuf>> {
     let mut md = format!(
         "# mdrone evaluation report\n\n\
          Tables II, the CDF, the distance plot and the trajectories: {prov}\n\n\
-         ## Table II: error per method\n\n{table}\nms/frame is the estimator's wall time during \
-         the evaluation, which runs frames in parallel: Table III is the careful measurement.\n\n\
+         ## Table II: error per method\n\n{table}\nTime per frame: Table III below.\n\n\
          ## Error CDF (Fig. 9)\n\n![CDF](cdf.svg)\n\nData: `cdf.csv`. {prov}\n\n\
          ## Sample trajectories (Fig. 10)\n\n{prov}\n\n"
     );
