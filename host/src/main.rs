@@ -838,10 +838,8 @@ fn report(a: ReportArgs) -> Result<()> {
     );
 
     eprintln!("report 2/4: Table III (one thread; nothing else should run meanwhile)");
-    let first = *spec
-        .ids(Some(parse_split(&e.split)?))
-        .first()
-        .context("empty split")?;
+    let ids = spec.ids(Some(parse_split(&e.split)?));
+    let first = *ids.first().context("empty split")?;
     let sim = spec.simulator(first);
     let host = timing::host_rows(
         &sim,
@@ -883,7 +881,7 @@ fn report(a: ReportArgs) -> Result<()> {
          flights under every condition; the shipped model; mdrone {}, commit {commit}.",
         a.generalisation_seconds.min(spec.seconds),
         e.split,
-        spec.ids(Some(parse_split(&e.split)?)).len(),
+        ids.len(),
         spec.master_seed,
         env!("CARGO_PKG_VERSION"),
     );

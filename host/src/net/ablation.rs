@@ -203,11 +203,16 @@ pub fn markdown(rows: &[Row]) -> String {
             r.elevation_bins.unwrap_or_default()
         );
     }
-    s += "\nThe paper (Fig. 11): self-attention improves each architecture, the LSTM over chirps \
-          improves on the single-chirp 2D CNN, and its choice, 2D CNN + self-attention + LSTM, \
-          is the best of its variants, the 3D CNN + LSTM ones included.\n";
+    s += "\n";
+    s += PAPER_READING;
+    s.push('\n');
     s
 }
+
+/// What the paper's Fig. 11 shows, to read the table against.
+pub const PAPER_READING: &str = "The paper (Fig. 11): self-attention improves each architecture, \
+    the LSTM over chirps improves on the single-chirp 2D CNN, and its choice, 2D CNN + \
+    self-attention + LSTM, is the best of its variants, the 3D CNN + LSTM ones included.";
 
 /// A variant's outcome as `ablation.csv` keeps it (what the report's bars need).
 #[derive(Clone, Debug, PartialEq)]

@@ -43,18 +43,19 @@ pub fn markdown(runs: &[ConditionRun]) -> String {
     let mut s = String::from(
         "| condition | method | frames | mean (cm) | vs nominal | p90 (cm) | valid | with tracker: mean (cm) | p90 (cm) |\n|---|---|---|---|---|---|---|---|---|\n",
     );
-    let nominal = runs.first().map(rows).unwrap_or_default();
-    for run in runs {
-        for (st, tr) in rows(run) {
-            let base = nominal
+    let all: Vec<Vec<(Stats, Option<Stats>)>> = runs.iter().map(rows).collect();
+    for (k, (run, run_rows)) in runs.iter().zip(&all).enumerate() {
+        for (st, tr) in run_rows {
+            // The change against the nominal run (the first), for the held-out ones.
+            let base = all[0]
                 .iter()
                 .find(|(n, _)| n.variant == st.variant)
                 .map(|(n, _)| n.mean_cm);
             let delta = match base {
-                Some(b) if run.name != runs[0].name => format!("{:+.2}", st.mean_cm - b),
+                Some(b) if k > 0 => format!("{:+.2}", st.mean_cm - b),
                 _ => "—".into(),
             };
-            let (tm, tp) = tr.map_or(("—".into(), "—".into()), |t| {
+            let (tm, tp) = tr.as_ref().map_or(("—".into(), "—".into()), |t| {
                 (format!("{:.2}", t.mean_cm), format!("{:.2}", t.p90_cm))
             });
             let _ = writeln!(

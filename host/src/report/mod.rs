@@ -140,9 +140,7 @@ pub fn write(dir: &Path, inputs: &Inputs<'_>) -> Result<Vec<PathBuf>> {
             put("ablation.csv", csv, &mut files)?;
             md += "![ablation](ablation.svg)\n\nData: `ablation.csv`. From `mdrone ablation`: ";
             md += &a.provenance.join(" ");
-            md += "\n\nThe paper (Fig. 11): self-attention improves each architecture, the LSTM \
-                   over chirps improves on the single-chirp 2D CNN, and its choice, 2D CNN + \
-                   self-attention + LSTM, is the best of its variants.\n\n";
+            md += &format!("\n\n{}\n\n", crate::net::ablation::PAPER_READING);
         }
         None => md += "Not included in this report.\n\n",
     }

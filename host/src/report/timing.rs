@@ -240,6 +240,13 @@ pub struct HostRow {
     pub m: Measurement,
 }
 
+impl HostRow {
+    /// The paper's time for this row (product rows of an estimator only), ms.
+    pub fn paper_ms(&self) -> Option<f64> {
+        self.method.filter(|_| self.product).map(paper_ms)
+    }
+}
+
 /// Table III: host rows, with the R4F's cycles where `fwsim` has the method, and the paper's
 /// time. `fwsim_note` says why there are no R4F figures when `fwsim` is `None`.
 pub struct TableIii<'a> {
@@ -283,10 +290,7 @@ impl TableIii<'_> {
                 ),
                 None => ("—".into(), "—".into(), "—".into()),
             };
-            let paper = r
-                .method
-                .filter(|_| r.product)
-                .map_or("—".to_string(), |m| format!("{}", paper_ms(m)));
+            let paper = r.paper_ms().map_or("—".to_string(), |p| format!("{p}"));
             let _ = writeln!(
                 s,
                 "| {} | {:.3} | {:.3} – {:.3} | {} × {} | {cy} | {ms} | {par} | {paper} |",
@@ -334,10 +338,7 @@ impl TableIii<'_> {
                     f.frames
                 )
             });
-            let paper = r
-                .method
-                .filter(|_| r.product)
-                .map_or(String::new(), |m| format!("{}", paper_ms(m)));
+            let paper = r.paper_ms().map_or(String::new(), |p| format!("{p}"));
             let _ = writeln!(
                 s,
                 "{},{},{:.4},{:.4},{:.4},{:.4},{},{},{r4f},{paper}",

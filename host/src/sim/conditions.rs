@@ -162,7 +162,7 @@ impl Condition {
             Condition::StrongMultipath => {
                 "Same room and flight with a steel floor (mean |Gamma| 0.24 -> 1.00, +12.4 dB), \
                  glass walls (0.21 -> 0.43, +6.1 dB), a concrete ceiling (0.18 -> 0.39, +6.9 dB), \
-                 no roughness loss (nominal 0-6 dB) and first- and second-order image paths."
+                 no roughness loss (nominal 0-6 dB); first- and second-order image paths, as in training."
             }
             Condition::LowSnr => {
                 "The receiver's system loss is raised by 10 dB (4-10 dB -> 14-20 dB), so every \
