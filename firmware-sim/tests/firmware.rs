@@ -142,6 +142,12 @@ fn net_is_bit_identical_to_the_host_within_the_cycle_and_memory_budgets() {
 }
 
 #[test]
+fn learned_is_bit_identical_to_the_host_within_the_cycle_and_memory_budgets() {
+    let r = check(Method::Learned);
+    assert!(r.frames.iter().all(|f| f.stats.cycles() > 0));
+}
+
+#[test]
 fn every_method_has_an_entry_and_the_map_is_the_iwr6843s() {
     let fw = firmware();
     for m in Method::ALL {
@@ -362,6 +368,11 @@ fn music3d_carries_its_background_across_a_sequence_and_resets_it() {
 #[test]
 fn net_carries_its_background_across_a_sequence_and_resets_it() {
     sequence(Method::Net);
+}
+
+#[test]
+fn learned_carries_its_background_and_past_frames_across_a_sequence_and_resets_them() {
+    sequence(Method::Learned);
 }
 
 /// The background's cells fit after the range cube in the L3 buffer, and the report counts

@@ -261,6 +261,8 @@ pub struct Settings {
     pub music: MusicConfig,
     /// The network's model (default: the shipped one).
     pub net: crate::net::NetModel,
+    /// The learned estimator's model (default: the shipped one).
+    pub learned: crate::learned::LearnedModel,
 }
 
 impl Settings {
@@ -324,6 +326,13 @@ impl Settings {
         if !p.motion_compensation {
             tag += "nomc";
         }
+        if self.learned != crate::learned::LearnedModel::default() {
+            let crc = self.learned.blob.get(12..16).unwrap_or_default();
+            tag += &format!(
+                "ln{}",
+                crc.iter().map(|b| format!("{b:02x}")).collect::<String>()
+            );
+        }
         if self.net != crate::net::NetModel::default() {
             // Another model: its checksum names it.
             let crc = self.net.blob.get(12..16).unwrap_or_default();
@@ -359,6 +368,18 @@ pub fn make_estimator(
                 let input = vec![0i8; Network::<S, Vec<S>, Vec<i8>>::input_len(s.net.blob)?];
                 Box::new(Network::new(r, p, s.net.blob, storage, input)?)
             }
+            Method::Learned => {
+                let net = mdrone_core::nn::mlp::Mlp::parse(s.learned.blob)
+                    .map_err(mdrone_core::dsp::SetupError::Model)?;
+                let p = mdrone_core::estimators::Learned::<S, Vec<S>>::processing_for(p, &net);
+                let storage = vec![S::ZERO; mdrone_core::dsp::storage_len::<S>(r, &p)?];
+                Box::new(mdrone_core::estimators::Learned::new(
+                    r,
+                    &p,
+                    s.learned.blob,
+                    storage,
+                )?)
+            }
         })
     }
     let (m, r) = (variant.method, radar);
@@ -370,6 +391,18 @@ pub fn make_estimator(
             .float
             .ok_or_else(|| anyhow::anyhow!("Network (f32): no f32 weights given"))?;
         return Ok(Box::new(crate::net::FloatNetwork::new(
+            r,
+            &settings.processing,
+            f,
+        )?));
+    }
+    if (m, variant.arith) == (Method::Learned, Arith::F32) {
+        // As the network's: the f32 reference on the int8 network's own features.
+        let f = settings
+            .learned
+            .float
+            .ok_or_else(|| anyhow::anyhow!("Learned (f32): no f32 weights given"))?;
+        return Ok(Box::new(crate::learned::FloatLearned::new(
             r,
             &settings.processing,
             f,
@@ -785,8 +818,9 @@ pub fn paper_mean_cm(m: Method) -> Option<f64> {
         Method::PointCloud => Some(31.85),
         Method::Music3d => Some(26.47),
         Method::Net => Some(8.92),
-        // The research notes do not carry the paper's 2D MUSIC row.
-        Method::Music2d => None,
+        // The research notes do not carry the paper's 2D MUSIC row; the learned estimator is
+        // ours.
+        Method::Music2d | Method::Learned => None,
     }
 }
 

@@ -8,6 +8,7 @@
 pub mod dataset;
 pub mod eval;
 pub mod io;
+pub mod learned;
 pub mod live;
 pub mod net;
 pub mod output;

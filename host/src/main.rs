@@ -13,6 +13,7 @@ use mdrone_core::dsp::ProcessingConfig;
 use mdrone_core::radar::ArrayKind;
 use mdrone_core::{Method, RadarConfig};
 
+mod learn_cmd;
 mod track_cmd;
 
 #[derive(Parser)]
@@ -43,6 +44,8 @@ enum Cmd {
     Quantize(QuantizeArgs),
     /// The paper's ablation (Fig. 11): train the network's variants and print their errors.
     Ablation(AblationArgs),
+    /// Build the learned estimator's features, train it (burn, CPU) and quantise it; resumable.
+    Learn(learn_cmd::LearnArgs),
     /// The paper's evaluation as a folder: Table II with and without the tracker, the error CDF,
     /// error against distance, sample trajectories (issue 8, first part).
     Report(ReportArgs),
@@ -237,6 +240,14 @@ struct EstimatorArgs {
     /// [default: the shipped models/mdrone.json].
     #[arg(long)]
     model_f32: Option<PathBuf>,
+    /// The learned estimator's int8 model blob (`mdrone learn`'s learned.mdln) [default: the
+    /// shipped models/learned.mdln].
+    #[arg(long)]
+    learned_model: Option<PathBuf>,
+    /// The learned estimator's f32 weights (`mdrone learn`'s learned.json), for the
+    /// "Learned (f32)" row [default: the shipped models/learned.json].
+    #[arg(long)]
+    learned_model_f32: Option<PathBuf>,
 }
 
 impl EstimatorArgs {
@@ -302,6 +313,13 @@ impl EstimatorArgs {
             (Some(b), f) => mdrone::net::NetModel::load(b, f.as_deref())?,
             (None, Some(_)) => bail!("--model-f32 needs --model (the blob quantised from it)"),
         };
+        let learned = match (&self.learned_model, &self.learned_model_f32) {
+            (None, None) => mdrone::learned::LearnedModel::shipped(),
+            (Some(b), f) => mdrone::learned::LearnedModel::load(b, f.as_deref())?,
+            (None, Some(_)) => {
+                bail!("--learned-model-f32 needs --learned-model (the blob quantised from it)")
+            }
+        };
         let mut processing = ProcessingConfig::default();
         let mut bg = mdrone_core::dsp::BackgroundConfig::default();
         if let Some(n) = self.background_frames {
@@ -322,6 +340,7 @@ impl EstimatorArgs {
             pointcloud: pc,
             music,
             net,
+            learned,
         })
     }
 }
@@ -418,10 +437,11 @@ struct DemoArgs {
 
 #[derive(Args, Clone)]
 struct EvalArgs {
-    /// Comma-separated methods: pointcloud, fft2d, fft3d, music2d, music3d, net.
+    /// Comma-separated methods: pointcloud, fft2d, fft3d, music2d, music3d, net (the paper's
+    /// network), learned.
     #[arg(
         long,
-        default_value = "pointcloud,fft2d,fft3d,music2d,music3d,net",
+        default_value = "pointcloud,fft2d,fft3d,music2d,music3d,net,learned",
         value_delimiter = ','
     )]
     methods: Vec<String>,
@@ -496,8 +516,12 @@ struct ReportArgs {
         default_value = "drone,hall,multipath,snr,drift,person"
     )]
     conditions: Vec<String>,
-    /// The generalisation table's methods: the network and the best baselines.
-    #[arg(long, value_delimiter = ',', default_value = "fft3d,music3d,net")]
+    /// The generalisation table's methods: the networks and the best baselines.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "fft3d,music3d,net,learned"
+    )]
     generalisation_methods: Vec<String>,
     /// The generalisation table's flights: the split's sequences, this many seconds each.
     #[arg(long, default_value_t = 20.0)]
@@ -560,6 +584,7 @@ fn main() -> Result<()> {
         Cmd::Train(a) => train(a),
         Cmd::Quantize(a) => quantize(a),
         Cmd::Ablation(a) => ablation(a),
+        Cmd::Learn(a) => learn_cmd::learn(a),
         Cmd::Track(a) => track_cmd::track(a),
         Cmd::Report(a) => report(a),
     }

@@ -517,6 +517,34 @@ impl<S: Sample> AngleProcessor<S> {
         (k, e, S::lag_to_acc(p, self.blk_exp), S::acc_to_f32(mean))
     }
 
+    /// The two-row array's azimuth spectra at cube bin `bin`, azimuth bins `k0 + i` (mod the
+    /// FFT size) for each `i` of `out`: `out[i] = [P₀₀, P₁₁, Re C₁₀, Im C₁₀]`, the two rows'
+    /// powers and the cross-power of row 1 against row 0 (its phase is the elevation's,
+    /// [`Self::w_of_phase`]), summed over the loops, as `f32` in the accumulator scale (so
+    /// comparable across bins). The learned estimator's patch around its candidate. `false`
+    /// (nothing written) unless the array has exactly two rows.
+    pub fn two_row_spectra_at(
+        &mut self,
+        cube: &RangeCube<'_, S>,
+        bin: usize,
+        k0: usize,
+        out: &mut [[f32; 4]],
+    ) -> bool {
+        if self.rows != 2 {
+            return false;
+        }
+        self.accumulate(cube, bin, Terms::All);
+        let (na, e) = (self.na, self.blk_exp);
+        let f = |v: S::Lag| S::acc_to_f32(S::lag_to_acc(v, e));
+        self.for_each_azimuth(false, |k, c| {
+            if let Some(o) = out.get_mut((k + na - k0 % na) % na) {
+                let x = c[pair(1, 0)];
+                *o = [f(c[pair(0, 0)].0), f(c[pair(1, 1)].0), f(x.0), f(x.1)];
+            }
+        });
+        true
+    }
+
     /// The elevation grid point at or below `arg(x)`: the largest `e` with `2πe/ne ≤ arg x`
     /// (in `[0, 2π)`), so that `Re(x·w_e)` peaks at `e` or `e + 1`. Found with sign tests of
     /// `Im(x·w_e) ∝ sin(arg x − 2πe/ne)` in the half turn that holds `arg x`: a binary search of

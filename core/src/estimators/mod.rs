@@ -7,6 +7,7 @@
 pub mod dbscan;
 pub mod fft2d;
 pub mod fft3d;
+pub mod learned;
 pub mod music;
 pub mod music2d;
 pub mod music3d;
@@ -15,6 +16,7 @@ pub mod pointcloud;
 
 pub use fft2d::Fft2d;
 pub use fft3d::Fft3d;
+pub use learned::Learned;
 pub use music::MusicConfig;
 pub use music2d::Music2d;
 pub use music3d::Music3d;
@@ -39,17 +41,21 @@ pub enum Method {
     Music3d,
     /// The mDrone network: per-chirp heatmaps, two CNNs, self-attention, an LSTM, int8.
     Net,
+    /// The learned estimator: the 3D FFT's candidate refined by an int8 network that reads
+    /// its neighbourhood and the frames before ([`learned`]).
+    Learned,
 }
 
 impl Method {
     /// Every method, in table order.
-    pub const ALL: [Method; 6] = [
+    pub const ALL: [Method; 7] = [
         Method::PointCloud,
         Method::Fft2d,
         Method::Fft3d,
         Method::Music2d,
         Method::Music3d,
         Method::Net,
+        Method::Learned,
     ];
     /// Short name used on the command line (`fft2d`).
     pub const fn name(self) -> &'static str {
@@ -60,6 +66,7 @@ impl Method {
             Self::Music2d => "music2d",
             Self::Music3d => "music3d",
             Self::Net => "net",
+            Self::Learned => "learned",
         }
     }
     /// Name as in the paper's tables (`2D FFT`).
@@ -71,6 +78,7 @@ impl Method {
             Self::Music2d => "2D MUSIC",
             Self::Music3d => "3D MUSIC",
             Self::Net => "Network",
+            Self::Learned => "Learned",
         }
     }
     /// The method of a short name.
@@ -78,7 +86,7 @@ impl Method {
         Self::ALL.into_iter().find(|m| m.name() == name)
     }
     /// A stable one-byte code (wire formats): 1 point cloud, 2 2D FFT, 3 3D FFT, 4 2D MUSIC,
-    /// 5 3D MUSIC, 6 network. New methods get new codes; codes are never reused.
+    /// 5 3D MUSIC, 6 network, 7 learned. New methods get new codes; codes are never reused.
     pub const fn code(self) -> u8 {
         match self {
             Self::PointCloud => 1,
@@ -87,6 +95,7 @@ impl Method {
             Self::Music2d => 4,
             Self::Music3d => 5,
             Self::Net => 6,
+            Self::Learned => 7,
         }
     }
     /// The method of a [`Method::code`].

@@ -300,7 +300,7 @@ impl<'a> Reader<'a> {
 /// flash stay in flash).
 // The crate's second narrow `unsafe` exception (after `dsp/r4f.rs`).
 #[allow(unsafe_code)]
-fn as_i8(b: &[u8]) -> &[i8] {
+pub(crate) fn as_i8(b: &[u8]) -> &[i8] {
     // SAFETY: `i8` and `u8` have the same size and alignment and every bit pattern is a valid
     // `i8`, so the same memory, length and lifetime form a valid `&[i8]`.
     unsafe { core::slice::from_raw_parts(b.as_ptr().cast::<i8>(), b.len()) }

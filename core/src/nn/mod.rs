@@ -1,7 +1,8 @@
 //! Int8 neural-network kernels for the mDrone network, allocation-free, with the conventions
 //! of TFLite Micro / CMSIS-NN (see [`quant`]): convolution and fully connected layers with
 //! per-output-channel weight scales ([`conv`]), the int16 sigmoid and tanh ([`activation`]), the
-//! integer "8×8→16" LSTM step ([`lstm`]) and the int8 softmax of attention ([`softmax`]).
+//! integer "8×8→16" LSTM step ([`lstm`]) and the int8 softmax of attention ([`softmax`]); the
+//! learned estimator's multilayer perceptron and its blob ([`mlp`]).
 //!
 //! Every kernel takes its buffers from the caller and checks their lengths first: a shape
 //! mismatch is a [`ShapeError`], never a panic or a partial write. Tensors are row-major; feature
@@ -11,6 +12,7 @@ pub mod activation;
 pub mod blob;
 pub mod conv;
 pub mod lstm;
+pub mod mlp;
 pub mod net;
 pub mod quant;
 pub mod softmax;

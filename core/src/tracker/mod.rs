@@ -77,6 +77,7 @@ impl TrackerConfig {
             Method::Music2d => (16.0, 0.6, 7.81, 10),
             Method::Music3d => (16.0, 0.6, 11.34, 10),
             Method::Net => (1.0, 0.25, 7.81, 10),
+            Method::Learned => (32.0, 0.1, 7.81, 3),
         };
         Self {
             accel_psd,

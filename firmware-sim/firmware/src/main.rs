@@ -27,10 +27,12 @@
 //! One line in the [`estimators!`] list below: the entry's symbol, the [`Method`] variant, the
 //! estimator type and the expression that builds it from the L3 storage token.
 //!
-//! ## The network
+//! ## The networks
 //!
-//! The shipped model blob (`models/mdrone.mdnn`) is linked into `.rodata` in TCMA and read in
-//! place; the network's int8 input (the heatmaps of one frame) lives in L3 beside the cubes.
+//! The shipped model blobs (`models/mdrone.mdnn`, the paper's network; `models/learned.mdln`,
+//! the learned estimator's) are linked into `.rodata` in TCMA and read in place; the paper
+//! network's int8 input (the heatmaps of one frame) lives in L3 beside the cubes, the learned
+//! estimator's (229 bytes) in its state in TCMB.
 #![no_std]
 #![no_main]
 
@@ -44,7 +46,7 @@ use core::sync::atomic::{compiler_fence, Ordering};
 
 use mdrone_core::dsp::fft::{fft, Scaling};
 use mdrone_core::dsp::{ProcessingConfig, SetupError};
-use mdrone_core::estimators::{Fft2d, Fft3d, Music2d, Music3d, Network, PointCloud};
+use mdrone_core::estimators::{Fft2d, Fft3d, Learned, Music2d, Music3d, Network, PointCloud};
 use mdrone_core::{AdcFrame, Cq15, Estimate, Estimator, Method, RadarConfig, Validity};
 
 use result::Status;
@@ -89,6 +91,13 @@ static MODEL_WORDS: WordAligned<{ MODEL_BYTES.len() }> = WordAligned(*include_by
 ));
 /// The shipped int8 model, read in place from TCMA.
 static MDRONE_MODEL: &[u8] = &MODEL_WORDS.0;
+
+const LEARNED_BYTES: &[u8] = include_bytes!("../../../models/learned.mdln");
+static LEARNED_WORDS: WordAligned<{ LEARNED_BYTES.len() }> = WordAligned(*include_bytes!(
+    "../../../models/learned.mdln"
+));
+/// The shipped learned estimator's int8 network, read in place from TCMA.
+static MDRONE_LEARNED_MODEL: &[u8] = &LEARNED_WORDS.0;
 
 /// Bytes of the network's input buffer: the shipped model's heatmaps and their scratch,
 /// `2 · chirps · range_bins · angle_bins · 6` = 110 592, must fit (setup fails with a storage
@@ -189,6 +198,8 @@ estimators! {
         |s| Music3d::new(&RADAR, &processing(), s),
     mdrone_entry_net => Net: Net =
         |s| Net::new(&RADAR, &processing(), MDRONE_MODEL, s, NetInput(())),
+    mdrone_entry_learned => Learned: Learned<'static, Cq15, L3Storage> =
+        |s| Learned::new(&RADAR, &processing(), MDRONE_LEARNED_MODEL, s),
 }
 
 static mut ACTIVE: Active = Active::Idle;

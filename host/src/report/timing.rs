@@ -27,14 +27,16 @@ use crate::sim::rng::SimRng;
 use crate::sim::Simulator;
 
 /// The paper's Table III: time per frame on its PC (MATLAB; the network on a GPU), ms.
-pub fn paper_ms(m: Method) -> f64 {
+pub fn paper_ms(m: Method) -> Option<f64> {
     match m {
-        Method::PointCloud => 101.0,
-        Method::Fft2d => 5.0,
-        Method::Fft3d => 123.0,
-        Method::Music2d => 16_477.0,
-        Method::Music3d => 282_430.0,
-        Method::Net => 43.0,
+        Method::PointCloud => Some(101.0),
+        Method::Fft2d => Some(5.0),
+        Method::Fft3d => Some(123.0),
+        Method::Music2d => Some(16_477.0),
+        Method::Music3d => Some(282_430.0),
+        Method::Net => Some(43.0),
+        // Not in the paper.
+        Method::Learned => None,
     }
 }
 
@@ -243,7 +245,7 @@ pub struct HostRow {
 impl HostRow {
     /// The paper's time for this row (product rows of an estimator only), ms.
     pub fn paper_ms(&self) -> Option<f64> {
-        self.method.filter(|_| self.product).map(paper_ms)
+        self.method.filter(|_| self.product).and_then(paper_ms)
     }
 }
 
