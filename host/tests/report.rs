@@ -178,10 +178,12 @@ fn report_on_a_tiny_split_writes_every_file() {
     );
     assert!(read("timing.md").contains("mdrone-fwsim test input"));
     assert!(readme.contains("## Table III") && readme.contains("Simulator frame"));
-    // The ablation: the shipped run's six variants.
+    // The ablation: the shipped run's six paper variants, then the learned estimator's rows.
     let abl = read("ablation.csv");
     let (_, rows) = mdrone::net::ablation::parse_csv(&abl).unwrap();
-    assert_eq!(rows.len(), mdrone::net::ablation::VARIANTS.len());
+    let paper = mdrone::net::ablation::VARIANTS.len();
+    assert!(rows.len() > paper);
+    assert!(rows[paper..].iter().all(|r| r.name.starts_with("Learned")));
     // The generalisation table: every held-out condition and the nominal one, for each of the
     // default methods the split was evaluated with, each row scored.
     let g = read("generalisation.csv");
@@ -195,9 +197,10 @@ fn report_on_a_tiny_split_writes_every_file() {
         "drift",
         "person",
     ];
-    assert_eq!(g.len(), conditions.len() * 3, "{g:?}");
+    let methods = ["fft3d", "music3d", "net", "learned"];
+    assert_eq!(g.len(), conditions.len() * methods.len(), "{g:?}");
     for c in conditions {
-        for m in ["fft3d", "music3d", "net"] {
+        for m in methods {
             let r = g
                 .iter()
                 .find(|r| r[0] == c && r[1] == m)

@@ -435,7 +435,11 @@ pub fn estimate_of(
 ) -> Estimate {
     let (range_m, u, w, err_cm) = c.refined(out);
     let mut est = Estimate::from_range_dir(range_m, u, w, c.snr_db, min_snr_db);
-    if !(err_cm <= max_error_cm) {
+    // NaN is not within the threshold either.
+    if err_cm
+        .partial_cmp(&max_error_cm)
+        .is_none_or(|o| o == core::cmp::Ordering::Greater)
+    {
         est.validity = Validity::NoTarget;
     }
     est.saturated = saturated;
@@ -602,7 +606,7 @@ mod tests {
             .all(|&v| v == 1));
         assert!(x[CURRENT_LEN + 2 * PAST_LEN..].iter().all(|&v| v == 0));
         let mut y = [1i8; INPUT_LEN];
-        mask(&mut y, HISTORY, FLAG_CROSS);
+        mask(&mut y, HISTORY, FLAG_CROSS | FLAG_TRACK);
         assert!(y.iter().all(|&v| v == 1), "a full model reads everything");
     }
 

@@ -56,28 +56,26 @@ pub fn to_blob(net: &LearnedNet, cal: &[Vec<f32>]) -> Result<Vec<u8>> {
                 .fold(0.0f32, |a, &w| a.max(w.abs()));
             *s = (m as f64).max(1e-12) / 127.0;
         }
-        for o in 0..d.outputs {
-            for i in 0..d.inputs {
-                let q = (d.w[o * d.inputs + i] as f64 / s_w[o])
-                    .round()
-                    .clamp(-127.0, 127.0);
+        for (row, s) in d.w.chunks_exact(d.inputs).zip(&s_w) {
+            for &w in row {
+                let q = (w as f64 / s).round().clamp(-127.0, 127.0);
                 body.push(q as i8 as u8);
             }
         }
         let pad = weight_padding(header_len + body.len());
         body.extend(std::iter::repeat_n(0u8, pad));
-        for o in 0..d.outputs {
-            let b = (d.b[o] as f64 / (s_in[l] * s_w[o])).round();
+        for (b, s) in d.b.iter().zip(&s_w) {
+            let b = (*b as f64 / (s_in[l] * s)).round();
             if b.abs() > i32::MAX as f64 {
                 bail!("layer {l}: a bias does not fit int32");
             }
             body.extend_from_slice(&(b as i32).to_le_bytes());
         }
-        for o in 0..d.outputs {
+        for s in &s_w {
             if last {
-                body.extend_from_slice(&((s_in[l] * s_w[o]) as f32).to_bits().to_le_bytes());
+                body.extend_from_slice(&((s_in[l] * s) as f32).to_bits().to_le_bytes());
             } else {
-                let m = Multiplier::from_real(s_in[l] * s_w[o] / s_in[l + 1])
+                let m = Multiplier::from_real(s_in[l] * s / s_in[l + 1])
                     .ok_or_else(|| anyhow::anyhow!("layer {l}: multiplier out of range"))?;
                 body.extend_from_slice(&m.mantissa.to_le_bytes());
                 body.extend_from_slice(&(m.shift as i32).to_le_bytes());

@@ -335,9 +335,15 @@ mod tests {
     fn shipped_ablation_parses() {
         let (prov, rows) = parse_csv(SHIPPED_CSV).unwrap();
         assert!(!prov.is_empty());
-        assert_eq!(rows.len(), VARIANTS.len());
+        // The paper's variants first, then the learned estimator's own rows (issue 18).
+        assert!(rows.len() > VARIANTS.len());
         for (r, v) in rows.iter().zip(VARIANTS) {
             assert_eq!(r.name, v.0);
+        }
+        assert!(rows[VARIANTS.len()..]
+            .iter()
+            .all(|r| r.name.starts_with("Learned")));
+        for r in &rows {
             assert!(r.test_mean_cm.is_finite() && r.test_mean_cm > 0.0);
         }
     }
