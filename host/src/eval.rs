@@ -371,11 +371,14 @@ pub fn make_estimator(
             Method::Learned => {
                 let net = mdrone_core::nn::mlp::Mlp::parse(s.learned.blob)
                     .map_err(mdrone_core::dsp::SetupError::Model)?;
-                let p = mdrone_core::estimators::Learned::<S, Vec<S>>::processing_for(p, &net);
-                let storage = vec![S::ZERO; mdrone_core::dsp::storage_len::<S>(r, &p)?];
+                let q = mdrone_core::estimators::learned::processing_for(
+                    p,
+                    net.settings.az_fft as usize,
+                );
+                let storage = vec![S::ZERO; mdrone_core::dsp::storage_len::<S>(r, &q)?];
                 Box::new(mdrone_core::estimators::Learned::new(
                     r,
-                    &p,
+                    p,
                     s.learned.blob,
                     storage,
                 )?)
@@ -402,7 +405,7 @@ pub fn make_estimator(
             .learned
             .float
             .ok_or_else(|| anyhow::anyhow!("Learned (f32): no f32 weights given"))?;
-        return Ok(Box::new(crate::learned::FloatLearned::new(
+        return Ok(Box::new(crate::learned::float_learned(
             r,
             &settings.processing,
             f,

@@ -216,7 +216,6 @@ pub struct FeatureStage<S: Sample, B> {
     history: [Past; HISTORY],
     inputs: [[i8; INPUT_LEN]; CANDIDATES],
     candidates: [Candidate; CANDIDATES],
-    previous: Option<Track>,
 }
 
 impl<S: Sample, B: AsMut<[S]>> FeatureStage<S, B> {
@@ -234,33 +233,24 @@ impl<S: Sample, B: AsMut<[S]>> FeatureStage<S, B> {
             history: [ABSENT; HISTORY],
             inputs: [[0; INPUT_LEN]; CANDIDATES],
             candidates: [Candidate::default(); CANDIDATES],
-            previous: None,
         })
     }
     /// The processing choices.
     pub fn processing(&self) -> &ProcessingConfig {
         &self.front.processing
     }
-    /// Forget the background, the past frames and the previous estimate.
+    /// Forget the background and the past frames.
     pub fn reset(&mut self) {
         self.front.reset();
         self.history = [ABSENT; HISTORY];
-        self.previous = None;
     }
     /// `missing_frames` frames were lost before the next one: they join the past frames as
-    /// absent, and the previous estimate is forgotten.
+    /// absent.
     pub fn gap(&mut self, missing_frames: u32) {
         self.front.gap(missing_frames);
         for _ in 0..(missing_frames as usize).min(HISTORY) {
             self.push(ABSENT);
         }
-        if missing_frames > 0 {
-            self.previous = None;
-        }
-    }
-    /// The estimate the next frame's features refer to (`None`: none was valid).
-    pub fn set_previous(&mut self, previous: Option<Track>) {
-        self.previous = previous;
     }
     fn push(&mut self, p: Past) {
         self.history.copy_within(0..HISTORY - 1, 1);
@@ -275,7 +265,6 @@ impl<S: Sample, B: AsMut<[S]>> FeatureStage<S, B> {
         let (bin_m, first_bin) = (self.front.range_bin_m(), self.front.range.first_bin());
         let Ok((cube, angle, report)) = self.front.process(frame) else {
             self.push(ABSENT);
-            self.previous = None;
             return Err(Validity::BadFrame);
         };
         let saturated = report.saturated || report.clipped_adc_words > 0;
@@ -314,7 +303,6 @@ impl<S: Sample, B: AsMut<[S]>> FeatureStage<S, B> {
         }
         if n == 0 {
             self.push(ABSENT);
-            self.previous = None;
             return Ok(Prepared {
                 inputs: &[],
                 candidates: &[],
@@ -394,7 +382,8 @@ impl<S: Sample, B: AsMut<[S]>> FeatureStage<S, B> {
                     dst.fill(0);
                 }
             }
-            track_features(x, self.previous.as_ref(), &candidate);
+            // The previous estimate's features depend on the network: `decide` writes them.
+            x[FEATURES_LEN..].fill(0);
             self.candidates[j] = candidate;
             if j == 0 {
                 strongest_power = pw_cells;
@@ -500,19 +489,100 @@ pub fn track_of(c: &Candidate, out: &[f32; OUTPUTS], est: &Estimate) -> Option<T
     (est.validity == Validity::Valid).then_some(Track { range_m, u, w })
 }
 
-/// The learned estimator over `storage` with the int8 network of a model blob
-/// ([`crate::nn::mlp`]).
+/// The network a learned estimator runs: the int8 [`Mlp`] in the product, the `f32`
+/// reference on the host.
+pub trait Refiner {
+    /// Azimuth FFT points of its features.
+    fn az_fft(&self) -> usize;
+    /// Estimates whose predicted error is above this are not valid, cm.
+    fn max_error_cm(&self) -> f32;
+    /// The real outputs ([`OUTPUT_UNITS`]) for one candidate's features (unmasked: the network
+    /// masks what it does not read); `None` when it refuses them.
+    fn refine(&self, input: &[i8; INPUT_LEN]) -> Option<[f32; OUTPUTS]>;
+}
+
+impl<T: Refiner + ?Sized> Refiner for &T {
+    fn az_fft(&self) -> usize {
+        (**self).az_fft()
+    }
+    fn max_error_cm(&self) -> f32 {
+        (**self).max_error_cm()
+    }
+    fn refine(&self, input: &[i8; INPUT_LEN]) -> Option<[f32; OUTPUTS]> {
+        (**self).refine(input)
+    }
+}
+
+impl Refiner for Mlp<'_> {
+    fn az_fft(&self) -> usize {
+        self.settings.az_fft as usize
+    }
+    fn max_error_cm(&self) -> f32 {
+        self.settings.max_error_cm
+    }
+    fn refine(&self, input: &[i8; INPUT_LEN]) -> Option<[f32; OUTPUTS]> {
+        let mut x = *input;
+        mask(&mut x, self.settings.history as usize, self.settings.flags);
+        let mut out = [0.0f32; OUTPUTS];
+        self.forward(&x, &mut out).ok().map(|()| out)
+    }
+}
+
+/// One frame's estimate from its candidates and their features: each candidate's features
+/// completed with the previous estimate's ([`track_features`]), the network on each, the
+/// candidate `pick` keeps ([`select`] in the estimator), its estimate, and the state it
+/// leaves for the next frame ([`track_of`]). No candidate, or a network that refuses its
+/// input: not valid, no state.
+pub fn decide<N: Refiner + ?Sized>(
+    net: &N,
+    candidates: &[Candidate],
+    inputs: &[[i8; INPUT_LEN]],
+    previous: Option<&Track>,
+    saturated: bool,
+    min_snr_db: f32,
+    pick: &dyn Fn(&[[f32; OUTPUTS]]) -> usize,
+) -> (Estimate, Option<Track>) {
+    let n = candidates.len().min(inputs.len()).min(CANDIDATES);
+    let mut outs = [[0.0f32; OUTPUTS]; CANDIDATES];
+    for ((o, x), c) in outs.iter_mut().zip(inputs).zip(candidates).take(n) {
+        let mut x = *x;
+        track_features(&mut x, previous, c);
+        match net.refine(&x) {
+            Some(r) => *o = r,
+            None => return (Estimate::invalid(Validity::BadFrame), None),
+        }
+    }
+    if n == 0 {
+        let mut none = Estimate::invalid(Validity::NoTarget);
+        none.saturated = saturated;
+        return (none, None);
+    }
+    let best = pick(&outs[..n]).min(n - 1);
+    let c = candidates[best];
+    let est = estimate_of(&c, &outs[best], saturated, min_snr_db, net.max_error_cm());
+    (est, track_of(&c, &outs[best], &est))
+}
+
+/// `p` with an `az_fft`-point azimuth grid (the network's).
+pub fn processing_for(p: &ProcessingConfig, az_fft: usize) -> ProcessingConfig {
+    ProcessingConfig { az_fft, ..*p }
+}
+
+/// The learned estimator over `storage` with network `N`: the int8 [`Mlp`] of a model blob
+/// ([`crate::nn::mlp`]) in the product.
 #[derive(Debug)]
-pub struct Learned<'m, S: Sample, B> {
+pub struct Learned<S: Sample, B, N> {
     stage: FeatureStage<S, B>,
-    net: Mlp<'m>,
+    net: N,
+    /// The last valid estimate, for the next frame's features.
+    previous: Option<Track>,
     hold: Hold,
 }
 
-impl<'m, S: Sample, B: AsMut<[S]>> Learned<'m, S, B> {
-    /// The estimator of `model` over `storage` ([`crate::dsp::storage_len`] of `p` with the
-    /// model's azimuth grid: [`Self::processing_for`]). Fails with [`SetupError::Model`] for a
-    /// blob that does not parse or is not this estimator's network.
+impl<'m, S: Sample, B: AsMut<[S]>> Learned<S, B, Mlp<'m>> {
+    /// The estimator of `model` over `storage` ([`crate::dsp::storage_len`]; the cube does
+    /// not depend on the azimuth grid). Fails with [`SetupError::Model`] for a blob that does
+    /// not parse or is not this estimator's network.
     #[inline(always)]
     pub fn new(
         radar: &RadarConfig,
@@ -524,66 +594,73 @@ impl<'m, S: Sample, B: AsMut<[S]>> Learned<'m, S, B> {
         if net.inputs() != INPUT_LEN || net.outputs() != OUTPUTS {
             return Err(SetupError::Model(BlobError::Shape));
         }
-        let p = Self::processing_for(p, &net);
+        Self::with_network(radar, p, net, storage)
+    }
+}
+
+impl<S: Sample, B: AsMut<[S]>, N: Refiner> Learned<S, B, N> {
+    /// The estimator of `net` over `storage`, on the network's azimuth grid.
+    #[inline(always)]
+    pub fn with_network(
+        radar: &RadarConfig,
+        p: &ProcessingConfig,
+        net: N,
+        storage: B,
+    ) -> Result<Self, SetupError> {
+        let p = processing_for(p, net.az_fft());
         Ok(Self {
             stage: FeatureStage::new(radar, &p, storage)?,
             net,
+            previous: None,
             hold: Hold::default(),
         })
     }
-    /// `p` with the model's azimuth grid.
-    pub fn processing_for(p: &ProcessingConfig, net: &Mlp<'_>) -> ProcessingConfig {
-        ProcessingConfig {
-            az_fft: net.settings.az_fft as usize,
-            ..*p
-        }
-    }
     /// The network.
-    pub fn net(&self) -> &Mlp<'m> {
+    pub fn net(&self) -> &N {
         &self.net
     }
 }
 
-impl<S: Sample, B: AsMut<[S]>> Estimator for Learned<'_, S, B> {
+impl<S: Sample, B: AsMut<[S]>, N: Refiner> Estimator for Learned<S, B, N> {
     fn method(&self) -> Method {
         Method::Learned
     }
 
     fn reset(&mut self) {
         self.stage.reset();
+        self.previous = None;
         self.hold.reset();
     }
 
     fn gap(&mut self, missing_frames: u32) {
         self.stage.gap(missing_frames);
+        if missing_frames > 0 {
+            self.previous = None;
+        }
         self.hold.gap(missing_frames);
     }
 
     fn estimate(&mut self, frame: &AdcFrame<'_>) -> Estimate {
-        let s = self.net.settings;
         let min_snr_db = self.stage.processing().min_snr_db;
-        let p = match self.stage.prepare(frame) {
-            Ok(p) => p,
-            Err(v) => return Estimate::invalid(v),
-        };
-        if p.candidates.is_empty() {
-            let mut none = Estimate::invalid(Validity::NoTarget);
-            none.saturated = p.saturated;
-            return self.hold.apply(none);
-        }
-        let mut outs = [[0.0f32; OUTPUTS]; CANDIDATES];
-        for (o, x) in outs.iter_mut().zip(p.inputs) {
-            let mut input = *x;
-            mask(&mut input, s.history as usize, s.flags);
-            if self.net.forward(&input, o).is_err() {
-                return Estimate::invalid(Validity::BadFrame);
+        let (est, track) = match self.stage.prepare(frame) {
+            Ok(p) => decide(
+                &self.net,
+                p.candidates,
+                p.inputs,
+                self.previous.as_ref(),
+                p.saturated,
+                min_snr_db,
+                &select,
+            ),
+            Err(v) => {
+                self.previous = None;
+                return Estimate::invalid(v);
             }
+        };
+        self.previous = track;
+        if est.validity == Validity::BadFrame {
+            return est;
         }
-        let n = p.candidates.len();
-        let best = select(&outs[..n]);
-        let c = p.candidates[best];
-        let est = estimate_of(&c, &outs[best], p.saturated, min_snr_db, s.max_error_cm);
-        self.stage.set_previous(track_of(&c, &outs[best], &est));
         self.hold.apply(est)
     }
 }

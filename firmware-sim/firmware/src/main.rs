@@ -47,6 +47,7 @@ use core::sync::atomic::{compiler_fence, Ordering};
 use mdrone_core::dsp::fft::{fft, Scaling};
 use mdrone_core::dsp::{ProcessingConfig, SetupError};
 use mdrone_core::estimators::{Fft2d, Fft3d, Learned, Music2d, Music3d, Network, PointCloud};
+use mdrone_core::nn::mlp::Mlp;
 use mdrone_core::{AdcFrame, Cq15, Estimate, Estimator, Method, RadarConfig, Validity};
 
 use result::Status;
@@ -198,7 +199,7 @@ estimators! {
         |s| Music3d::new(&RADAR, &processing(), s),
     mdrone_entry_net => Net: Net =
         |s| Net::new(&RADAR, &processing(), MDRONE_MODEL, s, NetInput(())),
-    mdrone_entry_learned => Learned: Learned<'static, Cq15, L3Storage> =
+    mdrone_entry_learned => Learned: Learned<Cq15, L3Storage, Mlp<'static>> =
         |s| Learned::new(&RADAR, &processing(), MDRONE_LEARNED_MODEL, s),
 }
 

@@ -11,8 +11,9 @@ use std::sync::OnceLock;
 
 use anyhow::{Context, Result};
 use mdrone_core::dsp::{storage_len, ProcessingConfig};
-use mdrone_core::estimators::learned::{estimate_of, select, track_of, FeatureStage, Hold};
-use mdrone_core::{AdcFrame, Cq15, Estimate, Estimator, Method, RadarConfig, Sample};
+use mdrone_core::estimators::learned::{processing_for, Refiner, INPUT_LEN, OUTPUTS};
+use mdrone_core::estimators::Learned;
+use mdrone_core::{Cq15, RadarConfig, Sample};
 
 pub use float::LearnedNet;
 
@@ -82,73 +83,32 @@ impl std::fmt::Debug for LearnedModel {
     }
 }
 
+impl Refiner for LearnedNet {
+    fn az_fft(&self) -> usize {
+        self.az_fft
+    }
+    fn max_error_cm(&self) -> f32 {
+        self.max_error_cm
+    }
+    fn refine(&self, input: &[i8; INPUT_LEN]) -> Option<[f32; OUTPUTS]> {
+        Some(self.forward(input))
+    }
+}
+
 /// The `f32` reference network on the int8 one's own features (the Q15 front end and
-/// feature stage): the `Learned (f32)` row.
-pub struct FloatLearned {
-    stage: FeatureStage<Cq15, Vec<Cq15>>,
+/// feature stage, the same candidates, state and choice): the `Learned (f32)` row.
+pub type FloatLearned = Learned<Cq15, Vec<Cq15>, &'static LearnedNet>;
+
+/// The [`FloatLearned`] estimator of `net` (its azimuth grid replaces `p`'s).
+pub fn float_learned(
+    radar: &RadarConfig,
+    p: &ProcessingConfig,
     net: &'static LearnedNet,
-    hold: Hold,
-}
-
-impl FloatLearned {
-    /// The estimator of `net` (its azimuth grid replaces `p`'s).
-    pub fn new(
-        radar: &RadarConfig,
-        p: &ProcessingConfig,
-        net: &'static LearnedNet,
-    ) -> Result<Self> {
-        let p = ProcessingConfig {
-            az_fft: net.az_fft,
-            ..*p
-        };
-        let setup = |e: mdrone_core::dsp::SetupError| anyhow::anyhow!("Learned (f32): {e}");
-        let storage = vec![Cq15::ZERO; storage_len::<Cq15>(radar, &p).map_err(setup)?];
-        Ok(Self {
-            stage: FeatureStage::new(radar, &p, storage).map_err(setup)?,
-            net,
-            hold: Hold::default(),
-        })
-    }
-}
-
-impl Estimator for FloatLearned {
-    fn method(&self) -> Method {
-        Method::Learned
-    }
-    fn estimate(&mut self, frame: &AdcFrame<'_>) -> Estimate {
-        let min_snr_db = self.stage.processing().min_snr_db;
-        let (c, out, est) = match self.stage.prepare(frame) {
-            Ok(p) if p.candidates.is_empty() => {
-                let mut none = Estimate::invalid(mdrone_core::Validity::NoTarget);
-                none.saturated = p.saturated;
-                return self.hold.apply(none);
-            }
-            Ok(p) => {
-                let outs: Vec<_> = p.inputs.iter().map(|x| self.net.forward(x)).collect();
-                let best = select(&outs);
-                let c = p.candidates[best];
-                let est = estimate_of(
-                    &c,
-                    &outs[best],
-                    p.saturated,
-                    min_snr_db,
-                    self.net.max_error_cm,
-                );
-                (c, outs[best], est)
-            }
-            Err(v) => return Estimate::invalid(v),
-        };
-        self.stage.set_previous(track_of(&c, &out, &est));
-        self.hold.apply(est)
-    }
-    fn reset(&mut self) {
-        self.stage.reset();
-        self.hold.reset();
-    }
-    fn gap(&mut self, missing_frames: u32) {
-        self.stage.gap(missing_frames);
-        self.hold.gap(missing_frames);
-    }
+) -> Result<FloatLearned> {
+    let setup = |e: mdrone_core::dsp::SetupError| anyhow::anyhow!("Learned (f32): {e}");
+    let q = processing_for(p, net.az_fft);
+    let storage = vec![Cq15::ZERO; storage_len::<Cq15>(radar, &q).map_err(setup)?];
+    Learned::with_network(radar, p, net, storage).map_err(setup)
 }
 
 #[cfg(test)]

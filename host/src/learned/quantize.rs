@@ -105,28 +105,15 @@ pub fn to_blob(net: &LearnedNet, cal: &[Vec<f32>]) -> Result<Vec<u8>> {
 /// Mean 3-D error of the int8 network of `blob` over the in-view frames of `data`, run as the
 /// estimator runs it, cm (as [`super::train::mean_error_cm`] scores the `f32` one).
 pub fn int8_error_cm(blob: &[u8], data: &[super::data::Sequence]) -> Result<f64> {
-    use mdrone_core::estimators::learned::{mask, OUTPUTS};
+    use mdrone_core::estimators::learned::INPUT_LEN;
     let net = Mlp::parse(blob).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let s = net.settings;
-    let failed = std::sync::atomic::AtomicBool::new(false);
-    let e = super::train::mean_error_of(data, &|q| {
-        super::train::run_sequence(
-            q,
-            s.max_error_cm,
-            super::train::Choice::Predicted,
-            &mut |x| {
-                let mut x = *x;
-                mask(&mut x, s.history as usize, s.flags);
-                let mut o = [0.0f32; OUTPUTS];
-                if net.forward(&x, &mut o).is_err() {
-                    failed.store(true, std::sync::atomic::Ordering::Relaxed);
-                }
-                o
-            },
-        )
-    });
-    if failed.into_inner() {
-        bail!("the int8 network refused an input");
+    if net.inputs() != INPUT_LEN {
+        bail!(
+            "a network of {} inputs, not the estimator's {INPUT_LEN}",
+            net.inputs()
+        );
     }
-    Ok(e)
+    Ok(super::train::mean_error_of(data, &|q| {
+        super::train::run_sequence(q, &net, super::train::Choice::Predicted)
+    }))
 }

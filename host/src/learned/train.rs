@@ -26,8 +26,8 @@ use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor, TensorData};
 use indicatif::{ProgressBar, ProgressStyle};
 use mdrone_core::estimators::learned::{
-    estimate_of, select, track_features, track_of, Candidate, Hold, Track, AZ_CELLS, CELLS,
-    CURRENT_LEN, FEATURES_LEN, HISTORY, INPUT_LEN, OUTPUTS, OUTPUT_UNITS, PAST_LEN, RANGE_CELLS,
+    decide, select, track_features, Candidate, Hold, Refiner, Track, AZ_CELLS, CELLS, CURRENT_LEN,
+    FEATURES_LEN, HISTORY, INPUT_LEN, OUTPUTS, OUTPUT_UNITS, PAST_LEN, RANGE_CELLS,
 };
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
@@ -228,48 +228,36 @@ fn min_snr_db() -> f32 {
 }
 
 /// The positions the estimator gives for the frames of `seq`, in order, as the core's
-/// [`mdrone_core::estimators::Learned`] does: each frame's candidates with the previous
-/// estimate's features, `forward` on each, the candidate kept by `choice`, its estimate (the
-/// origin without a candidate), the state it leaves and the position it reports
-/// ([`Hold`]).
-pub fn run_sequence(
-    seq: &Sequence,
-    max_error_cm: f32,
-    choice: Choice,
-    forward: &mut dyn FnMut(&[i8; INPUT_LEN]) -> [f32; OUTPUTS],
-) -> Vec<[f32; 3]> {
+/// [`mdrone_core::estimators::Learned`] does ([`decide`], then [`Hold`]), with the candidate
+/// kept by `choice` and network `net`.
+pub fn run_sequence<N: Refiner + ?Sized>(seq: &Sequence, net: &N, choice: Choice) -> Vec<[f32; 3]> {
     let mut previous: Option<Track> = None;
     let mut hold = Hold::default();
     seq.iter()
         .map(|f| {
-            if f.candidates.is_empty() {
-                previous = None;
-                let none = mdrone_core::Estimate::invalid(mdrone_core::Validity::NoTarget);
-                return hold.apply(none).position_m;
-            }
-            let outs: Vec<[f32; OUTPUTS]> = f
-                .candidates
-                .iter()
-                .map(|(c, x)| {
-                    let mut x = *x;
-                    track_features(&mut x, previous.as_ref(), c);
-                    forward(&x)
-                })
-                .collect();
-            let err = |k: usize| {
-                let p = refined_position_m(&f.candidates[k].0, &outs[k]);
+            let (candidates, inputs): (Vec<Candidate>, Vec<[i8; INPUT_LEN]>) =
+                f.candidates.iter().copied().unzip();
+            let err = |k: usize, o: &[[f32; OUTPUTS]]| {
+                let p = refined_position_m(&candidates[k], &o[k]);
                 (0..3).map(|i| (p[i] - f.truth_m[i]).powi(2)).sum::<f32>()
             };
-            let b = match choice {
-                Choice::Predicted => select(&outs),
+            let pick = |o: &[[f32; OUTPUTS]]| match choice {
+                Choice::Predicted => select(o),
                 Choice::Strongest => 0,
-                Choice::Oracle => (0..outs.len())
-                    .min_by(|&a, &b| err(a).total_cmp(&err(b)))
+                Choice::Oracle => (0..o.len())
+                    .min_by(|&a, &b| err(a, o).total_cmp(&err(b, o)))
                     .unwrap_or(0),
             };
-            let c = f.candidates[b].0;
-            let est = estimate_of(&c, &outs[b], false, min_snr_db(), max_error_cm);
-            previous = track_of(&c, &outs[b], &est);
+            let (est, track) = decide(
+                net,
+                &candidates,
+                &inputs,
+                previous.as_ref(),
+                false,
+                min_snr_db(),
+                &pick,
+            );
+            previous = track;
             hold.apply(est).position_m
         })
         .collect()
@@ -300,9 +288,7 @@ pub fn mean_error_of(data: &[Sequence], run: &(dyn Fn(&Sequence) -> Vec<[f32; 3]
 
 /// [`mean_error_cm`] with candidates chosen by `choice`.
 pub fn mean_error_cm_by(net: &LearnedNet, data: &[Sequence], choice: Choice) -> f64 {
-    mean_error_of(data, &|q| {
-        run_sequence(q, net.max_error_cm, choice, &mut |x| net.forward(x))
-    })
+    mean_error_of(data, &|q| run_sequence(q, net, choice))
 }
 
 /// Mean 3-D error of `net` over the in-view frames of `data`, run as the estimator runs it,
