@@ -10,6 +10,7 @@ pub mod eval;
 pub mod io;
 pub mod learned;
 pub mod live;
+pub mod model_pair;
 pub mod net;
 pub mod output;
 pub mod report;

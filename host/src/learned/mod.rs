@@ -24,13 +24,7 @@ pub static SHIPPED_BLOB: &[u8] = include_bytes!("../../../models/learned.mdln");
 static SHIPPED_FLOAT_JSON: &str = include_str!("../../../models/learned.json");
 
 /// The learned models an evaluation runs: the int8 blob and, optionally, its `f32` source.
-#[derive(Clone, Copy)]
-pub struct LearnedModel {
-    /// The model blob.
-    pub blob: &'static [u8],
-    /// The `f32` weights, for the `(f32)` row.
-    pub float: Option<&'static LearnedNet>,
-}
+pub type LearnedModel = crate::model_pair::ModelPair<LearnedNet>;
 
 impl LearnedModel {
     /// The shipped model.
@@ -48,38 +42,16 @@ impl LearnedModel {
         let bytes = std::fs::read(blob).with_context(|| format!("reading {}", blob.display()))?;
         mdrone_core::nn::mlp::Mlp::parse(&bytes)
             .map_err(|e| anyhow::anyhow!("{}: {e}", blob.display()))?;
-        let float = float.map(LearnedNet::load_json).transpose()?;
-        Ok(Self {
-            blob: Box::leak(bytes.into_boxed_slice()),
-            float: float.map(|f| &*Box::leak(Box::new(f))),
-        })
+        Ok(Self::leak(
+            bytes,
+            float.map(LearnedNet::load_json).transpose()?,
+        ))
     }
 }
 
 impl Default for LearnedModel {
     fn default() -> Self {
         Self::shipped()
-    }
-}
-
-impl PartialEq for LearnedModel {
-    /// The same model: the same bytes in the same place.
-    fn eq(&self, other: &Self) -> bool {
-        std::ptr::eq(self.blob, other.blob)
-            && match (self.float, other.float) {
-                (Some(a), Some(b)) => std::ptr::eq(a, b),
-                (None, None) => true,
-                _ => false,
-            }
-    }
-}
-
-impl std::fmt::Debug for LearnedModel {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("LearnedModel")
-            .field("blob_bytes", &self.blob.len())
-            .field("float", &self.float.is_some())
-            .finish()
     }
 }
 

@@ -18,15 +18,9 @@ pub static SHIPPED_BLOB: &[u8] = include_bytes!("../../../models/mdrone.mdnn");
 /// The shipped model's `f32` weights (`models/mdrone.json`), the int8 one's source.
 static SHIPPED_FLOAT_JSON: &str = include_str!("../../../models/mdrone.json");
 
-/// The network models an evaluation runs: the int8 blob and, optionally, its `f32` source.
-/// Both live for the whole process (the estimators borrow them).
-#[derive(Clone, Copy)]
-pub struct NetModel {
-    /// The model blob.
-    pub blob: &'static [u8],
-    /// The `f32` weights, for the `(f32)` row.
-    pub float: Option<&'static FloatNet>,
-}
+/// The paper network's models an evaluation runs: the int8 blob and, optionally, its `f32`
+/// source.
+pub type NetModel = crate::model_pair::ModelPair<FloatNet>;
 
 impl NetModel {
     /// The shipped model.
@@ -45,38 +39,16 @@ impl NetModel {
         let bytes = std::fs::read(blob).with_context(|| format!("reading {}", blob.display()))?;
         mdrone_core::nn::blob::Model::parse(&bytes)
             .map_err(|e| anyhow::anyhow!("{}: {e}", blob.display()))?;
-        let float = float.map(FloatNet::load_json).transpose()?;
-        Ok(Self {
-            blob: Box::leak(bytes.into_boxed_slice()),
-            float: float.map(|f| &*Box::leak(Box::new(f))),
-        })
+        Ok(Self::leak(
+            bytes,
+            float.map(FloatNet::load_json).transpose()?,
+        ))
     }
 }
 
 impl Default for NetModel {
     fn default() -> Self {
         Self::shipped()
-    }
-}
-
-impl PartialEq for NetModel {
-    /// The same model: the same bytes in the same place.
-    fn eq(&self, other: &Self) -> bool {
-        std::ptr::eq(self.blob, other.blob)
-            && match (self.float, other.float) {
-                (Some(a), Some(b)) => std::ptr::eq(a, b),
-                (None, None) => true,
-                _ => false,
-            }
-    }
-}
-
-impl std::fmt::Debug for NetModel {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("NetModel")
-            .field("blob_bytes", &self.blob.len())
-            .field("float", &self.float.is_some())
-            .finish()
     }
 }
 
