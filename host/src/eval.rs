@@ -368,21 +368,13 @@ pub fn make_estimator(
                 let input = vec![0i8; Network::<S, Vec<S>, Vec<i8>>::input_len(s.net.blob)?];
                 Box::new(Network::new(r, p, s.net.blob, storage, input)?)
             }
-            Method::Learned => {
-                let net = mdrone_core::nn::mlp::Mlp::parse(s.learned.blob)
-                    .map_err(mdrone_core::dsp::SetupError::Model)?;
-                let q = mdrone_core::estimators::learned::processing_for(
-                    p,
-                    net.settings.az_fft as usize,
-                );
-                let storage = vec![S::ZERO; mdrone_core::dsp::storage_len::<S>(r, &q)?];
-                Box::new(mdrone_core::estimators::Learned::new(
-                    r,
-                    p,
-                    s.learned.blob,
-                    storage,
-                )?)
-            }
+            // The range cube does not depend on the model's azimuth grid.
+            Method::Learned => Box::new(mdrone_core::estimators::Learned::new(
+                r,
+                p,
+                s.learned.blob,
+                storage,
+            )?),
         })
     }
     let (m, r) = (variant.method, radar);

@@ -124,12 +124,12 @@ pub fn learn(a: LearnArgs) -> Result<()> {
         mirror: !a.no_mirror,
         az_fft: a.az_fft,
         confidence_weight: a.confidence_weight,
+        max_error_cm: a.max_error_cm,
         out: a.out.clone(),
     };
     let t1 = std::time::Instant::now();
     let epochs = train::train(&cfg, &train, &val, a.resume)?;
-    let mut best = train::best(&a.out)?;
-    best.max_error_cm = a.max_error_cm;
+    let best = train::best(&a.out)?;
     let cal = train::calibration_set(&best, &train, a.calibration);
     let blob = quantize::to_blob(&best, &cal)?;
     let json = a.out.join("learned.json");

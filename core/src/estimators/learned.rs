@@ -382,8 +382,8 @@ impl<S: Sample, B: AsMut<[S]>> FeatureStage<S, B> {
                     dst.fill(0);
                 }
             }
-            // The previous estimate's features depend on the network: `decide` writes them.
-            x[FEATURES_LEN..].fill(0);
+            // The previous estimate's features (after FEATURES_LEN, zero here) depend on the
+            // network: `decide` writes them into its copy.
             self.candidates[j] = candidate;
             if j == 0 {
                 strongest_power = pw_cells;
@@ -614,10 +614,6 @@ impl<S: Sample, B: AsMut<[S]>, N: Refiner> Learned<S, B, N> {
             previous: None,
             hold: Hold::default(),
         })
-    }
-    /// The network.
-    pub fn net(&self) -> &N {
-        &self.net
     }
 }
 

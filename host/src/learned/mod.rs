@@ -11,7 +11,7 @@ use std::sync::OnceLock;
 
 use anyhow::{Context, Result};
 use mdrone_core::dsp::{storage_len, ProcessingConfig};
-use mdrone_core::estimators::learned::{processing_for, Refiner, INPUT_LEN, OUTPUTS};
+use mdrone_core::estimators::learned::{Refiner, INPUT_LEN, OUTPUTS};
 use mdrone_core::estimators::Learned;
 use mdrone_core::{Cq15, RadarConfig, Sample};
 
@@ -78,8 +78,8 @@ pub fn float_learned(
     net: &'static LearnedNet,
 ) -> Result<FloatLearned> {
     let setup = |e: mdrone_core::dsp::SetupError| anyhow::anyhow!("Learned (f32): {e}");
-    let q = processing_for(p, net.az_fft);
-    let storage = vec![Cq15::ZERO; storage_len::<Cq15>(radar, &q).map_err(setup)?];
+    // The range cube does not depend on the network's azimuth grid.
+    let storage = vec![Cq15::ZERO; storage_len::<Cq15>(radar, p).map_err(setup)?];
     Learned::with_network(radar, p, net, storage).map_err(setup)
 }
 

@@ -94,7 +94,6 @@ fn a_damaged_blob_is_an_error_never_a_panic() {
     let short = {
         let mut g = f.clone();
         g.layers.truncate(1);
-        g.layers[0].outputs = 16;
         g
     };
     assert!(short.check().is_err());
@@ -158,6 +157,7 @@ fn training_on_a_tiny_split_lowers_the_loss_and_resumes() {
         mirror: true,
         az_fft: 32,
         confidence_weight: 0.5,
+        max_error_cm: 25.0,
         out: out.clone(),
     };
     let first = train(&cfg(3), tr, val, false).unwrap();

@@ -64,6 +64,9 @@ pub struct TrainConfig {
     pub az_fft: usize,
     /// Weight of the predicted-error loss.
     pub confidence_weight: f64,
+    /// The validity threshold the network is scored with (as the shipped estimator uses it),
+    /// cm.
+    pub max_error_cm: f32,
     /// Checkpoints and the state.
     pub out: PathBuf,
 }
@@ -333,27 +336,32 @@ pub fn train(
         cfg.cross,
         cfg.track,
     );
-    let (mut state, start) = if resume && state_path.exists() && last_path.exists() {
-        let s: State = serde_json::from_str(&std::fs::read_to_string(&state_path)?)?;
-        let net = LearnedNet::load_json(&last_path)?;
-        let same = |a: &LearnedNet| {
-            a.layers
-                .iter()
-                .map(|d| (d.inputs, d.outputs))
-                .collect::<Vec<_>>()
+    let (mut state, start): (State, LearnedNet) =
+        if resume && state_path.exists() && last_path.exists() {
+            let s: State = serde_json::from_str(&std::fs::read_to_string(&state_path)?)?;
+            let net = LearnedNet::load_json(&last_path)?;
+            let same = |a: &LearnedNet| {
+                a.layers
+                    .iter()
+                    .map(|d| (d.inputs, d.outputs))
+                    .collect::<Vec<_>>()
+            };
+            if same(&net) != same(&fresh)
+                || (net.history, net.cross, net.track, net.az_fft)
+                    != (fresh.history, fresh.cross, fresh.track, fresh.az_fft)
+            {
+                bail!(
+                    "{}: a network of other settings; train afresh",
+                    last_path.display()
+                );
+            }
+            (s, net)
+        } else {
+            (State::default(), fresh)
         };
-        if same(&net) != same(&fresh)
-            || (net.history, net.cross, net.track, net.az_fft)
-                != (fresh.history, fresh.cross, fresh.track, fresh.az_fft)
-        {
-            bail!(
-                "{}: a network of other settings; train afresh",
-                last_path.display()
-            );
-        }
-        (s, net)
-    } else {
-        (State::default(), fresh)
+    let start = LearnedNet {
+        max_error_cm: cfg.max_error_cm,
+        ..start
     };
     let dev = Device::flex().autodiff();
     let mut model = BurnMlp::from_float(&start, &dev);
