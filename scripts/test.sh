@@ -11,8 +11,8 @@ cd "$(dirname "$0")/.."
 echo "== firmware for armv7r-none-eabihf (Cortex-R4F)"
 firmware-sim/build-firmware.sh
 
-echo "== cargo test --workspace --release"
-cargo test --workspace --release
+echo "== cargo test --workspace --release --features mdrone/train"
+cargo test --workspace --release --features mdrone/train
 
 echo "== no_std / no-alloc link check"
 (

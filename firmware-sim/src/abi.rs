@@ -68,6 +68,8 @@ pub mod sym {
     pub const ADC_CUBE: &str = "MDRONE_ADC_CUBE";
     /// The range cube's storage in L3.
     pub const RANGE_CUBE: &str = "MDRONE_RANGE_CUBE";
+    /// The board's calibration file (64 bytes), read at setup.
+    pub const CALIBRATION: &str = "MDRONE_CALIBRATION";
     /// Lowest stack address.
     pub const STACK_BOTTOM: &str = "_stack_bottom";
     /// Initial stack pointer.

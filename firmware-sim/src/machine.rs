@@ -4,6 +4,7 @@
 use std::time::{Duration, Instant};
 
 use defmt_decoder::{DecodeError, Table};
+use mdrone_core::radar::Calibration;
 use mdrone_core::Cq15;
 use unicorn_engine::{Arch, ArmCpuModel, HookType, MemType, Mode, Prot, RegisterARM, Unicorn};
 
@@ -150,6 +151,7 @@ struct Addrs {
     log: u64,
     adc: u64,
     adc_len: u64,
+    calibration: Option<u64>,
     stack_bottom: u64,
     stack_top: u64,
 }
@@ -317,6 +319,8 @@ impl Machine {
             log: fw.symbol(sym::LOG)?,
             adc: fw.symbol(sym::ADC_CUBE)?,
             adc_len: fw.symbol_size(sym::ADC_CUBE)?,
+            // Firmware older than the calibration has none (then only uncalibrated runs).
+            calibration: fw.symbol(sym::CALIBRATION).ok(),
             stack_bottom: fw.symbol(sym::STACK_BOTTOM)?,
             stack_top: fw.symbol(sym::STACK_TOP)?,
         };
@@ -375,6 +379,18 @@ impl Machine {
         self.uc
             .mem_write(self.addrs.adc, &bytes)
             .map_err(uc_err("write the frame"))
+    }
+
+    /// Write the board's calibration file (`mdrone calibrate`'s `.mdcal`, or zeros for an
+    /// uncalibrated board) where the firmware reads it at its next setup.
+    pub fn write_calibration(&mut self, file: &[u8; Calibration::FILE_LEN]) -> Result<(), Error> {
+        let at = self
+            .addrs
+            .calibration
+            .ok_or_else(|| Error(format!("the firmware has no `{}` block", sym::CALIBRATION)))?;
+        self.uc
+            .mem_write(at, file)
+            .map_err(uc_err("write the calibration"))
     }
 
     /// Write `words` at the start of the ADC cube (the kernel checks' input).

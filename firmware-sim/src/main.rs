@@ -39,6 +39,10 @@ enum Command {
         /// Also write the table as CSV here (what `mdrone report` reads for its Table III).
         #[arg(long)]
         csv: Option<PathBuf>,
+        /// Run a calibrated board: this calibration file (`mdrone calibrate`'s .mdcal) is
+        /// written where the firmware reads it, and the host estimators use it too.
+        #[arg(long)]
+        calibration: Option<PathBuf>,
     },
     /// Bytes per region and the sections of the ELF.
     Memory,
@@ -112,7 +116,16 @@ fn main() -> ExitCode {
             frames: nframes,
             verbose,
             csv,
+            calibration,
         } => {
+            let calibration = match calibration.map(|p| mdrone::calibrate::read_file(&p)) {
+                None => None,
+                Some(Ok(c)) => Some(c),
+                Some(Err(e)) => {
+                    eprintln!("error: {e:#}");
+                    return ExitCode::from(2);
+                }
+            };
             let methods: Vec<Method> = if only.is_empty() {
                 Method::ALL.to_vec()
             } else {
@@ -140,7 +153,7 @@ fn main() -> ExitCode {
             }
             let mut reports = Vec::new();
             for m in methods {
-                match report::run_method(&fw, m, &set) {
+                match report::run_method_calibrated(&fw, m, &set, calibration) {
                     Ok(r) => reports.push(r),
                     Err(e) => {
                         eprintln!("error: {}: {e}", m.name());

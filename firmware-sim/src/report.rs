@@ -6,6 +6,7 @@ use std::time::Duration;
 
 use mdrone::eval::{make_estimator, Arith, Settings, Variant};
 use mdrone_core::dsp::{storage_len, Frontend, ProcessingConfig};
+use mdrone_core::radar::Calibration;
 use mdrone_core::{AdcFrame, Cq15, Estimate, Estimator, Method, RadarConfig, Validity};
 
 use crate::abi::{self, bit_identical, entry_symbol, sym, Status, CLOCK_HZ, FRAME_CYCLE_BUDGET};
@@ -59,9 +60,18 @@ pub fn background_bytes() -> Result<u64, Error> {
 /// evaluation's Q15 build, so a new estimator needs nothing here (only its line in the
 /// firmware's `estimators!` list).
 pub fn host_estimator(method: Method) -> Result<Box<dyn Estimator>, Error> {
+    host_estimator_calibrated(method, None)
+}
+
+/// As [`host_estimator`], for a board with `calibration`.
+pub fn host_estimator_calibrated(
+    method: Method,
+    calibration: Option<Calibration>,
+) -> Result<Box<dyn Estimator>, Error> {
     let variant = Variant::new(method, Arith::Q15);
-    let e =
-        make_estimator(variant, &RADAR, &Settings::default()).map_err(|e| Error(e.to_string()))?;
+    let mut settings = Settings::default();
+    settings.processing.calibration = calibration;
+    let e = make_estimator(variant, &RADAR, &settings).map_err(|e| Error(e.to_string()))?;
     Ok(e)
 }
 
@@ -244,6 +254,17 @@ pub fn run_method(
     method: Method,
     frames: &[TestFrame],
 ) -> Result<MethodReport, Error> {
+    run_method_calibrated(fw, method, frames, None)
+}
+
+/// As [`run_method`], on a board with `calibration` (the firmware reads its file at setup, the
+/// host builds its estimator with it).
+pub fn run_method_calibrated(
+    fw: &Firmware,
+    method: Method,
+    frames: &[TestFrame],
+    calibration: Option<Calibration>,
+) -> Result<MethodReport, Error> {
     let entry = fw.symbol(&entry_symbol(method))?;
     let mut m = Machine::new(fw)?;
     let (bg_entries, bg_found) = function_entries(fw, &BACKGROUND_FUNCTIONS);
@@ -272,9 +293,12 @@ pub fn run_method(
             "the L3 range cube holds {range_cap} elements, {method:?} needs {needed}"
         ));
     }
+    if let Some(c) = &calibration {
+        m.write_calibration(&c.to_bytes())?;
+    }
     let setup = m.call(entry, abi::OP_SETUP)?;
     check_call("setup", &setup, Status::SetUp, stack_size, &mut failures);
-    let mut host = host_estimator(method)?;
+    let mut host = host_estimator_calibrated(method, calibration)?;
     let mut results = Vec::new();
     let mut over_cycle_budget = Vec::new();
     for f in frames {

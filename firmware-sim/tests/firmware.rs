@@ -6,13 +6,14 @@ use std::collections::HashSet;
 use std::sync::OnceLock;
 
 use mdrone_core::dsp::{storage_len, Frontend, ProcessingConfig};
+use mdrone_core::radar::{Calibration, VirtualArray};
 use mdrone_core::{AdcFrame, Cq15, Estimate, Method};
 use mdrone_fwsim::abi::{self, bit_identical, entry_symbol, sym, Status, FRAME_CYCLE_BUDGET};
 use mdrone_fwsim::default_elf_path;
 use mdrone_fwsim::elf::Firmware;
 use mdrone_fwsim::frames::{standard_set, FrameKind, TestFrame, CONSECUTIVE_RUN};
 use mdrone_fwsim::machine::Machine;
-use mdrone_fwsim::report::{self, run_method, MethodReport};
+use mdrone_fwsim::report::{self, run_method, run_method_calibrated, MethodReport};
 
 fn firmware() -> &'static Firmware {
     static FW: OnceLock<Firmware> = OnceLock::new();
@@ -145,6 +146,68 @@ fn net_is_bit_identical_to_the_host_within_the_cycle_and_memory_budgets() {
 fn learned_is_bit_identical_to_the_host_within_the_cycle_and_memory_budgets() {
     let r = check(Method::Learned);
     assert!(r.frames.iter().all(|f| f.stats.cycles() > 0));
+}
+
+/// A board with per-channel errors of the size real boards have (±20°, gains down to −3 dB)
+/// and a range bias, as `mdrone calibrate` would write its correction.
+fn board_calibration() -> Calibration {
+    let array = VirtualArray::new(&report::RADAR).unwrap();
+    let mut c = Calibration::nominal(&array);
+    for (i, q) in c.coeffs_q15.iter_mut().enumerate() {
+        let phase = (((i * 7) % 13) as f32 * 3.3 - 20.0).to_radians();
+        let mag = 1.0 - 0.025 * i as f32;
+        let sign = if q[0] < 0 { -1.0 } else { 1.0 };
+        *q = [
+            (sign * mag * phase.cos() * 32767.0).round() as i16,
+            (sign * mag * phase.sin() * 32767.0).round() as i16,
+        ];
+    }
+    c.range_bias_m = -0.0087;
+    c
+}
+
+/// The firmware reads the calibration file the host writes before setup and applies it bit
+/// for bit as the host does, inside the frame budget; the correction changes the estimates.
+#[test]
+fn a_calibrated_board_is_bit_identical_to_the_host_within_the_cycle_budget() {
+    let cal = board_calibration();
+    for method in [Method::Fft3d, Method::Learned] {
+        let r = run_method_calibrated(firmware(), method, frames(), Some(cal)).unwrap();
+        assert!(r.failures.is_empty(), "{}: {:?}", method.name(), r.failures);
+        assert_eq!(r.parity_count(), r.frames.len(), "{}", method.name());
+        assert!(r.over_cycle_budget.is_empty(), "{:?}", r.over_cycle_budget);
+        let mut plain = report::host_estimator(method).unwrap();
+        let mut changed = 0;
+        for (f, fr) in frames().iter().zip(&r.frames) {
+            if f.sequence_start {
+                plain.reset();
+            }
+            let e = plain.estimate(&AdcFrame::new(&report::RADAR, &f.samples).unwrap());
+            changed += (e.is_valid() && !bit_identical(&e, &fr.host)) as usize;
+        }
+        assert!(
+            changed > 0,
+            "{}: the calibration changed nothing",
+            method.name()
+        );
+    }
+}
+
+/// A corrupt calibration file fails the setup (status `SetupFailed`, code 13), not a run with
+/// a wrong correction.
+#[test]
+fn a_corrupt_calibration_file_fails_the_setup() {
+    let fw = firmware();
+    let mut m = Machine::new(fw).unwrap();
+    m.reset().unwrap();
+    let mut file = board_calibration().to_bytes();
+    file[20] ^= 1;
+    m.write_calibration(&file).unwrap();
+    let entry = fw.symbol(&entry_symbol(Method::Fft3d)).unwrap();
+    m.call(entry, abi::OP_SETUP).unwrap();
+    let rb = m.result().unwrap();
+    assert_eq!(rb.status, Status::SetupFailed);
+    assert_eq!(rb.setup_error, 13);
 }
 
 #[test]

@@ -11,7 +11,6 @@
 use libfuzzer_sys::fuzz_target;
 use mdrone_core::output::wire::{decode_frame, encode, Decoder, MAX_FRAME_BYTES};
 
-
 fuzz_target!(|data: &[u8]| {
     let mut decoder = Decoder::new();
     let (mut reports, mut errors) = (0u64, 0u64);

@@ -1,14 +1,14 @@
 //! `mdrone learn`: the learned estimator's data, training and quantisation on the command
 //! line. The work itself is `mdrone::learned`.
 
+// Without the training stack the arguments are parsed (so `--help` works) and not read.
+#![cfg_attr(not(feature = "train"), allow(dead_code))]
+
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
-use mdrone::dataset::{DatasetSpec, Split};
-use mdrone::learned::data::split_data;
-use mdrone::learned::quantize;
-use mdrone::learned::train::{self, TrainConfig};
+use mdrone::dataset::DatasetSpec;
 
 #[derive(Args)]
 pub struct LearnArgs {
@@ -83,7 +83,20 @@ pub struct LearnArgs {
     pub ablation_row: Option<String>,
 }
 
+/// Without the training stack: the error that says how to get it.
+#[cfg(not(feature = "train"))]
+pub fn learn(_: LearnArgs) -> Result<()> {
+    Err(crate::without_training("learn"))
+}
+
+#[cfg(feature = "train")]
 pub fn learn(a: LearnArgs) -> Result<()> {
+    use anyhow::Context;
+    use mdrone::dataset::Split;
+    use mdrone::learned::data::split_data;
+    use mdrone::learned::quantize;
+    use mdrone::learned::score::{self, Choice};
+    use mdrone::learned::train::{self, TrainConfig};
     let train_spec = DatasetSpec {
         master_seed: a.seed,
         sequences: a.sequences,
@@ -130,13 +143,13 @@ pub fn learn(a: LearnArgs) -> Result<()> {
     let t1 = std::time::Instant::now();
     let epochs = train::train(&cfg, &train, &val, a.resume)?;
     let best = train::best(&a.out)?;
-    let cal = train::calibration_set(&best, &train, a.calibration);
+    let cal = score::calibration_set(&best, &train, a.calibration);
     let blob = quantize::to_blob(&best, &cal)?;
     let json = a.out.join("learned.json");
     let mdln = a.out.join("learned.mdln");
     best.save_json(&json)?;
     std::fs::write(&mdln, &blob).with_context(|| format!("writing {}", mdln.display()))?;
-    let f = train::mean_error_cm(&best, &val);
+    let f = score::mean_error_cm(&best, &val);
     let q = quantize::int8_error_cm(&blob, &val)?;
     println!(
         "{} epochs ({:.0} s training, {:.0} s features); validation mean error: candidates {:.2} cm, f32 {f:.2} cm, int8 {q:.2} cm; {} parameters, {} bytes: {}, {}",
@@ -151,8 +164,8 @@ pub fn learn(a: LearnArgs) -> Result<()> {
     );
     println!(
         "validation, f32, by the candidate kept: the predicted best {f:.2} cm, the strongest {:.2} cm, the best in hindsight {:.2} cm",
-        train::mean_error_cm_by(&best, &val, train::Choice::Strongest),
-        train::mean_error_cm_by(&best, &val, train::Choice::Oracle)
+        score::mean_error_cm_by(&best, &val, Choice::Strongest),
+        score::mean_error_cm_by(&best, &val, Choice::Oracle)
     );
     if let Some(name) = &a.ablation_row {
         let test_spec = DatasetSpec::default();
@@ -162,7 +175,7 @@ pub fn learn(a: LearnArgs) -> Result<()> {
             "ablation row: {name},32,{},{},{f:.2},{:.2},{secs:.0}",
             best.parameters(),
             epochs.len(),
-            train::mean_error_cm(&best, &test)
+            score::mean_error_cm(&best, &test)
         );
     }
     Ok(())

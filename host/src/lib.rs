@@ -5,6 +5,7 @@
 //! DCA1000 / mmWave Studio capture files ([`io`]), evaluation ([`eval`]) and the CLI.
 //! The signal processing itself is `mdrone-core`, the same code the radar's MCU runs.
 
+pub mod calibrate;
 pub mod dataset;
 pub mod eval;
 pub mod io;

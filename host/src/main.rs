@@ -13,8 +13,19 @@ use mdrone_core::dsp::ProcessingConfig;
 use mdrone_core::radar::ArrayKind;
 use mdrone_core::{Method, RadarConfig};
 
+mod calibrate_cmd;
 mod learn_cmd;
 mod track_cmd;
+mod train_cmd;
+
+/// The error of a training command in a build without the training stack: how to get it.
+#[cfg(not(feature = "train"))]
+fn without_training(cmd: &str) -> anyhow::Error {
+    anyhow::anyhow!(
+        "`mdrone {cmd}` needs the training stack (burn), which this build leaves out to build \
+         fast; build with it: cargo run --release -p mdrone --features train -- {cmd} ..."
+    )
+}
 
 #[derive(Parser)]
 #[command(
@@ -39,153 +50,24 @@ enum Cmd {
     /// Print a radar profile's derived quantities.
     Info(RadarArgs),
     /// Train the mDrone network (burn, CPU) on the simulated training split; resumable.
-    Train(TrainArgs),
-    /// Quantise a trained network to int8 and write its model blob.
-    Quantize(QuantizeArgs),
+    /// [needs the `train` feature]
+    Train(train_cmd::TrainArgs),
+    /// Quantise a trained network to int8 and write its model blob. [needs the `train` feature]
+    Quantize(train_cmd::QuantizeArgs),
     /// The paper's ablation (Fig. 11): train the network's variants and print their errors.
-    Ablation(AblationArgs),
+    /// [needs the `train` feature]
+    Ablation(train_cmd::AblationArgs),
     /// Build the learned estimator's features, train it (burn, CPU) and quantise it; resumable.
+    /// [needs the `train` feature]
     Learn(learn_cmd::LearnArgs),
     /// The paper's evaluation as a folder: Table II with and without the tracker, the error CDF,
     /// error against distance, sample trajectories (issue 8, first part).
     Report(ReportArgs),
     /// Track the drone live (DCA1000, UART point clouds, or a replay) and stream its position.
     Track(track_cmd::TrackArgs),
-}
-
-/// The optimiser's choices, shared by `train` and `ablation`.
-#[derive(Args, Clone, Copy)]
-struct OptimArgs {
-    /// Frames per batch.
-    #[arg(long, default_value_t = 32)]
-    batch: usize,
-    /// Adam learning rate (the start of the cosine decay).
-    #[arg(long, default_value_t = 1e-3)]
-    lr: f64,
-    /// Seed of the initial weights and of the batch order.
-    #[arg(long, default_value_t = 1)]
-    train_seed: u64,
-}
-
-impl OptimArgs {
-    /// The default network's training configuration with these choices and the others given.
-    fn config(
-        &self,
-        heatmaps: mdrone_core::dsp::heatmap::HeatmapConfig,
-        epochs: usize,
-        stride: usize,
-        out: &std::path::Path,
-        cache: &std::path::Path,
-    ) -> Result<mdrone::net::train::TrainConfig> {
-        if epochs == 0 || self.batch == 0 || !(self.lr.is_finite() && self.lr > 0.0) {
-            bail!("--epochs and --batch must be at least 1 and --lr positive");
-        }
-        Ok(mdrone::net::train::TrainConfig {
-            shape: mdrone::net::train::default_shape(&heatmaps),
-            heatmaps,
-            epochs,
-            batch: self.batch,
-            lr: self.lr,
-            seed: self.train_seed,
-            stride: stride.max(1),
-            out: out.to_path_buf(),
-            cache: cache.to_path_buf(),
-            loss: mdrone::net::train::Loss::Distance,
-            init: None,
-            qat: false,
-        })
-    }
-}
-
-#[derive(Args)]
-struct AblationArgs {
-    #[command(flatten)]
-    data: DatasetArgs,
-    /// Epochs per variant (the paper's 20 are allowed; fewer are the default, and stated).
-    #[arg(long, default_value_t = 5)]
-    epochs: usize,
-    #[command(flatten)]
-    optim: OptimArgs,
-    /// Use every N-th frame of each sequence.
-    #[arg(long, default_value_t = 3)]
-    stride: usize,
-    /// Every variant's checkpoints, and ablation.md.
-    #[arg(long, default_value = "out/ablation")]
-    out: PathBuf,
-    /// Cache of preprocessed heatmaps (rebuilt when missing; the 2-D ones shared with
-    /// `mdrone train`, the 3D CNN variants' volumes in files of their own, `*.md3h`).
-    #[arg(long, default_value = "out/cache")]
-    cache: PathBuf,
-    /// Elevation bins of the 3D CNN variants' range × azimuth × elevation volumes (a power of
-    /// two, 2..=32).
-    #[arg(long, default_value_t = mdrone::net::heatmap3d::DEFAULT_ELEVATION_BINS)]
-    elevation_bins: usize,
-    #[command(flatten)]
-    radar: RadarArgs,
-}
-
-#[derive(Args)]
-struct QuantizeArgs {
-    #[command(flatten)]
-    data: DatasetArgs,
-    /// The trained network (`mdrone train`'s best.json).
-    #[arg(long, default_value = "out/train/best.json")]
-    model: PathBuf,
-    /// Calibration frames, evenly spaced over the training split.
-    #[arg(long, default_value_t = 512)]
-    calibration: usize,
-    /// Use every N-th frame of each sequence (as the training did).
-    #[arg(long, default_value_t = 1)]
-    stride: usize,
-    /// Cache of preprocessed heatmaps.
-    #[arg(long, default_value = "out/cache")]
-    cache: PathBuf,
-    /// The model blob to write.
-    #[arg(long, default_value = "out/model.mdnn")]
-    out: PathBuf,
-    #[command(flatten)]
-    radar: RadarArgs,
-}
-
-#[derive(Args)]
-struct TrainArgs {
-    #[command(flatten)]
-    data: DatasetArgs,
-    /// Epochs (the paper: 20).
-    #[arg(long, default_value_t = 20)]
-    epochs: usize,
-    #[command(flatten)]
-    optim: OptimArgs,
-    /// Use every N-th frame of each sequence.
-    #[arg(long, default_value_t = 1)]
-    stride: usize,
-    /// Chirps (loops) per frame the network sees.
-    #[arg(long, default_value_t = 8)]
-    chirps: usize,
-    /// Train without self-attention (the paper's ablation).
-    #[arg(long)]
-    no_attention: bool,
-    /// Minimise the squared distance instead of the distance.
-    #[arg(long)]
-    squared_loss: bool,
-    /// Start from these weights (a best.json) instead of random ones: fine-tuning.
-    #[arg(long)]
-    init: Option<PathBuf>,
-    /// Quantisation-aware fine-tuning: activations on the int8 grids of the starting weights
-    /// (use with --init, a few epochs and a smaller --lr).
-    #[arg(long)]
-    qat: bool,
-    /// Checkpoints (best.json, last.json) and the training state.
-    #[arg(long, default_value = "out/train")]
-    out: PathBuf,
-    /// Cache of preprocessed heatmaps (rebuilt when missing).
-    #[arg(long, default_value = "out/cache")]
-    cache: PathBuf,
-    /// Continue from the last finished epoch in --out.
-    #[arg(long)]
-    resume: bool,
-    #[command(flatten)]
-    radar: RadarArgs,
+    /// Measure a board's per-channel corrections and range bias from a capture of a corner
+    /// reflector (TI's measureRangeBiasAndRxChanPhase); write them for --calibration and the .cfg.
+    Calibrate(calibrate_cmd::CalibrateArgs),
 }
 
 /// The point-cloud estimator's choices (TI `cfarCfg`-like) and the MUSIC estimators'; each
@@ -248,9 +130,36 @@ struct EstimatorArgs {
     /// "Learned (f32)" row [default: the shipped models/learned.json].
     #[arg(long)]
     learned_model_f32: Option<PathBuf>,
+    /// The board's calibration file (`mdrone calibrate`'s .mdcal): per-channel corrections and
+    /// range bias for every estimator [default: a .cfg's compRangeBiasAndRxChanPhase, else none].
+    #[arg(long)]
+    calibration: Option<PathBuf>,
 }
 
 impl EstimatorArgs {
+    /// As [`Self::settings`], with the board calibration of the .cfg `cfg` when there is no
+    /// `--calibration` (which wins) and the .cfg has a non-default `compRangeBiasAndRxChanPhase`.
+    fn settings_with_cfg(
+        &self,
+        cfg: Option<&std::path::Path>,
+        array: ArrayKind,
+    ) -> Result<eval::Settings> {
+        let mut s = self.settings()?;
+        if let (None, Some(path)) = (&self.calibration, cfg) {
+            let info = mdrone::tiprofile::load_cfg_info(path, array)?;
+            if let Some(c) =
+                mdrone::calibrate::from_cfg(&info).with_context(|| format!("{}", path.display()))?
+            {
+                let line = info.rx_chan_comp.as_ref().map_or(0, |c| c.line);
+                eprintln!(
+                    "note: {}:{line}: the board calibration (compRangeBiasAndRxChanPhase) is applied",
+                    path.display()
+                );
+                s.processing.calibration = Some(c);
+            }
+        }
+        Ok(s)
+    }
     fn settings(&self) -> Result<eval::Settings> {
         use mdrone_core::dsp::cfar::CfarAverage;
         let mut pc = mdrone_core::estimators::pointcloud::PointCloudConfig::default();
@@ -335,6 +244,9 @@ impl EstimatorArgs {
             Some(other) => bail!("unknown --clutter '{other}' (background, frame, off)"),
         };
         processing.motion_compensation = !self.no_motion_comp;
+        if let Some(path) = &self.calibration {
+            processing.calibration = Some(mdrone::calibrate::read_file(path)?);
+        }
         Ok(eval::Settings {
             processing,
             pointcloud: pc,
@@ -363,7 +275,17 @@ impl RadarArgs {
             other => bail!("unknown array '{other}' (isk or aop)"),
         };
         match &self.cfg {
-            Some(p) => Ok(mdrone::tiprofile::load_cfg(p, array)?),
+            Some(p) => {
+                let info = mdrone::tiprofile::load_cfg_info(p, array)?;
+                // The ignored lab / unknown commands, once per run (radar() is called often).
+                static NOTES: std::sync::Once = std::sync::Once::new();
+                NOTES.call_once(|| {
+                    for n in &info.notes {
+                        eprintln!("note: {}", n.in_file(p));
+                    }
+                });
+                Ok(info.radar)
+            }
             None => Ok(match array {
                 ArrayKind::Iwr6843Isk => RadarConfig::ISK_3D,
                 ArrayKind::Iwr6843Aop => RadarConfig::AOP_3D,
@@ -404,6 +326,7 @@ impl DatasetArgs {
     }
     /// [`Self::spec`] for training (train, quantize, ablation): refuses a held-out condition,
     /// which exists to be evaluated on conditions the training never saw.
+    #[cfg(feature = "train")]
     fn training_spec(&self, radar: &RadarArgs) -> Result<DatasetSpec> {
         if self.condition != mdrone::sim::Condition::Nominal {
             bail!(
@@ -581,107 +504,14 @@ fn main() -> Result<()> {
         Cmd::Eval(a) => eval_cmd(a),
         Cmd::Sim(a) => sim(a),
         Cmd::Info(a) => info(a),
-        Cmd::Train(a) => train(a),
-        Cmd::Quantize(a) => quantize(a),
-        Cmd::Ablation(a) => ablation(a),
+        Cmd::Train(a) => train_cmd::train(a),
+        Cmd::Quantize(a) => train_cmd::quantize(a),
+        Cmd::Ablation(a) => train_cmd::ablation(a),
         Cmd::Learn(a) => learn_cmd::learn(a),
         Cmd::Track(a) => track_cmd::track(a),
+        Cmd::Calibrate(a) => calibrate_cmd::calibrate(a),
         Cmd::Report(a) => report(a),
     }
-}
-
-fn quantize(a: QuantizeArgs) -> Result<()> {
-    use mdrone::dataset::Split;
-    use mdrone::net::train::{quantised_error_cm, split_data};
-    let spec = a.data.training_spec(&a.radar)?;
-    let float = mdrone::net::FloatNet::load_json(&a.model)?;
-    let heatmaps = mdrone::net::train::heatmaps_of(&float.shape);
-    let train = split_data(&spec, Split::Train, &heatmaps, a.stride.max(1), &a.cache)?;
-    let val = split_data(
-        &spec,
-        Split::Validation,
-        &heatmaps,
-        a.stride.max(1),
-        &a.cache,
-    )?;
-    let cal = mdrone::net::train::calibration_set(&train, a.calibration);
-    let q = mdrone::net::QuantNet::quantize(&float, &cal)?;
-    let blob = q.to_blob(&heatmaps)?;
-    mdrone_core::nn::blob::Model::parse(&blob)
-        .map_err(|e| anyhow::anyhow!("the written blob does not parse back: {e}"))?;
-    if let Some(dir) = a.out.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
-    std::fs::write(&a.out, &blob).with_context(|| format!("writing {}", a.out.display()))?;
-    let (f, i) = quantised_error_cm(&float, &train, a.calibration, &val)?;
-    println!(
-        "{}: {} bytes, {} calibration frames; validation mean error f32 {f:.2} cm, int8 {i:.2} cm",
-        a.out.display(),
-        blob.len(),
-        cal.len()
-    );
-    Ok(())
-}
-
-fn ablation(a: AblationArgs) -> Result<()> {
-    let spec = a.data.training_spec(&a.radar)?;
-    let heatmaps = mdrone_core::dsp::heatmap::HeatmapConfig::default();
-    let cfg = a
-        .optim
-        .config(heatmaps, a.epochs, a.stride, &a.out, &a.cache)?;
-    let rows = mdrone::net::ablation::run(&spec, &cfg, a.elevation_bins)?;
-    let provenance = format!(
-        "mdrone ablation --epochs {} --stride {} (mdrone {}, commit {}): dataset seed {:#x}, {} sequences x {} s; f32 networks scored on the validation and test splits",
-        a.epochs,
-        a.stride.max(1),
-        env!("CARGO_PKG_VERSION"),
-        mdrone::report::git_commit(),
-        spec.master_seed,
-        spec.sequences,
-        spec.seconds
-    );
-    mdrone::net::ablation::write(&a.out, &rows, &provenance)?;
-    println!(
-        "Ablation, {} epochs per variant, every {}. frame of {} sequences × {:.0} s (f32 networks):\n",
-        a.epochs,
-        a.stride.max(1),
-        spec.sequences,
-        spec.seconds
-    );
-    print!("{}", mdrone::net::ablation::markdown(&rows));
-    println!("\nwritten: {}", a.out.join("ablation.md").display());
-    Ok(())
-}
-
-fn train(a: TrainArgs) -> Result<()> {
-    use mdrone::net::train::{train, Loss};
-    let spec = a.data.training_spec(&a.radar)?;
-    let heatmaps = mdrone_core::dsp::heatmap::HeatmapConfig {
-        chirps: a.chirps,
-        ..Default::default()
-    };
-    let mut cfg = a
-        .optim
-        .config(heatmaps, a.epochs, a.stride, &a.out, &a.cache)?;
-    cfg.shape.attention = !a.no_attention;
-    if a.squared_loss {
-        cfg.loss = Loss::Squared;
-    }
-    cfg.init = a.init.clone();
-    cfg.qat = a.qat;
-    let reports = train(&spec, &cfg, a.resume)?;
-    let best = reports
-        .iter()
-        .min_by(|x, y| x.val_mean_cm.total_cmp(&y.val_mean_cm));
-    if let Some(b) = best {
-        println!(
-            "best validation mean error {:.2} cm (epoch {}); weights in {}",
-            b.val_mean_cm,
-            b.epoch,
-            a.out.join("best.json").display()
-        );
-    }
-    Ok(())
 }
 
 fn demo(a: DemoArgs) -> Result<()> {
@@ -1127,15 +957,10 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
     Ok(())
 }
 
-/// Whether `path` is a file that begins with the out-of-box demo's magic word.
+/// Whether `path` is a file holding an out-of-box demo stream, after any leading bytes
+/// ([`mdrone::io::tlv::sniff_file`]: a frame header within its first 64 KiB).
 pub(crate) fn starts_with_oob_magic(path: &std::path::Path) -> bool {
-    use std::io::Read;
-    let mut head = [0u8; 8];
-    path.is_file()
-        && std::fs::File::open(path)
-            .and_then(|mut f| f.read_exact(&mut head))
-            .is_ok()
-        && head == mdrone::io::tlv::MAGIC
+    mdrone::io::tlv::sniff_file(path)
 }
 
 /// `eval --input` of a device point-cloud stream: every frame's drone position by DBSCAN.
@@ -1143,21 +968,15 @@ fn eval_oob_stream(input: &std::path::Path, a: &EvalArgs) -> Result<()> {
     let bytes = std::fs::read(input).with_context(|| format!("reading {}", input.display()))?;
     let (frames, st) = mdrone::io::tlv::read_all(&bytes);
     if frames.is_empty() {
-        bail!(
-            "{}: no out-of-box demo frame found ({} bytes skipped)",
-            input.display(),
-            st.bytes_skipped
-        );
+        bail!("{}: {}", input.display(), st.no_frame_message());
     }
     let params = a.pointcloud.settings()?.pointcloud.dbscan;
     let est = eval::locate_in_oob_frames(&frames, &params);
     let located = est.iter().filter(|e| e.position_m.is_some()).count();
     println!(
-        "{}: {} frames ({} rejected, {} bytes skipped), {} points a frame on average; a drone located in {} frames ({:.1} %)",
+        "{}: {}; {:.1} points a frame on average; a drone located in {} frames ({:.1} %)",
         input.display(),
-        frames.len(),
-        st.rejected,
-        st.bytes_skipped,
+        st.summary(),
         est.iter().map(|e| e.points).sum::<usize>() as f64 / est.len().max(1) as f64,
         located,
         100.0 * located as f64 / est.len().max(1) as f64
@@ -1275,7 +1094,10 @@ fn eval_capture(
 ) -> Result<()> {
     let src = mdrone::eval::CaptureSource::from_capture(open_capture(input, cfg, a)?)?;
     let pb = progress(eval::FrameSource::num_frames(&src) as u64, "capture");
-    let mut results = eval::run_source(&src, 0, vs, &a.pointcloud.settings()?, &|| pb.inc(1))?;
+    let settings = a
+        .pointcloud
+        .settings_with_cfg(cfg, a.radar.radar()?.array)?;
+    let mut results = eval::run_source(&src, 0, vs, &settings, &|| pb.inc(1))?;
     pb.finish_and_clear();
     let vs = &with_tracker(vs, &mut results, a.no_tracker)?;
     let stats = eval::table_order(eval::statistics(vs, &results));

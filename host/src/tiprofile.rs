@@ -20,11 +20,40 @@
 //! mode (`dfeDataOutputMode 1`) and chirps without per-chirp variations are supported; a file
 //! asking for more is rejected rather than half-understood.
 //!
-//! The other commands of the SDK demos and labs (`sensorStop`, `flushCfg`, `lowPower`,
-//! `guiMonitor`, `cfarCfg`, `lvdsStreamCfg`, the tracker commands of the 3-D people-tracking labs,
-//! …) are accepted and ignored. A command mdrone does not know is an error naming the line, so a
-//! typo such as `profilCfg` cannot pass silently. `%` starts a comment line; blank lines and CRLF
-//! line ends are accepted.
+//! `compRangeBiasAndRxChanPhase` (the board's range bias and per-channel corrections) is read
+//! and checked into [`CfgInfo::rx_chan_comp`] ([`RxChanComp`]), so that a profile's
+//! calibration is not lost. [`to_cfg`] writes the identity line (`0.0 1 0 1 0 …`).
+//!
+//! ## The other commands
+//!
+//! A `.cfg` of a TI lab holds, besides the front-end commands above, the settings of that lab's
+//! own processing chain (trackers, heatmaps, vital signs, …). None of them changes the chirps or
+//! the ADC data mdrone reads, so every line is sorted into one of these classes:
+//!
+//! 1. a front-end command above (and `compRangeBiasAndRxChanPhase`): read and checked; an error
+//!    names the file and the line;
+//! 2. a front-end command mdrone does not support (`advFrameCfg`, `subFrameCfg`, `advChirpCfg`,
+//!    `LUTDataCfg`, `contModeCfg`, `bpmCfgAdvanced`, the MMWAVE-L-SDK's `chirpComnCfg` /
+//!    `chirpTimingCfg`, …): an error, rather than data half understood;
+//! 3. a processing command of the SDK out-of-box demo (`sensorStop`, `flushCfg`, `lowPower`,
+//!    `guiMonitor`, `cfarCfg`, `lvdsStreamCfg`, `calibData`, …, the commands [`to_cfg`] writes
+//!    itself): accepted silently;
+//! 4. a processing command of a TI lab ([`LAB_COMMANDS`]: people counting and the other gtrack
+//!    labs, area scanner, vital signs, level sensing, in-cabin occupancy, …, collected from the
+//!    `.cfg` files and CLI tables of TI's industrial toolbox and radar toolbox labs): accepted
+//!    with a [`CfgNote`] in [`CfgInfo::notes`], e.g. "line 12: `heatmapGenCfg` ignored: a
+//!    processing setting of TI's static detection labs (area scanner, automated doors, parking
+//!    garage), not of the ADC data mdrone reads";
+//! 5. any other word. If it is within edit distance 2 of a command of class 1 or 2, ignoring
+//!    case (`profilCfg`, `ProfileCfg`, `chirpcfg`), it is an error with the suggestion: a
+//!    mistyped front-end command must not be dropped silently. Otherwise it is accepted with a
+//!    note ("not a front-end command; ignored", with a suggestion when it is close to a known
+//!    command of class 3 or 4). No command of classes 3 and 4 is that close to a front-end
+//!    command, so a one- or two-letter typo of a front-end command is always an error.
+//!
+//! Notes are data, not output: the `mdrone` binary prints them to stderr once as
+//! `note: <file>:<line>: …`. `%` starts a comment line; blank lines and CRLF or CR line ends
+//! are accepted.
 //!
 //! [`to_cfg`] writes a complete file for the xwr68xx OOB demo with raw ADC streaming to the
 //! DCA1000 enabled (`lvdsStreamCfg -1 0 1 0`), and [`ISK_3D_CFG`] is the shipped default profile
@@ -40,7 +69,10 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use mdrone_core::radar::{ArrayKind, ConfigError, Profile, RadarConfig, SPEED_OF_LIGHT_M_S};
+use mdrone_core::radar::config::{MAX_TX, NUM_RX};
+use mdrone_core::radar::{
+    ArrayKind, ConfigError, Profile, RadarConfig, MAX_VIRTUAL, SPEED_OF_LIGHT_M_S,
+};
 
 /// The shipped default profile, `host/profiles/iwr6843isk_3d.cfg`: TI's SDK IWR6843ISK 3-D
 /// profile, which parses to [`RadarConfig::ISK_3D`].
@@ -105,6 +137,16 @@ pub enum CfgErrorKind {
         /// A known command with a similar name.
         suggestion: Option<&'static str>,
     },
+    /// A command has the wrong number of numbers for the device and the enabled channels.
+    #[error("`{command}` takes {expected}; this line has {got} numbers")]
+    NumberCount {
+        /// The command.
+        command: &'static str,
+        /// The accepted counts and what they are.
+        expected: String,
+        /// Numbers found.
+        got: usize,
+    },
     /// A required command is absent.
     #[error("required command `{command}` is missing; add a line `{command} {usage}`")]
     Missing {
@@ -149,13 +191,18 @@ pub struct CfgError {
 }
 
 /// Everything mdrone takes from a `.cfg`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct CfgInfo {
     /// The radar configuration (validated).
     pub radar: RadarConfig,
     /// `adcbufCfg` SampleSwap, when the file has an `adcbufCfg` line: `Some(true)` for
     /// SampleSwap = 1 (I in MSB, Q in LSB, the SDK default).
     pub sample_swap: Option<bool>,
+    /// `compRangeBiasAndRxChanPhase`, when the file has one.
+    pub rx_chan_comp: Option<RxChanComp>,
+    /// The lab and unknown commands that were accepted and ignored, one note per command (at
+    /// its first line), in file order. The SDK demo's own commands get none.
+    pub notes: Vec<CfgNote>,
 }
 
 impl CfgInfo {
@@ -164,6 +211,125 @@ impl CfgInfo {
     /// without `adcbufCfg` (then the mmWave Studio order `[I I Q Q]` is the usual one).
     pub fn iq_swap_hint(&self) -> Option<bool> {
         self.sample_swap
+    }
+}
+
+/// `compRangeBiasAndRxChanPhase <rangeBias> <Re Im> …`: the board's range bias and the complex
+/// correction of each virtual channel, as measured by `measureRangeBiasAndRxChanPhase`.
+///
+/// TI's xWR68xx firmware takes 12 pairs, one per physical TX × RX (TX1 RX1..RX4, TX2 RX1..RX4,
+/// TX3 RX1..RX4) whatever `channelCfg` enables, and uses those of the enabled channels; mdrone
+/// also accepts just the pairs of the enabled channels (`numTx × numRx` of `channelCfg`). Either
+/// way [`RxChanComp::coeffs`] holds the pairs of the enabled channels.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RxChanComp {
+    /// Range bias, m (`rangeBias`, the first number).
+    pub range_bias_m: f32,
+    /// `(re, im)` per enabled virtual channel, TX-major in TI's order: index `t · numRx + r`
+    /// for the `t`-th enabled transmitter (TX ids ascending, not the chirp order) and the
+    /// `r`-th enabled receiver of `channelCfg`; `numTx × numRx` pairs, each part in `[-1, 1]`
+    /// (Q15 on the device, where 1 saturates to 32767).
+    pub coeffs: Vec<[f32; 2]>,
+    /// 1-based line of the command.
+    pub line: usize,
+    /// `channelCfg` txChannelEn: the transmitters `coeffs` covers (bit 0 = TX1).
+    pub tx_mask: u8,
+    /// `channelCfg` rxChannelEn: the receivers `coeffs` covers (bit 0 = RX1).
+    pub rx_mask: u8,
+}
+
+impl RxChanComp {
+    /// The 12 pairs in the device's layout (index `tx · 4 + rx` by physical TX and RX id, as
+    /// the xWR68xx firmware and `mdrone_core::radar::Calibration::from_ti` take them), with
+    /// `(1, 0)` for the channels `channelCfg` does not enable.
+    pub fn device_pairs(&self) -> [[f32; 2]; MAX_VIRTUAL] {
+        let mut out = [[1.0, 0.0]; MAX_VIRTUAL];
+        let mut given = self.coeffs.iter();
+        for (tx, rx) in enabled_channels(self.tx_mask, self.rx_mask) {
+            if let (Some(slot), Some(c)) = (out.get_mut(tx * NUM_RX + rx), given.next()) {
+                *slot = *c;
+            }
+        }
+        out
+    }
+}
+
+/// The enabled `(tx, rx)` ids of channel masks, TX-major, ids ascending.
+fn enabled_channels(tx_mask: u8, rx_mask: u8) -> impl Iterator<Item = (usize, usize)> {
+    (0..MAX_TX)
+        .filter(move |t| tx_mask >> t & 1 == 1)
+        .flat_map(move |t| {
+            (0..NUM_RX)
+                .filter(move |r| rx_mask >> r & 1 == 1)
+                .map(move |r| (t, r))
+        })
+}
+
+/// A command that was accepted and ignored: which, where, and why.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CfgNote {
+    /// 1-based line of its first occurrence.
+    pub line: usize,
+    /// Later lines with the same command.
+    pub also_on: Vec<usize>,
+    /// The command as written.
+    pub command: String,
+    /// Why it can be ignored.
+    pub why: Ignored,
+}
+
+/// Why a [`CfgNote`]'s command is ignored.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ignored {
+    /// A processing command of the TI lab(s) named ([`LAB_COMMANDS`]).
+    Lab(&'static str),
+    /// Not a command mdrone knows, and not close to a front-end command; a known non-front-end
+    /// command it is close to, if any.
+    Unknown(Option<&'static str>),
+}
+
+impl CfgNote {
+    /// The note with the file name in front: `<file>:<line>: …`.
+    pub fn in_file<'a>(&'a self, file: &'a Path) -> impl fmt::Display + 'a {
+        struct InFile<'a>(&'a CfgNote, &'a Path);
+        impl fmt::Display for InFile<'_> {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                write!(f, "{}:{}: ", self.1.display(), self.0.line)?;
+                self.0.body(f)
+            }
+        }
+        InFile(self, file)
+    }
+
+    fn body(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "`{}` ignored: ", self.command)?;
+        match self.why {
+            Ignored::Lab(lab) => write!(
+                f,
+                "a processing setting of TI's {lab}, not of the ADC data mdrone reads"
+            )?,
+            Ignored::Unknown(suggestion) => {
+                f.write_str(
+                    "not a front-end command (those are profileCfg, chirpCfg, frameCfg, \
+                     channelCfg, adcCfg, adcbufCfg, …) nor one mdrone knows",
+                )?;
+                if let Some(s) = suggestion {
+                    write!(f, " (did you mean `{s}`?)")?;
+                }
+            }
+        }
+        if !self.also_on.is_empty() {
+            let lines: Vec<String> = self.also_on.iter().map(usize::to_string).collect();
+            write!(f, " (also on line {})", lines.join(", "))?;
+        }
+        Ok(())
+    }
+}
+
+impl fmt::Display for CfgNote {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "line {}: ", self.line)?;
+        self.body(f)
     }
 }
 
@@ -252,8 +418,9 @@ const ADCBUF_ARGS: [&str; 5] = [
     "ChirpThreshold",
 ];
 
-/// Commands of the SDK demos and TI labs that carry nothing mdrone needs (§2.4).
-const IGNORED: &[&str] = &[
+/// Processing commands of TI's SDK out-of-box demo (§2.4): accepted silently. [`to_cfg`]
+/// writes most of them itself.
+const SDK_DEMO: &[&str] = &[
     "sensorStop",
     "sensorStart",
     "flushCfg",
@@ -265,7 +432,6 @@ const IGNORED: &[&str] = &[
     "clutterRemoval",
     "aoaFovCfg",
     "cfarFovCfg",
-    "compRangeBiasAndRxChanPhase",
     "measureRangeBiasAndRxChanPhase",
     "extendedMaxVelocity",
     "CQRxSatMonitor",
@@ -275,26 +441,97 @@ const IGNORED: &[&str] = &[
     "calibData",
     "configDataPort",
     "queryDemoStatus",
-    // 3-D people tracking / gtrack labs.
-    "dynamicRACfarCfg",
-    "staticRACfarCfg",
-    "dynamicRangeAngleCfg",
-    "dynamic2DAngleCfg",
-    "staticRangeAngleCfg",
-    "fineMotionCfg",
-    "antGeometry0",
-    "antGeometry1",
-    "antPhaseRot",
-    "fovCfg",
-    "staticBoundaryBox",
-    "boundaryBox",
-    "sensorPosition",
-    "gatingParam",
-    "stateParam",
-    "allocationParam",
-    "maxAcceleration",
-    "trackingCfg",
-    "presenceBoundaryBox",
+];
+
+const GTRACK_3D: &str = "3-D people counting, long-range people detection and other gtrack labs";
+const GTRACK_2X: &str = "SDK 2.x people counting and traffic monitoring labs (gtrack)";
+const STATIC_DET: &str = "static detection labs (area scanner, automated doors, parking garage)";
+const VITAL: &str = "vital signs lab";
+const VITAL_PT: &str = "vital signs with people tracking lab";
+const LEVEL: &str = "level sensing (high accuracy) labs";
+const IN_CABIN: &str = "in-cabin occupancy and obstacle detection labs";
+const SRR: &str = "short-range-radar based labs (SRR, AGV, 100 m level sensing, elevator)";
+
+/// Processing commands of TI's xWR68xx labs, with the labs that use them, from the `.cfg`
+/// files and CLI tables of TI's mmWave industrial toolbox 4.x and radar toolbox 1.x labs.
+/// They configure the lab's processing chain (detection, angle estimation, tracking, zones,
+/// vital signs, …), never the chirps or the ADC data: accepted with a [`CfgNote`].
+pub const LAB_COMMANDS: &[(&str, &str)] = &[
+    // 3-D people counting / tracking (gtrack) point-cloud chain and scene.
+    ("dynamicRACfarCfg", GTRACK_3D),
+    ("staticRACfarCfg", GTRACK_3D),
+    ("dynamicRangeAngleCfg", GTRACK_3D),
+    ("dynamic2DAngleCfg", GTRACK_3D),
+    ("staticRangeAngleCfg", GTRACK_3D),
+    ("fineMotionCfg", GTRACK_3D),
+    ("antGeometry0", GTRACK_3D),
+    ("antGeometry1", GTRACK_3D),
+    ("antPhaseRot", GTRACK_3D),
+    ("fovCfg", GTRACK_3D),
+    ("staticBoundaryBox", GTRACK_3D),
+    ("boundaryBox", GTRACK_3D),
+    ("presenceBoundaryBox", GTRACK_3D),
+    ("sensorPosition", GTRACK_3D),
+    ("gatingParam", GTRACK_3D),
+    ("stateParam", GTRACK_3D),
+    ("allocationParam", GTRACK_3D),
+    ("maxAcceleration", GTRACK_3D),
+    ("trackingCfg", GTRACK_3D),
+    ("classifierCfg", "sense-and-direct HVAC control lab"),
+    // The SDK 2.x generation of the tracking labs (16xx/68xx people counting, traffic
+    // monitoring).
+    ("SceneryParam", GTRACK_2X),
+    ("sceneryParam", GTRACK_2X),
+    ("GatingParam", GTRACK_2X),
+    ("StateParam", GTRACK_2X),
+    ("AllocationParam", GTRACK_2X),
+    ("VariationParam", GTRACK_2X),
+    ("variationParam", GTRACK_2X),
+    ("FilterParam", GTRACK_2X),
+    ("AccelerationParam", GTRACK_2X),
+    ("LiveScenery", GTRACK_2X),
+    ("LiveGating", GTRACK_2X),
+    ("LiveState", GTRACK_2X),
+    ("LiveAllocation", GTRACK_2X),
+    ("doaCfg", GTRACK_2X),
+    (
+        "dbscanCfg",
+        "traffic monitoring and obstacle detection labs",
+    ),
+    ("peakGrouping", SRR),
+    // Static detection.
+    ("heatmapGenCfg", STATIC_DET),
+    ("staticDetectionCfg", STATIC_DET),
+    // Vital signs.
+    ("vitalSignsCfg", VITAL),
+    ("motionDetection", VITAL),
+    ("guiMonSel", VITAL),
+    ("vitalsign", VITAL_PT),
+    ("VSRangeIdxCfg", VITAL_PT),
+    // Level sensing.
+    ("RangeLimitCfg", LEVEL),
+    ("highAccCfg", LEVEL),
+    // In-cabin occupancy, zones, obstacle detection.
+    ("occStateMach", IN_CABIN),
+    ("zoneDef", IN_CABIN),
+    ("zoneNeighDef", IN_CABIN),
+    ("numZones", IN_CABIN),
+    ("totNumRows", IN_CABIN),
+    ("interiorBounds", IN_CABIN),
+    ("cuboidDef", IN_CABIN),
+    ("classParam", IN_CABIN),
+    ("coeffMatrixRow", IN_CABIN),
+    ("meanVector", IN_CABIN),
+    ("stdVector", IN_CABIN),
+    ("oddemoParms", IN_CABIN),
+    // Others.
+    (
+        "nearFieldCfg",
+        "near-field modes of the SDK demo variants (ODS, gesture)",
+    ),
+    ("intfMitg", "interference mitigation lab"),
+    ("intfMitigCfg", "interference mitigation lab"),
+    ("dataLogger", "gesture labs"),
 ];
 
 /// Commands that are read (or checked) rather than ignored.
@@ -309,43 +546,149 @@ const READ: &[&str] = &[
     "bpmCfg",
     "advFrameCfg",
     "subFrameCfg",
+    "compRangeBiasAndRxChanPhase",
 ];
 
-/// A known command close to `word` (same letters ignoring case, or edit distance ≤ 2).
-fn suggest(word: &str) -> Option<&'static str> {
-    let known = || READ.iter().chain(IGNORED.iter()).copied();
-    if let Some(k) = known().find(|k| k.eq_ignore_ascii_case(word)) {
-        return Some(k);
-    }
-    known()
-        .map(|k| {
-            (
-                edit_distance(&word.to_ascii_lowercase(), &k.to_ascii_lowercase()),
-                k,
-            )
+/// Front-end commands of TI's SDKs that change the chirps or the data in ways mdrone does not
+/// support, with the reason: an error.
+const UNSUPPORTED_FRONT_END: &[(&str, &str)] = &[
+    (
+        "advChirpCfg",
+        "advanced chirps (per-chirp parameter tables) are not supported",
+    ),
+    (
+        "LUTDataCfg",
+        "advanced chirps (per-chirp parameter tables) are not supported",
+    ),
+    (
+        "subDataFrameCfg",
+        "advanced frames (sub-frames) are not supported; use frameCfg with dfeDataOutputMode 1",
+    ),
+    (
+        "contModeCfg",
+        "continuous-wave mode is not supported; use frame mode (dfeDataOutputMode 1)",
+    ),
+    (
+        "bpmCfgAdvanced",
+        "BPM-MIMO is not supported: mdrone expects TDM-MIMO, one TX per chirp",
+    ),
+    (
+        "chirpComnCfg",
+        "a chirp command of TI's MMWAVE-L-SDK (xWRL6432 / xWRL1432), not of the xWR68xx SDK; \
+         mdrone reads profileCfg, chirpCfg and frameCfg",
+    ),
+    (
+        "chirpTimingCfg",
+        "a chirp command of TI's MMWAVE-L-SDK (xWRL6432 / xWRL1432), not of the xWR68xx SDK; \
+         mdrone reads profileCfg, chirpCfg and frameCfg",
+    ),
+];
+
+/// The front-end commands: those read and those refused.
+fn front_end() -> impl Iterator<Item = &'static str> {
+    READ.iter()
+        .copied()
+        .chain(UNSUPPORTED_FRONT_END.iter().map(|&(c, _)| c))
+}
+
+/// The lab's description, if `word` is a known lab command.
+fn lab_of(word: &str) -> Option<&'static str> {
+    LAB_COMMANDS
+        .iter()
+        .find(|&&(c, _)| c == word)
+        .map(|&(_, lab)| lab)
+}
+
+/// The command of `known` closest to `word` with the same letters ignoring case or within edit
+/// distance 2 (ignoring case).
+fn closest(word: &str, known: impl Iterator<Item = &'static str>) -> Option<&'static str> {
+    known
+        .filter_map(|k| {
+            let d = if k.eq_ignore_ascii_case(word) {
+                0
+            } else {
+                edit_distance_within(word, k, 2)?
+            };
+            Some((d, k))
         })
-        .filter(|&(d, _)| d <= 2)
         .min_by_key(|&(d, _)| d)
         .map(|(_, k)| k)
 }
 
-/// Levenshtein distance of two ASCII-ish strings (by `char`).
-fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut cur = vec![i + 1; b.len() + 1];
-        for (j, &cb) in b.iter().enumerate() {
-            let sub = prev[j] + usize::from(ca != cb);
-            cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
-        }
-        prev = cur;
+/// A front-end command `word` is probably a typo of.
+fn suggest_front_end(word: &str) -> Option<&'static str> {
+    closest(word, front_end())
+}
+
+/// A known command that is not a front-end one, close to `word`.
+fn suggest_other(word: &str) -> Option<&'static str> {
+    closest(
+        word,
+        SDK_DEMO
+            .iter()
+            .copied()
+            .chain(LAB_COMMANDS.iter().map(|&(c, _)| c)),
+    )
+}
+
+/// The Levenshtein distance of `word` and the ASCII command `known`, ignoring ASCII case and
+/// counted in characters, if it is at most `max`. Allocation-free (it runs for every unknown
+/// word against every known command): `None` as soon as no alignment can stay within `max`.
+fn edit_distance_within(word: &str, known: &str, max: usize) -> Option<usize> {
+    const CAP: usize = 64;
+    let b = known.as_bytes();
+    if b.len() >= CAP || word.chars().count().abs_diff(b.len()) > max {
+        return None;
     }
-    prev[b.len()]
+    let mut prev = [0usize; CAP];
+    let mut cur = [0usize; CAP];
+    for (j, p) in prev.iter_mut().enumerate().take(b.len() + 1) {
+        *p = j;
+    }
+    for (i, ca) in word.chars().enumerate() {
+        cur[0] = i + 1;
+        let mut row_min = cur[0];
+        for (j, &cb) in b.iter().enumerate() {
+            let same = ca.eq_ignore_ascii_case(&char::from(cb));
+            cur[j + 1] = (prev[j] + usize::from(!same))
+                .min(prev[j + 1] + 1)
+                .min(cur[j] + 1);
+            row_min = row_min.min(cur[j + 1]);
+        }
+        if row_min > max {
+            return None;
+        }
+        std::mem::swap(&mut prev, &mut cur);
+    }
+    Some(prev[b.len()]).filter(|&d| d <= max)
 }
 
 // ---------------------------------------------------------------------------------------------
 // Parser
+
+/// The lines of `text`, ended by LF, CRLF or a lone CR (some radar toolbox profiles have
+/// classic Mac line ends), without their line ends.
+fn split_lines(text: &str) -> impl Iterator<Item = &str> {
+    let mut rest = Some(text);
+    std::iter::from_fn(move || {
+        let r = rest?;
+        match r.find(['\n', '\r']) {
+            Some(i) => {
+                let end = if r[i..].starts_with("\r\n") {
+                    i + 2
+                } else {
+                    i + 1
+                };
+                rest = Some(&r[end..]);
+                Some(&r[..i])
+            }
+            None => {
+                rest = None;
+                Some(r)
+            }
+        }
+    })
+}
 
 /// One command line.
 struct Line<'t> {
@@ -450,6 +793,11 @@ impl Parser<'_> {
 
     /// Argument `i` (0-based) as a finite decimal number.
     fn float(&self, line: &Line<'_>, names: &[&'static str], i: usize) -> Result<f64, CfgError> {
+        self.float_named(line, i, names[i])
+    }
+
+    /// Argument `i` (0-based), called `name`, as a finite decimal number.
+    fn float_named(&self, line: &Line<'_>, i: usize, name: &'static str) -> Result<f64, CfgError> {
         let text = line.args[i];
         // Rust also accepts "inf" / "NaN"; TI's atof-based CLI would not give them a meaning.
         let plain = text
@@ -461,7 +809,7 @@ impl Parser<'_> {
                 line,
                 CfgErrorKind::BadNumber {
                     index: i + 1,
-                    name: names[i],
+                    name,
                     value: text.to_string(),
                     expected: "a decimal number".to_string(),
                 },
@@ -495,9 +843,24 @@ impl Parser<'_> {
         let mut adc_line: Option<usize> = None;
         let mut adcbuf_line: Option<usize> = None;
         let mut sample_swap = None;
+        let mut comp: Option<((usize, String), Vec<f64>)> = None;
+        let mut notes: Vec<CfgNote> = Vec::new();
+        let mut note_of: std::collections::HashMap<String, usize> = Default::default();
+        let mut note = |line: usize, command: &str, why: Ignored| match note_of.get(command) {
+            Some(&i) => notes[i].also_on.push(line),
+            None => {
+                note_of.insert(command.to_string(), notes.len());
+                notes.push(CfgNote {
+                    line,
+                    also_on: Vec::new(),
+                    command: command.to_string(),
+                    why,
+                });
+            }
+        };
 
-        for (i, raw) in text.split('\n').enumerate() {
-            let trimmed = raw.strip_suffix('\r').unwrap_or(raw).trim();
+        for (i, raw) in split_lines(text).enumerate() {
+            let trimmed = raw.trim();
             if trimmed.is_empty() || trimmed.starts_with('%') {
                 continue;
             }
@@ -716,15 +1079,57 @@ impl Parser<'_> {
                         ));
                     }
                 }
-                c if IGNORED.contains(&c) => {}
+                "compRangeBiasAndRxChanPhase" => {
+                    const NAME: &str = "compRangeBiasAndRxChanPhase";
+                    self.once(&line, NAME, &comp.as_ref().map(|c| c.0 .0))?;
+                    let mut values = Vec::with_capacity(line.args.len());
+                    for i in 0..line.args.len() {
+                        let (name, in_range) = match i {
+                            0 => ("rangeBias", (f64::from(f32::MIN)..=f64::from(f32::MAX))),
+                            i if i % 2 == 1 => ("Re", (-1.0..=1.0)),
+                            _ => ("Im", (-1.0..=1.0)),
+                        };
+                        let v = self.float_named(&line, i, name)?;
+                        if !in_range.contains(&v) {
+                            return Err(self.at(
+                                &line,
+                                CfgErrorKind::BadNumber {
+                                    index: i + 1,
+                                    name,
+                                    value: line.args[i].to_string(),
+                                    expected: if i == 0 {
+                                        "a finite 32-bit number (m)".to_string()
+                                    } else {
+                                        "a number in -1..=1 (a Q15 coefficient on the device)"
+                                            .to_string()
+                                    },
+                                },
+                            ));
+                        }
+                        values.push(v);
+                    }
+                    comp = Some((line.loc(), values));
+                }
+                c if SDK_DEMO.contains(&c) => {}
                 c => {
-                    return Err(self.at(
-                        &line,
-                        CfgErrorKind::UnknownCommand {
-                            command: c.to_string(),
-                            suggestion: suggest(c),
-                        },
-                    ))
+                    if let Some(&(_, why)) = UNSUPPORTED_FRONT_END.iter().find(|u| u.0 == c) {
+                        return Err(
+                            self.at(&line, CfgErrorKind::Unsupported(format!("`{c}`: {why}")))
+                        );
+                    }
+                    if let Some(lab) = lab_of(c) {
+                        note(line.number, c, Ignored::Lab(lab));
+                    } else if let Some(s) = suggest_front_end(c) {
+                        return Err(self.at(
+                            &line,
+                            CfgErrorKind::UnknownCommand {
+                                command: c.to_string(),
+                                suggestion: Some(s),
+                            },
+                        ));
+                    } else {
+                        note(line.number, c, Ignored::Unknown(suggest_other(c)));
+                    }
                 }
             }
         }
@@ -817,7 +1222,166 @@ impl Parser<'_> {
             };
             return Err(self.err(Some(line.clone()), CfgErrorKind::Rejected(e)));
         }
-        Ok(CfgInfo { radar, sample_swap })
+        let rx_chan_comp = match comp {
+            None => None,
+            Some((loc, values)) => Some(self.rx_chan_comp(loc, &values, &channel)?),
+        };
+        Ok(CfgInfo {
+            radar,
+            sample_swap,
+            rx_chan_comp,
+            notes,
+        })
+    }
+
+    /// `compRangeBiasAndRxChanPhase`'s numbers (already checked one by one) for the channels
+    /// `channel` enables: the device's 12 pairs, or exactly the pairs of the enabled channels.
+    fn rx_chan_comp(
+        &self,
+        loc: (usize, String),
+        values: &[f64],
+        channel: &ChannelDef,
+    ) -> Result<RxChanComp, CfgError> {
+        let tx_mask = channel.tx_mask as u8;
+        let rx_mask = channel.rx_mask;
+        let enabled: Vec<(usize, usize)> = enabled_channels(tx_mask, rx_mask).collect();
+        let pairs: Vec<[f32; 2]> = values
+            .get(1..)
+            .unwrap_or_default()
+            .chunks(2)
+            .map(|p| [p[0] as f32, p.get(1).copied().unwrap_or_default() as f32])
+            .collect();
+        let coeffs = if values.len() == 1 + 2 * enabled.len() {
+            pairs
+        } else if values.len() == 1 + 2 * MAX_VIRTUAL {
+            enabled
+                .iter()
+                .map(|&(t, r)| pairs[t * NUM_RX + r])
+                .collect()
+        } else {
+            let (n_tx, n_rx) = (tx_mask.count_ones(), rx_mask.count_ones());
+            let mut expected = format!(
+                "{} numbers: rangeBias, then Re Im for each of the xWR68xx's 3 TX x 4 RX \
+                 channels (TX1 RX1 .. RX4, TX2 .., TX3 ..)",
+                1 + 2 * MAX_VIRTUAL
+            );
+            if enabled.len() != MAX_VIRTUAL {
+                expected.push_str(&format!(
+                    ", or {} for just the {n_tx} TX x {n_rx} RX that channelCfg (line {}) enables",
+                    1 + 2 * enabled.len(),
+                    channel.line.0
+                ));
+            }
+            return Err(self.err(
+                Some(loc),
+                CfgErrorKind::NumberCount {
+                    command: "compRangeBiasAndRxChanPhase",
+                    expected,
+                    got: values.len(),
+                },
+            ));
+        };
+        Ok(RxChanComp {
+            range_bias_m: values[0] as f32,
+            coeffs,
+            line: loc.0,
+            tx_mask,
+            rx_mask,
+        })
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The parser's contract, checked on random input
+
+/// Check [`parse_cfg_info`]'s contract on `text` (used by the `cfg_parser` fuzz target and by
+/// `host/tests/random_input.rs`); `Err` says what broke.
+///
+/// - An error is clear: its message is not empty and starts with its location, and a line it
+///   names is a line of `text` (the right number and that line's trimmed text).
+/// - An accepted file's notes name lines that hold their command, its `compRangeBiasAndRxChanPhase`
+///   has one pair in `[-1, 1]` per enabled channel, and [`to_cfg`] of its radar configuration
+///   parses back to the same configuration, with the identity compensation and no notes.
+pub fn check_contract(text: &str, array: ArrayKind) -> Result<(), String> {
+    let lines: Vec<&str> = split_lines(text).map(str::trim).collect();
+    let first_word = |n: usize| {
+        n.checked_sub(1)
+            .and_then(|i| lines.get(i))
+            .and_then(|l| l.split_whitespace().next())
+    };
+    let info = match parse_cfg_info(text, array) {
+        Err(e) => {
+            let msg = e.to_string();
+            let kind = e.kind.to_string();
+            if kind.is_empty() || !msg.ends_with(&kind) {
+                return Err(format!("unclear error `{msg}`"));
+            }
+            return match &e.at.line {
+                None if msg.starts_with(".cfg: ") => Ok(()),
+                None => Err(format!("error without a line does not say `.cfg: `: {msg}")),
+                Some((n, t)) => {
+                    let real = n.checked_sub(1).and_then(|i| lines.get(i));
+                    if real != Some(&t.as_str()) {
+                        Err(format!(
+                            "error names line {n} `{t}`, which is {real:?}: {msg}"
+                        ))
+                    } else if !msg.starts_with(&format!("line {n}: `{t}`: ")) {
+                        Err(format!("error does not start with its line: {msg}"))
+                    } else {
+                        Ok(())
+                    }
+                }
+            };
+        }
+        Ok(info) => info,
+    };
+    for n in &info.notes {
+        let mut at = n.line;
+        for &l in &n.also_on {
+            if l <= at {
+                return Err(format!("note {n}: lines out of order"));
+            }
+            at = l;
+        }
+        for l in std::iter::once(n.line).chain(n.also_on.iter().copied()) {
+            if first_word(l) != Some(n.command.as_str()) {
+                return Err(format!(
+                    "note `{n}` names line {l}, which is {:?}",
+                    lines.get(l - 1)
+                ));
+            }
+        }
+        if n.to_string().is_empty() {
+            return Err("empty note".into());
+        }
+    }
+    if let Some(c) = &info.rx_chan_comp {
+        let pairs = (c.tx_mask.count_ones() * c.rx_mask.count_ones()) as usize;
+        if c.coeffs.len() != pairs
+            || !c.range_bias_m.is_finite()
+            || !c.coeffs.iter().flatten().all(|v| (-1.0..=1.0).contains(v))
+            || first_word(c.line) != Some("compRangeBiasAndRxChanPhase")
+        {
+            return Err(format!("bad compensation {c:?}"));
+        }
+    }
+    let written = to_cfg(&info.radar);
+    match parse_cfg_info(&written, array) {
+        Ok(back)
+            if back.radar == info.radar
+                && back.notes.is_empty()
+                && back
+                    .rx_chan_comp
+                    .as_ref()
+                    .is_some_and(|c| c.coeffs.iter().all(|&p| p == [1.0, 0.0])) =>
+        {
+            Ok(())
+        }
+        Ok(back) => Err(format!(
+            "to_cfg does not round-trip: {:?} became {:?}\n{written}",
+            info.radar, back.radar
+        )),
+        Err(e) => Err(format!("to_cfg output is refused: {e}\n{written}")),
     }
 }
 
@@ -1071,6 +1635,28 @@ mod tests {
     }
 
     #[test]
+    fn classic_mac_line_ends() {
+        let text = format!(
+            "% comment\r{}",
+            isk_with("", "heatmapGenCfg 1").replace('\n', "\r")
+        );
+        let info = parse_cfg_info(&text, ArrayKind::Iwr6843Isk).unwrap();
+        assert_eq!(info.radar, RadarConfig::ISK_3D);
+        assert_eq!(info.notes[0].line, 8);
+        let e = parse_cfg(
+            &text.replace("frameCfg 0 2 32", "frameCfg 0 2 1"),
+            ArrayKind::Iwr6843Isk,
+        )
+        .unwrap_err();
+        assert_eq!(e.at.line.unwrap().0, 6);
+        // CRLF and LF count the same lines.
+        let lf = isk_with("", "\nprofilCfg 1");
+        for t in [lf.clone(), lf.replace('\n', "\r\n")] {
+            assert_eq!(kind(&t).0.line.unwrap().0, 8);
+        }
+    }
+
+    #[test]
     fn aop_order_and_array_kind() {
         let text = isk_with(
             "chirpCfg 1 1 0 0 0 0 0 4\nchirpCfg 2 2 0 0 0 0 0 2",
@@ -1141,10 +1727,13 @@ mod tests {
             k,
             CfgErrorKind::UnknownCommand { ref command, suggestion: Some("profileCfg") } if command == "profilCfg"
         ));
-        let msg = parse_cfg(&isk_with("", "frobnicate 1"), ArrayKind::Iwr6843Isk)
+        let msg = parse_cfg(&isk_with("", "ChannelCfg 15 7 0"), ArrayKind::Iwr6843Isk)
             .unwrap_err()
             .to_string();
-        assert_eq!(msg, "line 7: `frobnicate 1`: unknown command `frobnicate`");
+        assert_eq!(
+            msg,
+            "line 7: `ChannelCfg 15 7 0`: unknown command `ChannelCfg` (did you mean `channelCfg`?)"
+        );
     }
 
     #[test]
@@ -1358,12 +1947,14 @@ mod tests {
     fn load_cfg_names_the_file() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("bad.cfg");
-        std::fs::write(&path, isk_with("", "oops")).unwrap();
+        std::fs::write(&path, isk_with("", "frameCgf 0 2 32 0 100 1 0")).unwrap();
         let e = load_cfg(&path, ArrayKind::Iwr6843Isk).unwrap_err();
         assert_eq!(e.at.file.as_deref(), Some(path.as_path()));
         assert!(
-            e.to_string()
-                .starts_with(&format!("{}:7: `oops`", path.display())),
+            e.to_string().starts_with(&format!(
+                "{}:7: `frameCgf 0 2 32 0 100 1 0`",
+                path.display()
+            )),
             "{e}"
         );
         let e = load_cfg(&dir.path().join("none.cfg"), ArrayKind::Iwr6843Isk).unwrap_err();
@@ -1396,6 +1987,492 @@ mod tests {
                 assert!(text.contains(cmd), "{cmd}");
             }
         }
+    }
+
+    // -----------------------------------------------------------------------------------------
+    // TI SDK and lab profiles (issue 19): written after the formats of TI's SDK 3.x demo
+    // profiles and of the industrial / radar toolbox labs, with the labs' command spellings.
+
+    /// The SDK OOB front end of a 3-TX ISK profile, with `comp` as its compensation line.
+    fn oob_isk(comp: &str) -> String {
+        format!(
+            "% xwr68xx ISK 3-D profile\nsensorStop\nflushCfg\ndfeDataOutputMode 1\n\
+             channelCfg 15 7 0\nadcCfg 2 1\nadcbufCfg -1 0 1 1 1\n\
+             profileCfg 0 60 7 3 24 0 0 166 1 256 12500 0 0 30\n\
+             chirpCfg 0 0 0 0 0 0 0 1\nchirpCfg 1 1 0 0 0 0 0 4\nchirpCfg 2 2 0 0 0 0 0 2\n\
+             frameCfg 0 2 32 0 100 1 0\nlowPower 0 0\nguiMonitor -1 1 1 0 0 0 1\n\
+             cfarCfg -1 0 2 8 4 3 0 15 1\ncfarCfg -1 1 0 4 2 3 1 15 1\n\
+             multiObjBeamForming -1 1 0.5\nclutterRemoval -1 0\n\
+             calibDcRangeSig -1 0 -5 8 256\nextendedMaxVelocity -1 0\nbpmCfg -1 0 0 1\n\
+             lvdsStreamCfg -1 0 0 0\n{comp}\nmeasureRangeBiasAndRxChanPhase 0 1.5 0.2\n\
+             CQRxSatMonitor 0 3 5 121 0\nCQSigImgMonitor 0 127 4\nanalogMonitor 0 0\n\
+             aoaFovCfg -1 -90 90 -90 90\ncfarFovCfg -1 0 0 8.92\n\
+             cfarFovCfg -1 1 -1 1.00\ncalibData 0 0 0\nsensorStart\n"
+        )
+    }
+
+    const IDENTITY_COMP: &str =
+        "compRangeBiasAndRxChanPhase 0.0 1 0 1 0 1 0 1 0 1 0 1 0 1 0 1 0 1 0 1 0 1 0 1 0";
+
+    fn commands(info: &CfgInfo) -> Vec<&str> {
+        info.notes.iter().map(|n| n.command.as_str()).collect()
+    }
+
+    #[test]
+    fn sdk_oob_profiles_load_silently_with_their_compensation() {
+        let info = parse_cfg_info(&oob_isk(IDENTITY_COMP), ArrayKind::Iwr6843Isk).unwrap();
+        assert_eq!(info.radar, RadarConfig::ISK_3D);
+        assert!(info.notes.is_empty(), "{:?}", info.notes);
+        let comp = info.rx_chan_comp.unwrap();
+        assert_eq!(comp.range_bias_m, 0.0);
+        assert_eq!(comp.coeffs, vec![[1.0, 0.0]; 12]);
+        assert_eq!(comp.line, 23);
+        assert_eq!((comp.tx_mask, comp.rx_mask), (7, 15));
+        // The AOP's default: TX order TX1 TX2 TX3 and feeds of alternating sign.
+        let aop = oob_isk(
+            "compRangeBiasAndRxChanPhase 0.0 1 0 -1 0 1 0 -1 0 1 0 -1 0 1 0 -1 0 1 0 -1 0 1 0 -1 0",
+        )
+        .replace("chirpCfg 1 1 0 0 0 0 0 4", "chirpCfg 1 1 0 0 0 0 0 2")
+        .replace("chirpCfg 2 2 0 0 0 0 0 2", "chirpCfg 2 2 0 0 0 0 0 4");
+        let info = parse_cfg_info(&aop, ArrayKind::Iwr6843Aop).unwrap();
+        assert_eq!(info.radar, RadarConfig::AOP_3D);
+        let comp = info.rx_chan_comp.unwrap();
+        assert_eq!(
+            comp.coeffs[..4],
+            [[1.0, 0.0], [-1.0, 0.0], [1.0, 0.0], [-1.0, 0.0]]
+        );
+        assert_eq!(comp.device_pairs().to_vec(), comp.coeffs);
+        // mdrone's own profile carries the identity line.
+        let info = parse_cfg_info(ISK_3D_CFG, ArrayKind::Iwr6843Isk).unwrap();
+        assert_eq!(info.rx_chan_comp.unwrap().coeffs, vec![[1.0, 0.0]; 12]);
+        assert!(info.notes.is_empty());
+    }
+
+    #[test]
+    fn people_counting_3d_profile_loads_with_notes() {
+        // The 3-D people counting lab: the SDK front end (96 loops, 55 ms), the Capon chain
+        // and the gtrack tracker commands.
+        let text = "sensorStop\nflushCfg\ndfeDataOutputMode 1\nchannelCfg 15 7 0\nadcCfg 2 1\n\
+                    adcbufCfg -1 0 1 1 1\nlowPower 0 0\n\
+                    profileCfg 0 60.75 30.00 25.00 59.10 0 0 54.71 1 96 2950.00 2 1 36\n\
+                    chirpCfg 0 0 0 0 0 0 0 1\nchirpCfg 1 1 0 0 0 0 0 2\nchirpCfg 2 2 0 0 0 0 0 4\n\
+                    frameCfg 0 2 96 0 55.00 1 0\n\
+                    dynamicRACfarCfg -1 4 4 2 2 8 12 4 8 5.00 8.00 0.40 1 1\n\
+                    staticRACfarCfg -1 6 2 2 2 8 8 6 4 8.00 15.00 0.30 0 0\n\
+                    dynamicRangeAngleCfg -1 0.75 0.0010 1 0\n\
+                    dynamic2DAngleCfg -1 3.0 0.0300 1 0 1 0.30 0.85 8.00\n\
+                    staticRangeAngleCfg -1 0 8 8\n\
+                    antGeometry0 0 -1 -1 0 0 -1 -1 0 -2 -3 -3 -2\n\
+                    antGeometry1 -1 -1 0 0 -3 -3 -2 -2 -1 -1 0 0\n\
+                    antPhaseRot 1 -1 1 -1 1 -1 1 -1 1 -1 1 -1\n\
+                    fovCfg -1 70.0 20.0\ncompRangeBiasAndRxChanPhase 0.0 1.00000 0.00000 \
+                    -1.00000 0.00000 1.00000 0.00000 -1.00000 0.00000 1.00000 0.00000 -1.00000 \
+                    0.00000 1.00000 0.00000 -1.00000 0.00000 1.00000 0.00000 -1.00000 0.00000 \
+                    -1.00000 0.00000 1.00000 0.00000\n\
+                    staticBoundaryBox -3 3 0.5 7.5 0 3\nboundaryBox -4 4 0 8 0 3\n\
+                    sensorPosition 2 0 15\ngatingParam 3 2 2 3 4\nstateParam 3 3 12 500 5 6000\n\
+                    allocationParam 40 100 0.1 20 0.5 20\nmaxAcceleration 0.1 0.1 0.1\n\
+                    trackingCfg 1 2 800 30 46 96 55\npresenceBoundaryBox -3 3 0.5 7.5 0 3\n\
+                    sensorStart\n";
+        let info = parse_cfg_info(text, ArrayKind::Iwr6843Aop).unwrap();
+        assert_eq!(info.radar.num_loops, 96);
+        assert_eq!(info.radar.tx_order, [0, 1, 2]);
+        assert_eq!(info.radar.profile.num_adc_samples, 96);
+        assert_eq!(
+            commands(&info),
+            [
+                "dynamicRACfarCfg",
+                "staticRACfarCfg",
+                "dynamicRangeAngleCfg",
+                "dynamic2DAngleCfg",
+                "staticRangeAngleCfg",
+                "antGeometry0",
+                "antGeometry1",
+                "antPhaseRot",
+                "fovCfg",
+                "staticBoundaryBox",
+                "boundaryBox",
+                "sensorPosition",
+                "gatingParam",
+                "stateParam",
+                "allocationParam",
+                "maxAcceleration",
+                "trackingCfg",
+                "presenceBoundaryBox",
+            ]
+        );
+        assert!(info.notes.iter().all(|n| n.why == Ignored::Lab(GTRACK_3D)));
+        assert_eq!(
+            info.notes[0].to_string(),
+            "line 13: `dynamicRACfarCfg` ignored: a processing setting of TI's 3-D people \
+             counting, long-range people detection and other gtrack labs, not of the ADC data \
+             mdrone reads"
+        );
+        assert_eq!(
+            info.notes[0].in_file(Path::new("ISK_6m.cfg")).to_string(),
+            format!("ISK_6m.cfg:{}", &info.notes[0].to_string()["line ".len()..])
+        );
+        let comp = info.rx_chan_comp.unwrap();
+        assert_eq!(comp.coeffs[9], [-1.0, 0.0]);
+    }
+
+    #[test]
+    fn vital_signs_profile_loads_with_notes() {
+        // The 68xx vital signs lab: one TX, two loops, SDK 3.x adcbufCfg, 5-argument guiMonitor.
+        let text = "sensorStop\nflushCfg\ndfeDataOutputMode 1\nchannelCfg 15 3 0\nadcCfg 2 1\n\
+                    adcbufCfg -1 0 0 1 0\nprofileCfg 0 60.25 7 6 57 0 0 65 1 100 2000 0 0 40\n\
+                    chirpCfg 0 0 0 0 0 0 0 1\nframeCfg 0 0 2 0 50 1 0\nlowPower 0 1\n\
+                    guiMonitor 0 0 0 0 1\ncalibDcRangeSig -1 0 0 0 0\n\
+                    vitalSignsCfg 0.3 0.9 256 512 4 0.1 0.05 100000 300000\n\
+                    motionDetection 1 20 2.0 0\nsensorStart\n";
+        let info = parse_cfg_info(text, ArrayKind::Iwr6843Isk).unwrap();
+        assert_eq!((info.radar.num_tx, info.radar.num_loops), (1, 2));
+        assert_eq!(info.sample_swap, Some(false));
+        assert_eq!(info.rx_chan_comp, None);
+        assert_eq!(commands(&info), ["vitalSignsCfg", "motionDetection"]);
+        assert_eq!(
+            info.notes[0].to_string(),
+            "line 13: `vitalSignsCfg` ignored: a processing setting of TI's vital signs lab, not \
+             of the ADC data mdrone reads"
+        );
+        // The vital signs with people tracking lab's own commands.
+        let text = format!("{}vitalsign 15 300\nVSRangeIdxCfg 0 21\n", isk_with("", ""));
+        let info = parse_cfg_info(&text, ArrayKind::Iwr6843Isk).unwrap();
+        assert_eq!(
+            info.notes.iter().map(|n| n.why).collect::<Vec<_>>(),
+            [Ignored::Lab(VITAL_PT); 2]
+        );
+    }
+
+    #[test]
+    fn long_range_area_scanner_and_level_sensing_commands_load_with_notes() {
+        let text = format!(
+            "{}heatmapGenCfg -1 1 0 6 50 60.0 3.0 10\n\
+             staticDetectionCfg -1 0 -50.0 +50.0 -20.0 20.0 0.7 6.0 0.2 4 20.0\n\
+             doaCfg 600 666 30 1 1 1 300 4 2\nSceneryParam -6 6 0.05 6\n\
+             GatingParam 16 4 4 0\nStateParam 10 5 100 100 5\nAllocationParam 250 0.25 10 1 2\n\
+             VariationParam 0.289 0.289 1.0\nRangeLimitCfg 2 1 0.3 3.0\n\
+             zoneDef 0 -0.5 0.5 0 0.75 -0.3 0.5\nzoneDef 1 -0.5 0.5 0.75 1.5 -0.3 0.5\n\
+             occStateMach 2 6 8 3 1 5 0 5\n",
+            oob_isk(IDENTITY_COMP)
+        );
+        let info = parse_cfg_info(&text, ArrayKind::Iwr6843Isk).unwrap();
+        assert_eq!(info.radar, RadarConfig::ISK_3D);
+        assert_eq!(
+            commands(&info),
+            [
+                "heatmapGenCfg",
+                "staticDetectionCfg",
+                "doaCfg",
+                "SceneryParam",
+                "GatingParam",
+                "StateParam",
+                "AllocationParam",
+                "VariationParam",
+                "RangeLimitCfg",
+                "zoneDef",
+                "occStateMach",
+            ]
+        );
+        let heat = &info.notes[0];
+        assert_eq!(heat.line, 33);
+        assert_eq!(
+            heat.to_string(),
+            "line 33: `heatmapGenCfg` ignored: a processing setting of TI's static detection labs \
+             (area scanner, automated doors, parking garage), not of the ADC data mdrone reads"
+        );
+        // One note per command; its other lines listed.
+        let zone = &info.notes[9];
+        assert_eq!((zone.line, zone.also_on.clone()), (42, vec![43]));
+        assert!(zone.to_string().ends_with("(also on line 43)"), "{zone}");
+        assert_eq!(info.notes[8].why, Ignored::Lab(LEVEL));
+    }
+
+    #[test]
+    fn unknown_commands_far_from_the_front_end_are_noted() {
+        let info = parse_cfg_info(
+            &isk_with("", "frobnicate 1 2\nguiMonitr -1 1\n#cfarRangeCfg 1"),
+            ArrayKind::Iwr6843Isk,
+        )
+        .unwrap();
+        assert_eq!(info.radar, RadarConfig::ISK_3D);
+        assert_eq!(
+            info.notes.iter().map(|n| n.why).collect::<Vec<_>>(),
+            [
+                Ignored::Unknown(None),
+                Ignored::Unknown(Some("guiMonitor")),
+                Ignored::Unknown(None)
+            ]
+        );
+        assert_eq!(
+            info.notes[0].to_string(),
+            "line 7: `frobnicate` ignored: not a front-end command (those are profileCfg, \
+             chirpCfg, frameCfg, channelCfg, adcCfg, adcbufCfg, …) nor one mdrone knows"
+        );
+        assert!(info.notes[1]
+            .to_string()
+            .ends_with("(did you mean `guiMonitor`?)"));
+    }
+
+    #[test]
+    fn typos_of_front_end_commands_stay_errors() {
+        for (typo, meant) in [
+            ("profilCfg", "profileCfg"),
+            ("ProfileCfg", "profileCfg"),
+            ("chirpcfg", "chirpCfg"),
+            ("chirpCgf", "chirpCfg"),
+            ("frameCfgg", "frameCfg"),
+            ("chanelCfg", "channelCfg"),
+            ("adcCfg1", "adcCfg"),
+            ("adcBufCfg", "adcbufCfg"),
+            ("dfeDataOutputmode", "dfeDataOutputMode"),
+            ("bpmcfg", "bpmCfg"),
+            ("advFrmCfg", "advFrameCfg"),
+            ("compRangeBiasAndRxChanPhse", "compRangeBiasAndRxChanPhase"),
+            ("chirpComCfg", "chirpComnCfg"),
+        ] {
+            let (at, k) = kind(&isk_with("", &format!("{typo} 1 2 3")));
+            assert_eq!(at.line.unwrap().0, 7, "{typo}");
+            match k {
+                CfgErrorKind::UnknownCommand {
+                    command,
+                    suggestion,
+                } => {
+                    assert_eq!(command, typo);
+                    assert_eq!(suggestion, Some(meant), "{typo}");
+                }
+                other => panic!("{typo}: {other}"),
+            }
+        }
+    }
+
+    #[test]
+    fn edit_distance_ignores_case_and_counts_characters() {
+        for (w, k, d) in [
+            ("profileCfg", "profileCfg", Some(0)),
+            ("PROFILECFG", "profileCfg", Some(0)),
+            ("profilCfg", "profileCfg", Some(1)),
+            ("profileCgf", "profileCfg", Some(2)),
+            ("prøfileCfg", "profileCfg", Some(1)),
+            ("prfilCfg", "profileCfg", Some(2)),
+            ("prfilCf", "profileCfg", None),
+            ("", "adcCfg", None),
+            ("adc", "adcCfg", None),
+            ("adcCfg", "bpmCfg", None),
+        ] {
+            assert_eq!(edit_distance_within(w, k, 2), d, "{w} {k}");
+        }
+        let long = "x".repeat(100_000);
+        assert_eq!(edit_distance_within(&long, "profileCfg", 2), None);
+    }
+
+    #[test]
+    fn known_commands_are_far_from_the_front_end_commands() {
+        // So a typo (edit distance <= 2) of a front-end command is never a known ignored
+        // command, and the tables do not overlap.
+        let ignored: Vec<&str> = SDK_DEMO
+            .iter()
+            .copied()
+            .chain(LAB_COMMANDS.iter().map(|&(c, _)| c))
+            .collect();
+        for c in &ignored {
+            assert_eq!(
+                suggest_front_end(c),
+                None,
+                "{c} is close to a front-end command"
+            );
+            assert_eq!(ignored.iter().filter(|k| *k == c).count(), 1, "{c} twice");
+        }
+        for f in front_end() {
+            assert_eq!(suggest_front_end(f), Some(f));
+            assert_eq!(front_end().filter(|k| *k == f).count(), 1, "{f} twice");
+        }
+    }
+
+    #[test]
+    fn unsupported_front_end_commands_of_other_sdks() {
+        for (line, msg) in [
+            (
+                "advChirpCfg 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0",
+                "advanced chirps",
+            ),
+            ("LUTDataCfg 0 1 2", "advanced chirps"),
+            ("contModeCfg 60 0 0 5000 0 0 30 0 256", "continuous-wave"),
+            ("chirpComnCfg 20 0 0 64 4 19 0", "MMWAVE-L-SDK"),
+            ("chirpTimingCfg 6 63 0 80 60.5", "MMWAVE-L-SDK"),
+        ] {
+            let e = parse_cfg(&isk_with("", line), ArrayKind::Iwr6843Isk).unwrap_err();
+            assert!(
+                matches!(*e.kind, CfgErrorKind::Unsupported(_)),
+                "{line}: {e}"
+            );
+            assert_eq!(e.at.line.as_ref().unwrap().0, 7);
+            assert!(e.to_string().contains(msg), "{e}");
+        }
+    }
+
+    #[test]
+    fn comp_range_bias_and_rx_chan_phase_values() {
+        // A measured vector (12 pairs), with a range bias.
+        let pairs: Vec<[f32; 2]> = (0..12)
+            .map(|i| [0.5 + i as f32 / 32.0, -0.25 + i as f32 / 64.0])
+            .collect();
+        let nums: Vec<String> = pairs
+            .iter()
+            .flat_map(|p| [p[0].to_string(), p[1].to_string()])
+            .collect();
+        let line = format!("compRangeBiasAndRxChanPhase -0.0432 {}", nums.join(" "));
+        let info = parse_cfg_info(&isk_with("", &line), ArrayKind::Iwr6843Isk).unwrap();
+        let comp = info.rx_chan_comp.unwrap();
+        assert_eq!(comp.range_bias_m, -0.0432);
+        assert_eq!(comp.coeffs, pairs);
+        assert_eq!(comp.line, 7);
+        assert_eq!(comp.device_pairs().to_vec(), pairs);
+
+        // TX1 + TX3 enabled: the device's 12 pairs (TI's firmware form) keep TX1's and TX3's;
+        // the 8 pairs of the enabled channels alone are accepted too.
+        let two_tx = |comp: &str| {
+            format!(
+                "profileCfg 0 60 7 3 24 0 0 166 1 256 12500 0 0 30\n\
+                 chirpCfg 0 0 0 0 0 0 0 1\nchirpCfg 1 1 0 0 0 0 0 4\n\
+                 frameCfg 0 1 32 0 100 1 0\nchannelCfg 15 5 0\n{comp}\n"
+            )
+        };
+        let info = parse_cfg_info(&two_tx(&line), ArrayKind::Iwr6843Isk).unwrap();
+        let comp = info.rx_chan_comp.unwrap();
+        assert_eq!(comp.coeffs.len(), 8);
+        assert_eq!(comp.coeffs[..4], pairs[..4]);
+        assert_eq!(comp.coeffs[4..], pairs[8..]);
+        let full = comp.device_pairs();
+        assert_eq!(full[..4], pairs[..4]);
+        assert_eq!(full[4..8], [[1.0, 0.0]; 4]);
+        assert_eq!(full[8..], pairs[8..]);
+        let compact = format!("compRangeBiasAndRxChanPhase 0 {}", nums[..16].join(" "));
+        let info = parse_cfg_info(&two_tx(&compact), ArrayKind::Iwr6843Isk).unwrap();
+        assert_eq!(info.rx_chan_comp.unwrap().coeffs, pairs[..8]);
+
+        // Wrong counts name the line and both accepted counts.
+        let e = parse_cfg(
+            &two_tx(&format!(
+                "compRangeBiasAndRxChanPhase 0 {}",
+                nums[..18].join(" ")
+            )),
+            ArrayKind::Iwr6843Isk,
+        )
+        .unwrap_err();
+        assert!(
+            matches!(*e.kind, CfgErrorKind::NumberCount { got: 19, .. }),
+            "{e}"
+        );
+        assert_eq!(e.at.line.as_ref().unwrap().0, 6);
+        let msg = e.to_string();
+        assert!(
+            msg.starts_with("line 6: `compRangeBiasAndRxChanPhase 0 "),
+            "{msg}"
+        );
+        assert!(msg.contains("takes 25 numbers"), "{msg}");
+        assert!(msg.contains("or 17 for just the 2 TX x 4 RX"), "{msg}");
+        assert!(msg.ends_with("this line has 19 numbers"), "{msg}");
+        for bad in [
+            "compRangeBiasAndRxChanPhase",
+            "compRangeBiasAndRxChanPhase 0.0 1 0 1",
+        ] {
+            let e = parse_cfg(&isk_with("", bad), ArrayKind::Iwr6843Isk).unwrap_err();
+            let msg = e.to_string();
+            assert!(
+                msg.contains("takes 25 numbers") && !msg.contains(" or "),
+                "{msg}"
+            );
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("lab.cfg");
+        std::fs::write(&path, isk_with("", "compRangeBiasAndRxChanPhase 0.0 1 0")).unwrap();
+        let e = load_cfg_info(&path, ArrayKind::Iwr6843Isk).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with(&format!("{}:7: ", path.display())),
+            "{e}"
+        );
+
+        // Out of range, not a number.
+        for (from, to, index, name) in [
+            ("1 0 1 0 1 0 1", "1 0 1 0 1.5 0 1", 6, "Re"),
+            ("1 0 1 0 1 0 1", "1 0 1 -1.0001 1 0 1", 5, "Im"),
+            ("0.0 1 0", "0.0 abc 0", 2, "Re"),
+            ("0.0 1 0", "0.0 1 nan", 3, "Im"),
+            ("0.0 1 0", "0.0 1 0x1", 3, "Im"),
+            ("0.0 1 0", "inf 1 0", 1, "rangeBias"),
+            ("0.0 1 0", "1e39 1 0", 1, "rangeBias"),
+            ("0.0 1 0", "zero 1 0", 1, "rangeBias"),
+        ] {
+            let text = isk_with("", &IDENTITY_COMP.replacen(from, to, 1));
+            let (at, k) = kind(&text);
+            assert_eq!(at.line.unwrap().0, 7, "{to}");
+            match k {
+                CfgErrorKind::BadNumber {
+                    index: i, name: n, ..
+                } => assert_eq!((i, n), (index, name), "{to}"),
+                other => panic!("{to}: {other}"),
+            }
+        }
+        let e = parse_cfg(
+            &isk_with("", "compRangeBiasAndRxChanPhase 0.0 1 0 1 2"),
+            ArrayKind::Iwr6843Isk,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("a number in -1..=1"), "{e}");
+        // Once.
+        let text = isk_with("", &format!("{IDENTITY_COMP}\n{IDENTITY_COMP}"));
+        assert!(matches!(
+            kind(&text).1,
+            CfgErrorKind::Duplicate {
+                command: "compRangeBiasAndRxChanPhase",
+                first_line: 7
+            }
+        ));
+    }
+
+    /// Loads every 60 GHz `.cfg` under `$MDRONE_TI_CFG_DIR` (e.g. the `chirp_configs` folders
+    /// of TI's toolbox labs) and prints what happens to each; fails on a panic only.
+    /// `MDRONE_TI_CFG_DIR=… cargo test --release -p mdrone --lib ti_cfg_folder -- --ignored
+    /// --nocapture`
+    #[test]
+    #[ignore]
+    fn ti_cfg_folder() {
+        let dir = std::env::var("MDRONE_TI_CFG_DIR").expect("MDRONE_TI_CFG_DIR");
+        let mut paths: Vec<_> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "cfg"))
+            .collect();
+        paths.sort();
+        let (mut ok, mut refused) = (0, 0);
+        for p in paths {
+            let text = String::from_utf8_lossy(&std::fs::read(&p).unwrap()).into_owned();
+            if !text.contains("profileCfg 0 6") {
+                continue;
+            }
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            let array = if name.contains("AOP") || name.contains("aop") {
+                ArrayKind::Iwr6843Aop
+            } else {
+                ArrayKind::Iwr6843Isk
+            };
+            match parse_cfg_info(&text, array) {
+                Ok(info) => {
+                    ok += 1;
+                    println!("OK      {name}: {} notes", info.notes.len());
+                    for n in &info.notes {
+                        println!("          {n}");
+                    }
+                }
+                Err(e) => {
+                    refused += 1;
+                    println!("REFUSED {name}: {e}");
+                }
+            }
+        }
+        println!("{ok} loaded, {refused} refused");
     }
 
     fn arb_config() -> impl Strategy<Value = RadarConfig> {

@@ -173,7 +173,9 @@ pub fn track(a: TrackArgs) -> Result<()> {
         .iter()
         .map(|s| OutSpec::parse(s))
         .collect::<Result<Vec<_>>>()?;
-    let settings = a.estimator.settings()?;
+    let settings = a
+        .estimator
+        .settings_with_cfg(a.radar.cfg.as_deref(), a.radar.radar()?.array)?;
     let tracker = TrackerConfig::for_method(method);
     let mav = mavlink_options(&a)?;
     // Outputs first: a busy port or a bad address fails before the radar is started.

@@ -4,7 +4,7 @@
 
 use mdrone::dataset::{DatasetSpec, Split};
 use mdrone::eval::{make_estimator, run_source, Arith, Settings, Variant};
-use mdrone::net::train::heatmaps_of;
+use mdrone::net::float::heatmaps_of;
 use mdrone::net::NetModel;
 use mdrone_core::nn::blob::Model;
 use mdrone_core::Method;

@@ -25,7 +25,7 @@ pub mod subspace;
 pub mod window;
 
 use crate::num::Sample;
-use crate::radar::{AdcFrame, ConfigError, RadarConfig, VirtualArray};
+use crate::radar::{AdcFrame, Calibration, ConfigError, RadarConfig, VirtualArray};
 use angle::AngleProcessor;
 pub use background::{BackgroundConfig, ClutterRemoval};
 use motion::MotionCompensation;
@@ -57,6 +57,10 @@ pub struct ProcessingConfig {
     /// A peak this far above the mean of the searched cells counts as a target, dB.
     /// Default 6 dB.
     pub min_snr_db: f32,
+    /// The board's calibration ([`crate::radar::calibration`]): per-channel corrections in
+    /// the range stage, the range bias in every estimate. Default `None`: the array's nominal
+    /// feed signs, no bias (an ideal board, as the simulator's default).
+    pub calibration: Option<Calibration>,
 }
 
 impl Default for ProcessingConfig {
@@ -70,6 +74,7 @@ impl Default for ProcessingConfig {
             clutter: ClutterRemoval::background(),
             motion_compensation: true,
             min_snr_db: 6.0,
+            calibration: None,
         }
     }
 }
@@ -107,6 +112,8 @@ pub enum SetupError {
     Model(crate::nn::blob::BlobError),
     /// The loops a range stage was told to keep are none, too many, or not in the frame.
     KeptLoops,
+    /// The board's calibration cannot be used (a corrupt or foreign calibration file).
+    Calibration(crate::radar::CalibrationError),
 }
 
 impl core::fmt::Display for SetupError {
@@ -143,6 +150,7 @@ impl core::fmt::Display for SetupError {
             Self::KeptLoops => f.write_str(
                 "kept loops: 1 to 32 of the frame's loops (range::MAX_KEPT_LOOPS)",
             ),
+            Self::Calibration(e) => write!(f, "board calibration: {e}"),
         }
     }
 }
@@ -316,7 +324,12 @@ impl<S: Sample, B: AsMut<[S]>> Frontend<S, B> {
     pub fn gap(&mut self, missing: u32) {
         self.range.gap(missing);
     }
-    /// Range of a cube bin, m.
+    /// The board's range bias, m (0 without a calibration): estimates report `range − bias`.
+    pub fn range_bias_m(&self) -> f32 {
+        self.processing.calibration.map_or(0.0, |c| c.range_bias_m)
+    }
+    /// Range of a cube bin, m (uncorrected: estimators correct their estimate once, with
+    /// [`crate::estimators::Estimate::with_range_bias`]).
     pub fn range_of_bin(&self, cube_bin: usize) -> f32 {
         (cube_bin + self.range.first_bin()) as f32 * self.range_bin_m
     }

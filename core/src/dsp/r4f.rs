@@ -557,6 +557,106 @@ pub(crate) fn sum(x: &[Cq15]) -> (i64, i64) {
     (sre as i64, sim as i64)
 }
 
+/// Whether `dst[start + i·stride]` for every `i < n` is inside `dst` (and the byte stride
+/// fits a register).
+fn scatter_fits(n: usize, dst_len: usize, start: usize, stride: usize) -> bool {
+    let last = n
+        .saturating_sub(1)
+        .checked_mul(stride)
+        .and_then(|d| d.checked_add(start));
+    n > 0 && stride <= (1 << 20) && last.is_some_and(|l| l < dst_len)
+}
+
+/// `dst[start + i·stride] = src[i]`: a channel's range bins into the bin-major cube, a load
+/// and a post-indexed store a word.
+pub(crate) fn scatter(src: &[Cq15], dst: &mut [Cq15], start: usize, stride: usize) {
+    let n = src.len();
+    if !scatter_fits(n, dst.len(), start, stride) {
+        let mut at = start;
+        for v in src {
+            if let Some(o) = dst.get_mut(at) {
+                *o = *v;
+            }
+            at += stride;
+        }
+        return;
+    }
+    // SAFETY: reads the `n` words of `src`; writes `dst[start + i·stride]` for `i < n`, all
+    // inside `dst` (checked above). Cq15 is a 4-byte aligned word.
+    unsafe {
+        asm!(
+            "2:",
+            "ldr {x}, [{ps}], #4",
+            "str {x}, [{pd}], {st}",
+            "subs {cnt}, {cnt}, #1",
+            "bne 2b",
+            ps = inout(reg) src.as_ptr() => _,
+            pd = inout(reg) dst.as_mut_ptr().add(start) => _,
+            st = in(reg) (stride * 4) as u32,
+            cnt = inout(reg) n as u32 => _,
+            x = out(reg) _,
+            options(nostack),
+        );
+    }
+}
+
+/// `dst[start + i·stride] = c · src[i]`, the twiddle product of [`Cq15::twiddle_mul`]
+/// (SMLSD/SMLADX with the rounding constant, SSAT, PKHBT): a calibrated channel's range bins
+/// into the cube, fused with the scatter that copies them there anyway. `c` never holds
+/// −32768 (a calibration saturates to ±32767), so the sums cannot overflow and SSAT alone
+/// sets the Q flag, exactly where the portable product notes a saturation.
+pub(crate) fn scatter_mul(
+    src: &[Cq15],
+    c: Cq15,
+    dst: &mut [Cq15],
+    start: usize,
+    stride: usize,
+    ov: &mut Overflow,
+) {
+    let n = src.len();
+    if !scatter_fits(n, dst.len(), start, stride) || c.re == i16::MIN || c.im == i16::MIN {
+        let mut at = start;
+        for v in src {
+            if let Some(o) = dst.get_mut(at) {
+                *o = <Cq15 as crate::num::Sample>::twiddle_mul(c, *v, ov);
+            }
+            at += stride;
+        }
+        return;
+    }
+    let q: u32;
+    // SAFETY: reads the `n` words of `src`; writes `dst[start + i·stride]` for `i < n`, all
+    // inside `dst` (checked above). Cq15 is a 4-byte aligned word.
+    unsafe {
+        asm!(
+            "msr APSR_nzcvq, #0",
+            "2:",
+            "ldr {x}, [{ps}], #4",
+            "smlsd {re}, {c}, {x}, {rnd}",
+            "smladx {im}, {c}, {x}, {rnd}",
+            "ssat {re}, #16, {re}, asr #15",
+            "ssat {im}, #16, {im}, asr #15",
+            "pkhbt {x}, {re}, {im}, lsl #16",
+            "str {x}, [{pd}], {st}",
+            "subs {cnt}, {cnt}, #1",
+            "bne 2b",
+            "mrs {x}, APSR",
+            "and {x}, {x}, #0x08000000",
+            ps = inout(reg) src.as_ptr() => _,
+            pd = inout(reg) dst.as_mut_ptr().add(start) => _,
+            st = in(reg) (stride * 4) as u32,
+            cnt = inout(reg) n as u32 => _,
+            c = in(reg) word(c),
+            rnd = in(reg) 1u32 << 14,
+            x = out(reg) q,
+            re = out(reg) _,
+            im = out(reg) _,
+            options(nostack),
+        );
+    }
+    ov.set(q != 0);
+}
+
 /// `x[i] −= c`, saturating: the second half of [`remove_mean`], one QSUB16 a word.
 pub(crate) fn sub_each(x: &mut [Cq15], c: Cq15, sat: &mut bool) {
     let len = x.len();

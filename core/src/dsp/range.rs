@@ -33,7 +33,7 @@ use crate::radar::config::MAX_LOOPS;
 /// Chirps (loops × virtual channels) a frame can have.
 const MAX_CHIRPS: usize = MAX_LOOPS as usize * MAX_VIRTUAL;
 use crate::radar::config::MAX_SAMPLES;
-use crate::radar::{AdcFrame, RadarConfig, VirtualArray, MAX_VIRTUAL};
+use crate::radar::{AdcFrame, Calibration, RadarConfig, VirtualArray, MAX_VIRTUAL};
 
 /// Most loops a range stage keeps ([`super::Frontend::keeping`]).
 pub const MAX_KEPT_LOOPS: usize = 32;
@@ -155,7 +155,11 @@ pub struct RangeProcessor<S> {
     loops: usize,
     channels: usize,
     samples: usize,
-    sign: [i8; MAX_VIRTUAL],
+    /// Each channel's correction: 1 copies, −1 negates (the nominal feed signs), 0 multiplies
+    /// by `comp` (a calibrated board).
+    plain: [i8; MAX_VIRTUAL],
+    /// Each channel's calibration coefficient (used where `plain` is 0).
+    comp: [S; MAX_VIRTUAL],
     clutter: ClutterRemoval,
     /// The background across frames (used when `clutter` is [`ClutterRemoval::Background`]).
     background: Background,
@@ -184,10 +188,7 @@ impl<S: Sample> RangeProcessor<S> {
         let hi = libm::ceilf(range_max_m.max(0.0) / bin_m) as usize;
         let first_bin = lo.min(nfft - 1);
         let bins = (hi.min(nfft - 1) + 1).saturating_sub(first_bin).max(1);
-        let mut sign = [1i8; MAX_VIRTUAL];
-        for (s, e) in sign.iter_mut().zip(array.elements()) {
-            *s = e.sign;
-        }
+        let (plain, comp) = channel_corrections(array, p.calibration.as_ref());
         Self {
             window: Window::new(window, cfg.samples()),
             nfft,
@@ -196,7 +197,8 @@ impl<S: Sample> RangeProcessor<S> {
             loops: cfg.loops(),
             channels: cfg.virtual_channels(),
             samples: cfg.samples(),
-            sign,
+            plain,
+            comp,
             clutter: p.clutter,
             background: Background::new(
                 match p.clutter {
@@ -392,11 +394,7 @@ impl<S: Sample> RangeProcessor<S> {
                 let s = self.fft_chirp(mean, work, report);
                 let (first, bins) = (self.first_bin, self.bins);
                 let bins = work.get_mut(first..first + bins).unwrap_or(&mut []);
-                if self.sign[ch] < 0 {
-                    let mut sat = false;
-                    bins.iter_mut().for_each(|v| *v = S::ZERO.sub(*v, &mut sat));
-                    report.saturated |= sat;
-                }
+                report.saturated |= self.correct_in_place(ch, bins);
                 self.background
                     .blend_channel(ch, self.channels, bins, s, cells);
             }
@@ -451,24 +449,50 @@ impl<S: Sample> RangeProcessor<S> {
     ) -> u8 {
         let (first, bins) = (self.first_bin, self.bins);
         let shift = self.fft_chirp(chirp, work, report);
-        let negate = self.sign[ch] < 0;
-        let mut sat = false;
         // Bin-major output: loop `l` of every (bin, channel) row, `channels·loops` apart.
         let stride = self.channels * cube.loops;
-        let kept = work.get(first..first + bins).unwrap_or(&[]);
-        let mut at = ch * cube.loops + l;
-        for v in kept {
-            if let Some(o) = cube.data.get_mut(at) {
-                *o = if negate {
-                    S::ZERO.sub(*v, &mut sat)
-                } else {
-                    *v
-                };
+        let range = first..first + bins;
+        let at = ch * cube.loops + l;
+        match self.plain.get(ch) {
+            Some(0) => {
+                // A calibrated channel: the product and the scatter in one pass (one kernel
+                // on the R4F), so a calibrated board costs no extra pass over the bins.
+                let mut ov = crate::num::Overflow::default();
+                let c = self.comp.get(ch).copied().unwrap_or(S::ZERO);
+                let kept = work.get(range).unwrap_or(&[]);
+                S::scatter_mul(kept, c, cube.data, at, stride, &mut ov);
+                report.saturated |= ov.any();
+                return shift;
             }
-            at += stride;
+            Some(-1) => {
+                let kept = work.get_mut(range.clone()).unwrap_or(&mut []);
+                report.saturated |= self.correct_in_place(ch, kept);
+            }
+            _ => {}
         }
-        report.saturated |= sat;
+        S::scatter(work.get(range).unwrap_or(&[]), cube.data, at, stride);
         shift
+    }
+
+    /// Channel `ch`'s correction of its range-FFT bins `bins`: its feed sign or its
+    /// calibration coefficient (a Q15 product, rounded and saturated as the FFT's twiddle
+    /// products). Returns whether a value saturated.
+    // Out of line, once per chirp: one copy for every estimator (TCMA), the branch per chirp.
+    #[inline(never)]
+    fn correct_in_place(&self, ch: usize, bins: &mut [S]) -> bool {
+        let mut sat = false;
+        match self.plain.get(ch) {
+            Some(1) | None => {}
+            Some(-1) => bins.iter_mut().for_each(|v| *v = S::ZERO.sub(*v, &mut sat)),
+            Some(_) => {
+                let mut ov = crate::num::Overflow::default();
+                let c = self.comp.get(ch).copied().unwrap_or(S::ZERO);
+                bins.iter_mut()
+                    .for_each(|v| *v = S::twiddle_mul(c, *v, &mut ov));
+                sat |= ov.any();
+            }
+        }
+        sat
     }
 
     /// Bring every chirp to the frame's shift `to`: `x / 2^(to − shift)`, rounded. Only the
@@ -498,6 +522,34 @@ impl<S: Sample> RangeProcessor<S> {
             }
         }
     }
+}
+
+/// Each channel's correction for [`RangeProcessor`]: `plain` 1 (copy), −1 (negate) or 0
+/// (multiply by `comp`). The calibration's coefficients replace the nominal feed signs (they
+/// correct the raw data, signs included); ±1 (TI's saturated ±32767) is applied exactly, as a
+/// copy or a negation, so a nominal calibration gives the uncalibrated chain's bits.
+// Out of line: one copy for every estimator's setup (TCMA).
+#[inline(never)]
+fn channel_corrections<S: Sample>(
+    array: &VirtualArray,
+    calibration: Option<&Calibration>,
+) -> ([i8; MAX_VIRTUAL], [S; MAX_VIRTUAL]) {
+    let mut plain = [1i8; MAX_VIRTUAL];
+    let mut comp = [S::ZERO; MAX_VIRTUAL];
+    for ((s, c), e) in plain.iter_mut().zip(comp.iter_mut()).zip(array.elements()) {
+        *s = match calibration {
+            None => e.sign,
+            Some(cal) => match cal.coeffs_q15.get(Calibration::index(e)) {
+                Some([i16::MAX, 0]) => 1,
+                Some([-32767, 0]) => -1,
+                _ => {
+                    *c = S::from_cf32(cal.coefficient(e));
+                    0
+                }
+            },
+        };
+    }
+    (plain, comp)
 }
 
 /// Record chirp `at`'s FFT shift and widen the frame's (min, max).

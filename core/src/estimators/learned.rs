@@ -638,6 +638,11 @@ impl<S: Sample, B: AsMut<[S]>, N: Refiner> Estimator for Learned<S, B, N> {
 
     fn estimate(&mut self, frame: &AdcFrame<'_>) -> Estimate {
         let min_snr_db = self.stage.processing().min_snr_db;
+        let bias_m = self
+            .stage
+            .processing()
+            .calibration
+            .map_or(0.0, |c| c.range_bias_m);
         let (est, track) = match self.stage.prepare(frame) {
             Ok(p) => decide(
                 &self.net,
@@ -657,7 +662,7 @@ impl<S: Sample, B: AsMut<[S]>, N: Refiner> Estimator for Learned<S, B, N> {
         if est.validity == Validity::BadFrame {
             return est;
         }
-        self.hold.apply(est)
+        self.hold.apply(est).with_range_bias(bias_m)
     }
 }
 

@@ -170,6 +170,20 @@ impl Estimate {
             ..self
         }
     }
+    /// This estimate of a board with range bias `bias_m` ([`crate::radar::Calibration`]):
+    /// moved along its ray to `range − bias_m` (nothing to move without a position).
+    pub fn with_range_bias(self, bias_m: f32) -> Self {
+        if bias_m == 0.0 || self.range_m.is_nan() || self.range_m <= 0.0 {
+            return self;
+        }
+        let r = (self.range_m - bias_m).max(0.0);
+        let k = r / self.range_m;
+        Self {
+            position_m: self.position_m.map(|v| v * k),
+            range_m: r,
+            ..self
+        }
+    }
     /// Whether the estimate can be used.
     pub fn is_valid(&self) -> bool {
         self.validity == Validity::Valid

@@ -457,6 +457,6 @@ impl<S: Sample, B: AsMut<[S]>> Estimator for PointCloud<S, B> {
         e.position_m = centroid_m;
         e.validity = validity;
         e.saturated = report.saturated;
-        e
+        e.with_range_bias(self.front.range_bias_m())
     }
 }

@@ -322,14 +322,29 @@ impl<'a> Model<'a> {
         let h_len = u16::from_le_bytes([blob[6], blob[7]]) as usize;
         let p_len = u32::from_le_bytes([blob[8], blob[9], blob[10], blob[11]]) as usize;
         let crc = u32::from_le_bytes([blob[12], blob[13], blob[14], blob[15]]);
-        let body = blob
-            .get(PREAMBLE..PREAMBLE + h_len + p_len)
+        // Checked: on a 32-bit MCU a stated payload length near 4 GiB would wrap the sum.
+        let end = PREAMBLE
+            .checked_add(h_len)
+            .and_then(|n| n.checked_add(p_len))
             .ok_or(BlobError::Truncated)?;
+        let body = blob.get(PREAMBLE..end).ok_or(BlobError::Truncated)?;
         if crc32(body) != crc {
             return Err(BlobError::Checksum);
         }
         let (head, payload) = body.split_at(h_len);
         let header: Header = postcard::from_bytes(head).map_err(|_| BlobError::Header)?;
+        // A float the network or its heatmaps compute with must be a number.
+        if ![
+            header.range_min_m,
+            header.dynamic_range_db,
+            header.logit_scale,
+        ]
+        .iter()
+        .chain(header.output_scales.iter())
+        .all(|v| v.is_finite())
+        {
+            return Err(BlobError::Header);
+        }
         // Bounded before any size is computed from them (no overflow on a 32-bit MCU).
         let w = super::net::MAX_WIDTH as u16;
         if header.chirps == 0

@@ -199,6 +199,39 @@ pub trait Sample: Copy + Default + PartialEq + Debug + Send + Sync + 'static {
     fn window_bit_reversed(x: &[Cq15], g: &[i16], work: &mut [Self], bits: u32) -> (u32, u32) {
         crate::dsp::range::window_bit_reversed_portable(x, g, work, bits)
     }
+    /// `dst[start + i·stride] = src[i]` for every `src[i]` that lands inside `dst`: a
+    /// channel's range bins into the bin-major cube.
+    /// [`Cq15`] replaces it on the R4F with an assembly kernel that moves the same words.
+    #[inline]
+    fn scatter(src: &[Self], dst: &mut [Self], start: usize, stride: usize) {
+        let mut at = start;
+        for v in src {
+            if let Some(o) = dst.get_mut(at) {
+                *o = *v;
+            }
+            at += stride;
+        }
+    }
+    /// `dst[start + i·stride] = c · src[i]` ([`Self::twiddle_mul`]) for every `src[i]` that
+    /// lands inside `dst`: a calibrated channel's range bins into the cube.
+    /// [`Cq15`] replaces it on the R4F with an assembly kernel that computes the same words.
+    #[inline]
+    fn scatter_mul(
+        src: &[Self],
+        c: Self,
+        dst: &mut [Self],
+        start: usize,
+        stride: usize,
+        ov: &mut Overflow,
+    ) {
+        let mut at = start;
+        for v in src {
+            if let Some(o) = dst.get_mut(at) {
+                *o = Self::twiddle_mul(c, *v, ov);
+            }
+            at += stride;
+        }
+    }
     /// `self · g` with `g` a real Q15 gain (a window coefficient).
     fn scale_q15(self, g: i16) -> Self;
     /// `self − m`.
@@ -427,6 +460,23 @@ impl Sample for Cq15 {
     #[inline]
     fn window_bit_reversed(x: &[Cq15], g: &[i16], work: &mut [Self], bits: u32) -> (u32, u32) {
         crate::dsp::r4f::window_bit_reversed(x, g, work, bits)
+    }
+    #[cfg(target_arch = "arm")]
+    #[inline]
+    fn scatter(src: &[Self], dst: &mut [Self], start: usize, stride: usize) {
+        crate::dsp::r4f::scatter(src, dst, start, stride)
+    }
+    #[cfg(target_arch = "arm")]
+    #[inline]
+    fn scatter_mul(
+        src: &[Self],
+        c: Self,
+        dst: &mut [Self],
+        start: usize,
+        stride: usize,
+        ov: &mut Overflow,
+    ) {
+        crate::dsp::r4f::scatter_mul(src, c, dst, start, stride, ov)
     }
     #[inline]
     fn scale_q15(self, g: i16) -> Self {

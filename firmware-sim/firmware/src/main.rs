@@ -48,6 +48,7 @@ use mdrone_core::dsp::fft::{fft, Scaling};
 use mdrone_core::dsp::{ProcessingConfig, SetupError};
 use mdrone_core::estimators::{Fft2d, Fft3d, Learned, Music2d, Music3d, Network, PointCloud};
 use mdrone_core::nn::mlp::Mlp;
+use mdrone_core::radar::Calibration;
 use mdrone_core::{AdcFrame, Cq15, Estimate, Estimator, Method, RadarConfig, Validity};
 
 use result::Status;
@@ -124,9 +125,26 @@ impl AsMut<[i8]> for NetInput {
 /// The network estimator as the firmware holds it.
 type Net = Network<'static, Cq15, L3Storage, NetInput>;
 
-/// The processing choices of every estimator.
-fn processing() -> ProcessingConfig {
-    ProcessingConfig::default()
+/// The board's calibration file ([`Calibration::FILE_LEN`] bytes, `mdrone calibrate`'s
+/// `.mdcal`), written by the host before a setup; zeros (no `MDCL` magic) mean an
+/// uncalibrated board (the array's nominal feed signs, no range bias). A file that does not
+/// read (corrupt, another version) fails the setup rather than run uncorrected.
+#[unsafe(no_mangle)]
+static mut MDRONE_CALIBRATION: [u8; Calibration::FILE_LEN] = [0; Calibration::FILE_LEN];
+
+/// The processing choices of every estimator: the defaults, with the board's calibration.
+fn processing() -> Result<ProcessingConfig, SetupError> {
+    // SAFETY: read once per setup, while no entry writes it (only the host does, between calls).
+    let file = unsafe { core::ptr::read_volatile(addr_of!(MDRONE_CALIBRATION)) };
+    let calibration = match Calibration::from_bytes(&file) {
+        Ok(c) => Some(c),
+        Err(mdrone_core::radar::CalibrationError::NotCalibration) => None,
+        Err(e) => return Err(SetupError::Calibration(e)),
+    };
+    Ok(ProcessingConfig {
+        calibration,
+        ..ProcessingConfig::default()
+    })
 }
 
 /// Lends `MDRONE_RANGE_CUBE` to one estimator; at most one exists at a time.
@@ -188,19 +206,19 @@ macro_rules! estimators {
 
 estimators! {
     mdrone_entry_fft2d => Fft2d: Fft2d<Cq15, L3Storage> =
-        |s| Fft2d::new(&RADAR, &processing(), s),
+        |s| Fft2d::new(&RADAR, &processing()?, s),
     mdrone_entry_fft3d => Fft3d: Fft3d<Cq15, L3Storage> =
-        |s| Fft3d::new(&RADAR, &processing(), s),
+        |s| Fft3d::new(&RADAR, &processing()?, s),
     mdrone_entry_pointcloud => PointCloud: PointCloud<Cq15, L3Storage> =
-        |s| PointCloud::new(&RADAR, &processing(), s),
+        |s| PointCloud::new(&RADAR, &processing()?, s),
     mdrone_entry_music2d => Music2d: Music2d<Cq15, L3Storage> =
-        |s| Music2d::new(&RADAR, &processing(), s),
+        |s| Music2d::new(&RADAR, &processing()?, s),
     mdrone_entry_music3d => Music3d: Music3d<Cq15, L3Storage> =
-        |s| Music3d::new(&RADAR, &processing(), s),
+        |s| Music3d::new(&RADAR, &processing()?, s),
     mdrone_entry_net => Net: Net =
-        |s| Net::new(&RADAR, &processing(), MDRONE_MODEL, s, NetInput(())),
+        |s| Net::new(&RADAR, &processing()?, MDRONE_MODEL, s, NetInput(())),
     mdrone_entry_learned => Learned: Learned<Cq15, L3Storage, Mlp<'static>> =
-        |s| Learned::new(&RADAR, &processing(), MDRONE_LEARNED_MODEL, s),
+        |s| Learned::new(&RADAR, &processing()?, MDRONE_LEARNED_MODEL, s),
 }
 
 static mut ACTIVE: Active = Active::Idle;

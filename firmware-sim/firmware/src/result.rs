@@ -190,6 +190,7 @@ pub fn setup_error_code(e: &mdrone_core::dsp::SetupError) -> u32 {
         E::HeatmapArray => 10,
         E::KeptLoops => 12,
         E::Model(_) => 11,
+        E::Calibration(_) => 13,
     }
 }
 

@@ -238,6 +238,39 @@ impl Sidecar {
     }
 }
 
+/// Check [`Sidecar::from_json`]'s contract on `text` (used by the `sidecar` fuzz target and by
+/// `host/tests/random_input.rs`); `Err` says what broke. An error is clear: a sidecar error
+/// ([`CaptureError::Sidecar`], [`CaptureError::SidecarField`] with a field path, or
+/// [`CaptureError::UnsupportedSchema`]) whose message starts with the file and says more. An
+/// accepted sidecar writes ([`Sidecar::to_json`]) and reads back to the same value.
+pub fn check_contract(path: &Path, text: &str) -> Result<(), String> {
+    match Sidecar::from_json(path, text) {
+        Err(e) => {
+            let msg = e.to_string();
+            let prefix = format!("{}: ", path.display());
+            let (p, detail) = match &e {
+                CaptureError::Sidecar { path, message } => (path, message.clone()),
+                CaptureError::SidecarField {
+                    path,
+                    field,
+                    message,
+                } if !field.is_empty() => (path, message.clone()),
+                CaptureError::UnsupportedSchema { path, found, .. } => (path, found.clone()),
+                other => return Err(format!("not a sidecar error: {other:?}")),
+            };
+            if p != path || !msg.starts_with(&prefix) || detail.is_empty() {
+                return Err(format!("unclear error `{msg}`"));
+            }
+            Ok(())
+        }
+        Ok(s) => match Sidecar::from_json(path, &s.to_json()) {
+            Ok(back) if back == s => Ok(()),
+            Ok(back) => Err(format!("round trip changed {s:?} into {back:?}")),
+            Err(e) => Err(format!("its own JSON is refused: {e}\n{}", s.to_json())),
+        },
+    }
+}
+
 /// A bare file name: no directory part, not `.`/`..`, not empty.
 fn is_plain_name(name: &str) -> bool {
     !name.is_empty()

@@ -218,6 +218,67 @@ pub fn read_frames_csv(path: &Path) -> Result<Vec<f64>, CaptureError> {
     parse_frames_csv(path, &text)
 }
 
+/// Check [`parse_truth_csv`]'s and [`parse_frames_csv`]'s contracts on `text` (used by the
+/// `truth_csv` fuzz target and by `host/tests/random_input.rs`); `Err` says what broke. An
+/// error is clear: a [`CaptureError::Csv`] for `path` naming a line of `text` (1 for an empty
+/// file) with a message. What is accepted writes ([`truth_csv`], [`frames_csv`]) and reads back
+/// bit for bit.
+pub fn check_contract(path: &Path, text: &str) -> Result<(), String> {
+    let lines = text.split('\n').count();
+    let clear = |e: CaptureError| match &e {
+        CaptureError::Csv {
+            path: p,
+            line,
+            message,
+        } if p == path
+            && (1..=lines).contains(line)
+            && !message.is_empty()
+            && e.to_string()
+                .starts_with(&format!("{}:{line}: ", path.display())) =>
+        {
+            Ok(())
+        }
+        _ => Err(format!("unclear error {e:?}: {e}")),
+    };
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    match parse_truth_csv(path, text) {
+        Err(e) => clear(e)?,
+        Ok(s) => {
+            let flat = |s: &[TruthSample]| {
+                s.iter()
+                    .flat_map(|t| {
+                        [
+                            t.t_s,
+                            t.x_m,
+                            t.y_m,
+                            t.z_m,
+                            t.roll_deg,
+                            t.pitch_deg,
+                            t.yaw_deg,
+                        ]
+                    })
+                    .collect::<Vec<_>>()
+            };
+            let back = parse_truth_csv(path, &truth_csv(&s))
+                .map_err(|e| format!("its own truth CSV is refused: {e}"))?;
+            if bits(&flat(&back)) != bits(&flat(&s)) {
+                return Err(format!("truth round trip changed {s:?} into {back:?}"));
+            }
+        }
+    }
+    match parse_frames_csv(path, text) {
+        Err(e) => clear(e)?,
+        Ok(t) => {
+            let back = parse_frames_csv(path, &frames_csv(&t))
+                .map_err(|e| format!("its own frames CSV is refused: {e}"))?;
+            if bits(&back) != bits(&t) {
+                return Err(format!("frames round trip changed {t:?} into {back:?}"));
+            }
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

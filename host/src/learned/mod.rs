@@ -1,10 +1,13 @@
 //! The learned estimator on the host ([`mdrone_core::estimators::learned`]): its training data
-//! ([`data`]), the `f32` reference network ([`float`]), training ([`train`]), the int8
-//! quantisation to the core's blob ([`quantize`]), and the shipped model.
+//! ([`data`]), the `f32` reference network ([`float`]), scoring as the estimator runs it
+//! ([`score`]), training (`train`, with the `train` feature), the int8 quantisation to the
+//! core's blob ([`quantize`]), and the shipped model.
 
 pub mod data;
 pub mod float;
 pub mod quantize;
+pub mod score;
+#[cfg(feature = "train")]
 pub mod train;
 
 use std::sync::OnceLock;

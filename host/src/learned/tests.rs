@@ -1,7 +1,7 @@
 //! The learned estimator's int8 network against its `f32` source, its blob under damage, the
 //! mirror augmentation, training on a tiny split, and the shipped model.
 
-use mdrone_core::estimators::learned::{Candidate, CURRENT_LEN, INPUT_LEN, OUTPUTS, PAST_LEN};
+use mdrone_core::estimators::learned::{INPUT_LEN, OUTPUTS};
 use mdrone_core::nn::mlp::Mlp;
 use mdrone_core::Sample;
 use rand::{Rng, SeedableRng};
@@ -10,7 +10,9 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use super::data::{candidate_error_cm, split_data};
 use super::float::LearnedNet;
 use super::quantize::{int8_error_cm, to_blob};
-use super::train::{mean_error_cm, mirror, train, TrainConfig};
+use super::score::mean_error_cm;
+#[cfg(feature = "train")]
+use super::train::{mirror, train, TrainConfig};
 use super::LearnedModel;
 use crate::dataset::{DatasetSpec, Split};
 
@@ -100,8 +102,10 @@ fn a_damaged_blob_is_an_error_never_a_panic() {
     assert!(mdrone_core::estimators::Learned::new(&radar, &p, &blob[..20], storage).is_err());
 }
 
+#[cfg(feature = "train")]
 #[test]
 fn the_mirror_is_an_involution_that_negates_x_and_u() {
+    use mdrone_core::estimators::learned::{Candidate, CURRENT_LEN, PAST_LEN};
     let x = inputs(1, 4)[0];
     let c = Candidate {
         range_m: 2.0,
@@ -123,6 +127,7 @@ fn the_mirror_is_an_involution_that_negates_x_and_u() {
     assert_eq!((bc, bt), (c, t));
 }
 
+#[cfg(feature = "train")]
 fn tiny() -> Vec<super::data::Sequence> {
     let spec = DatasetSpec {
         sequences: 3,
@@ -137,6 +142,7 @@ fn tiny() -> Vec<super::data::Sequence> {
     d
 }
 
+#[cfg(feature = "train")]
 #[test]
 fn training_on_a_tiny_split_lowers_the_loss_and_resumes() {
     let data = tiny();

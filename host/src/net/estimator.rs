@@ -63,7 +63,7 @@ impl FloatNetwork {
     /// The estimator of `net`, with the heatmaps its shape implies and the default range
     /// window and dynamic range (those the training used).
     pub fn new(radar: &RadarConfig, p: &ProcessingConfig, net: &'static FloatNet) -> Result<Self> {
-        let hm = super::train::heatmaps_of(&net.shape);
+        let hm = super::float::heatmaps_of(&net.shape);
         let setup = |e: mdrone_core::dsp::SetupError| anyhow::anyhow!("Network (f32): {e}");
         let storage = vec![Cq15::ZERO; storage_len::<Cq15>(radar, p).map_err(setup)?];
         // The heatmaps and their scratch.
@@ -81,10 +81,15 @@ impl Estimator for FloatNetwork {
     }
     fn estimate(&mut self, frame: &AdcFrame<'_>) -> Estimate {
         let min_snr_db = self.stage.processing().min_snr_db;
+        let bias_m = self
+            .stage
+            .processing()
+            .calibration
+            .map_or(0.0, |c| c.range_bias_m);
         match self.stage.prepare(frame) {
             Ok(p) => {
                 let pos = self.net.forward(&real_input(p.input), &mut |_, _| {});
-                estimate_of(pos, &p, min_snr_db)
+                estimate_of(pos, &p, min_snr_db).with_range_bias(bias_m)
             }
             Err(v) => Estimate::invalid(v),
         }

@@ -3,6 +3,7 @@
 //! 3×3 / stride 2 / padding 1 with ReLU; single-head attention with a residual; an LSTM from a
 //! zero state with gates stacked input, forget, cell, output; a ReLU-ReLU-linear head).
 
+use mdrone_core::dsp::heatmap::HeatmapConfig;
 use mdrone_core::nn::conv::Conv2d;
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -565,4 +566,31 @@ fn dense(l: &FDense, x: &[f32]) -> Vec<f32> {
             }
         })
         .collect()
+}
+
+/// The heatmaps a network of `shape` reads: its input shape, the default range window start
+/// and dynamic range.
+pub fn heatmaps_of(shape: &NetShape) -> HeatmapConfig {
+    HeatmapConfig {
+        chirps: shape.chirps,
+        range_bins: shape.range_bins,
+        angle_bins: shape.angle_bins,
+        ..Default::default()
+    }
+}
+
+/// The default network for the default heatmaps.
+pub fn default_shape(hm: &HeatmapConfig) -> NetShape {
+    NetShape {
+        chirps: hm.chirps,
+        range_bins: hm.range_bins,
+        angle_bins: hm.angle_bins,
+        conv: [8, 16, 16],
+        angle_strides: [2, 2, 2],
+        token: 64,
+        hidden: 64,
+        head: [64, 32],
+        attention: true,
+        lstm: true,
+    }
 }

@@ -94,6 +94,7 @@ fn shapes_and_macs() {
 
 /// The burn module computes exactly the reference network (same layouts, gate order,
 /// scaling), and exporting it gives back the same weights.
+#[cfg(feature = "train")]
 #[test]
 fn burn_module_is_the_float_network() {
     use super::burn_net::{batch_tensors, BurnNet};

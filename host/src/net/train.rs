@@ -104,33 +104,6 @@ struct State {
     best_val_cm: Option<f64>,
 }
 
-/// The heatmaps a network of `shape` reads: its input shape, the default range window start
-/// and dynamic range.
-pub fn heatmaps_of(shape: &NetShape) -> HeatmapConfig {
-    HeatmapConfig {
-        chirps: shape.chirps,
-        range_bins: shape.range_bins,
-        angle_bins: shape.angle_bins,
-        ..Default::default()
-    }
-}
-
-/// The default network for the default heatmaps.
-pub fn default_shape(hm: &HeatmapConfig) -> NetShape {
-    NetShape {
-        chirps: hm.chirps,
-        range_bins: hm.range_bins,
-        angle_bins: hm.angle_bins,
-        conv: [8, 16, 16],
-        angle_strides: [2, 2, 2],
-        token: 64,
-        hidden: 64,
-        head: [64, 32],
-        attention: true,
-        lstm: true,
-    }
-}
-
 /// Preprocess (or read from the cache) the sequences of `split`, in parallel.
 pub fn split_data(
     spec: &DatasetSpec,

@@ -154,7 +154,10 @@ impl ArrayGeometry {
     }
 }
 
-/// Residual channel mismatch after calibration, per virtual channel `slot·4 + rx`.
+/// A board's channel mismatch, per virtual channel `slot·4 + rx`: by default the small
+/// residual a calibrated board keeps; given large (±20°, a few dB, as real boards have before
+/// calibration, §1.4), an uncalibrated board, which `mdrone calibrate` then measures from a
+/// simulated reflector (host/tests/calibrate.rs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Calibration {
     /// Gain error, dB (σ ≈ 0.5–1 dB, §3.4).
