@@ -2,7 +2,9 @@
 # mdrone's whole test suite: the README's test command, and exactly what .ci/run runs.
 #   1. the firmware built for the IWR6843's Cortex-R4F (armv7r-none-eabihf), which the
 #      firmware-sim tests in step 2 run in the emulated MSS (parity with the host, budgets)
-#   2. every workspace test (unit, property, physics, file formats, end-to-end), release build
+#   2. every workspace test (unit, property, physics, file formats, random input, end-to-end),
+#      release build, with the training stack (the `train` feature)
+#   2b. the default build (no training stack) and its CLI's training-command message
 #   3. the no_std proof: the core linked into a C program with no Rust std and no allocator
 #   4. the core cross-compiled for the IWR6843's Cortex-R4F (armv7r-none-eabihf)
 set -euo pipefail
@@ -13,6 +15,9 @@ firmware-sim/build-firmware.sh
 
 echo "== cargo test --workspace --release --features mdrone/train"
 cargo test --workspace --release --features mdrone/train
+
+echo "== the default build (no training stack, what \`cargo run --release -p mdrone -- demo\` builds)"
+cargo test --release -p mdrone --test cli training_commands
 
 echo "== no_std / no-alloc link check"
 (

@@ -142,3 +142,30 @@ fn demo_writes_point_clouds_that_eval_locates() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("no out-of-box demo frame"));
 }
+
+/// The default build leaves the training stack out: each training command says so and how to
+/// build it, before touching any data (scripts/test.sh runs this on the default build).
+#[cfg(not(feature = "train"))]
+#[test]
+fn training_commands_without_the_train_feature_say_how_to_get_it() {
+    for cmd in ["train", "quantize", "ablation", "learn"] {
+        let o = mdrone(&[cmd]);
+        assert!(!o.status.success(), "{cmd}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            e.contains("needs the training stack") && e.contains("--features train"),
+            "{cmd}: {e}"
+        );
+    }
+}
+
+/// With the `train` feature the training commands are there.
+#[cfg(feature = "train")]
+#[test]
+fn training_commands_with_the_train_feature_are_there() {
+    for cmd in ["train", "quantize", "ablation", "learn"] {
+        let o = mdrone(&[cmd, "--help"]);
+        assert!(o.status.success(), "{cmd}");
+        assert!(!String::from_utf8_lossy(&o.stdout).contains("needs the training stack"));
+    }
+}
