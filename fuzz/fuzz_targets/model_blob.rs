@@ -12,39 +12,12 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use mdrone_core::nn::blob::{self, BlobError, Model};
-use mdrone_core::nn::mlp::Mlp;
+use mdrone::model_pair::check_blob_contract;
+use mdrone_core::nn::blob;
 
 fn check(b: &[u8]) {
-    let crc_ok = || {
-        let h = u16::from_le_bytes([b[6], b[7]]) as usize;
-        let p = u32::from_le_bytes([b[8], b[9], b[10], b[11]]) as usize;
-        let crc = u32::from_le_bytes([b[12], b[13], b[14], b[15]]);
-        b.get(16..16 + h + p).map(|body| blob::crc32(body) == crc)
-    };
-    match Model::parse(b) {
-        Err(e) => {
-            let ok = match e {
-                BlobError::Truncated => b.len() < 16 || crc_ok() != Some(false),
-                BlobError::Magic => b[..4] != blob::MAGIC,
-                BlobError::Version(v) => b[..4] == blob::MAGIC && v != blob::VERSION,
-                BlobError::Checksum => crc_ok() == Some(false),
-                BlobError::Header | BlobError::Shape | BlobError::TooLarge => {
-                    crc_ok() == Some(true)
-                }
-            };
-            assert!(ok && !e.to_string().is_empty(), "unclear blob error {e:?}");
-        }
-        Ok(m) => {
-            let net = m.net().expect("accepted, but net() fails");
-            net.check().expect("accepted, but the net does not check");
-            let again = Model::parse(b).expect("second parse");
-            assert_eq!(format!("{:?}", again.header), format!("{:?}", m.header));
-        }
-    }
-    match Mlp::parse(b) {
-        Err(e) => assert!(!e.to_string().is_empty()),
-        Ok(m) => assert!(m.layers() > 0 && m.inputs() > 0 && m.outputs() > 0),
+    if let Err(e) = check_blob_contract(b) {
+        panic!("{e}");
     }
 }
 

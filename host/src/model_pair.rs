@@ -49,3 +49,58 @@ impl<F> std::fmt::Debug for ModelPair<F> {
             .finish()
     }
 }
+
+/// The model blob parsers' contract (the paper network's `Model`, the learned estimator's
+/// `Mlp`): an error is the one the bytes call for (where that is cheap to
+/// tell: magic, version, checksum), and an accepted blob gives a network that checks, and the
+/// same model when parsed again.
+///
+/// Shared by the `model_blob` fuzz target and `host/tests/random_input.rs`.
+pub fn check_blob_contract(b: &[u8]) -> Result<(), String> {
+    use mdrone_core::nn::blob::{self, BlobError, Model};
+    use mdrone_core::nn::mlp::Mlp;
+    let crc_ok = || {
+        let h = u16::from_le_bytes([b[6], b[7]]) as usize;
+        let p = u32::from_le_bytes([b[8], b[9], b[10], b[11]]) as usize;
+        let crc = u32::from_le_bytes([b[12], b[13], b[14], b[15]]);
+        b.get(16..16 + h + p).map(|body| blob::crc32(body) == crc)
+    };
+    match Model::parse(b) {
+        Err(e) => {
+            let ok = match e {
+                // Shorter than the preamble states, or than the shapes need.
+                BlobError::Truncated => b.len() < 16 || crc_ok() != Some(false),
+                BlobError::Magic => b[..4] != blob::MAGIC,
+                BlobError::Version(v) => b[..4] == blob::MAGIC && v != blob::VERSION,
+                BlobError::Checksum => crc_ok() == Some(false),
+                BlobError::Header | BlobError::Shape | BlobError::TooLarge => {
+                    crc_ok() == Some(true)
+                }
+            };
+            if !ok || e.to_string().is_empty() {
+                return Err(format!("unclear blob error {e:?}"));
+            }
+        }
+        Ok(m) => {
+            let net = m
+                .net()
+                .map_err(|e| format!("accepted, but net() fails: {e}"))?;
+            net.check()
+                .map_err(|e| format!("accepted, but the net does not check: {e:?}"))?;
+            let again = Model::parse(b).map_err(|e| format!("second parse: {e}"))?;
+            if again.header != m.header {
+                return Err("a second parse differs".into());
+            }
+        }
+    }
+    match Mlp::parse(b) {
+        Err(e) if e.to_string().is_empty() => Err(format!("unclear mlp error {e:?}")),
+        Err(_) => Ok(()),
+        Ok(m) => {
+            if m.layers() == 0 || m.inputs() == 0 || m.outputs() == 0 {
+                return Err("accepted an mlp without layers".into());
+            }
+            Ok(())
+        }
+    }
+}

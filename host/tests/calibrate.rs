@@ -246,3 +246,40 @@ fn a_cfg_line_carries_the_calibration_and_the_default_means_none() {
     );
     assert!((got.range_bias_m - c.range_bias_m).abs() < 1e-4);
 }
+
+/// The whole range cube of one pseudo-random frame of `cfg` with `calibration` (Q15 product
+/// path, no clutter removal).
+fn cube_of(cfg: &RadarConfig, calibration: Option<Calibration>) -> Vec<Cq15> {
+    use mdrone_core::dsp::{storage_len, Frontend, ProcessingConfig};
+    let mut x = 12345u32;
+    let mut next = || {
+        x = x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+        (x >> 20) as i16 - 2048
+    };
+    let data: Vec<Cq15> = (0..cfg.frame_samples())
+        .map(|_| Cq15::new(next(), next()))
+        .collect();
+    let frame = AdcFrame::new(cfg, &data).unwrap();
+    let p = ProcessingConfig {
+        calibration,
+        clutter: ClutterRemoval::Off,
+        ..ProcessingConfig::default()
+    };
+    let n = storage_len::<Cq15>(cfg, &p).unwrap();
+    let mut f = Frontend::new(cfg, &p, vec![Cq15::default(); n]).unwrap();
+    let (cube, _, _) = f.process(&frame).unwrap();
+    cube.as_slice().to_vec()
+}
+
+#[test]
+fn a_nominal_calibration_is_the_uncalibrated_chain_bit_for_bit() {
+    for cfg in [RadarConfig::ISK_3D, RadarConfig::AOP_3D] {
+        let a = mdrone_core::radar::VirtualArray::new(&cfg).unwrap();
+        let nominal = Calibration::nominal(&a);
+        assert_eq!(cube_of(&cfg, None), cube_of(&cfg, Some(nominal)));
+        // A real correction changes the channels it touches.
+        let mut c = nominal;
+        c.coeffs_q15[0] = [0, 32767];
+        assert_ne!(cube_of(&cfg, None), cube_of(&cfg, Some(c)));
+    }
+}

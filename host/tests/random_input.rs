@@ -7,9 +7,9 @@
 //! random numbers in the number fields, random lines of known commands) and pure random bytes.
 //! On each, the parser must not panic and must keep its contract: an error is a clear error
 //! (names the file and the line or field), and what is accepted writes and reads back to the
-//! same value (`tiprofile::check_contract`, `sidecar::check_contract`, `truth::check_contract`;
-//! for the blobs, [`check_blob`] here). The fuzz targets `cfg_parser`, `sidecar`, `truth_csv`
-//! and `model_blob` (`fuzz/`) check the same properties with libFuzzer.
+//! same value (`tiprofile::check_contract`, `sidecar::check_contract`, `truth::check_contract`,
+//! `model_pair::check_blob_contract`). The fuzz targets `cfg_parser`, `sidecar`, `truth_csv` and
+//! `model_blob` (`fuzz/`) check the same properties with libFuzzer.
 //!
 //! ```sh
 //! cargo test -p mdrone --release --test random_input
@@ -19,8 +19,9 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
 use mdrone::io::{sidecar, truth, Sidecar, SidecarFile, TruthSample};
+use mdrone::model_pair::check_blob_contract;
 use mdrone::tiprofile;
-use mdrone_core::nn::blob::{self, BlobError, Model};
+use mdrone_core::nn::blob::{self, Model};
 use mdrone_core::nn::mlp::Mlp;
 use mdrone_core::radar::{ArrayKind, RadarConfig};
 use rand::{Rng, RngCore, SeedableRng};
@@ -605,57 +606,6 @@ fn truth_csv_regressions() {
 // ---------------------------------------------------------------------------------------------
 // Model blobs
 
-/// The blob parsers' contract: an error is the one the bytes call for (where that is cheap to
-/// tell: magic, version, checksum), and an accepted blob gives a network that checks, and the
-/// same model when parsed again.
-fn check_blob(b: &[u8]) -> Result<(), String> {
-    let crc_ok = || {
-        let h = u16::from_le_bytes([b[6], b[7]]) as usize;
-        let p = u32::from_le_bytes([b[8], b[9], b[10], b[11]]) as usize;
-        let crc = u32::from_le_bytes([b[12], b[13], b[14], b[15]]);
-        b.get(16..16 + h + p).map(|body| blob::crc32(body) == crc)
-    };
-    match Model::parse(b) {
-        Err(e) => {
-            let ok = match e {
-                // Shorter than the preamble states, or than the shapes need.
-                BlobError::Truncated => b.len() < 16 || crc_ok() != Some(false),
-                BlobError::Magic => b[..4] != blob::MAGIC,
-                BlobError::Version(v) => b[..4] == blob::MAGIC && v != blob::VERSION,
-                BlobError::Checksum => crc_ok() == Some(false),
-                BlobError::Header | BlobError::Shape | BlobError::TooLarge => {
-                    crc_ok() == Some(true)
-                }
-            };
-            if !ok || e.to_string().is_empty() {
-                return Err(format!("unclear blob error {e:?}"));
-            }
-        }
-        Ok(m) => {
-            let net = m
-                .net()
-                .map_err(|e| format!("accepted, but net() fails: {e}"))?;
-            net.check()
-                .map_err(|e| format!("accepted, but the net does not check: {e:?}"))?;
-            let again = Model::parse(b).map_err(|e| format!("second parse: {e}"))?;
-            // Debug, not ==: a header float may be NaN (not refused by the parser).
-            if format!("{:?}", again.header) != format!("{:?}", m.header) {
-                return Err("a second parse differs".into());
-            }
-        }
-    }
-    match Mlp::parse(b) {
-        Err(e) if e.to_string().is_empty() => Err(format!("unclear mlp error {e:?}")),
-        Err(_) => Ok(()),
-        Ok(m) => {
-            if m.layers() == 0 || m.inputs() == 0 || m.outputs() == 0 {
-                return Err("accepted an mlp without layers".into());
-            }
-            Ok(())
-        }
-    }
-}
-
 /// Recompute the preamble's CRC-32 over the body the (possibly mutated) lengths state (`len`
 /// reads it from the preamble), so the mutation reaches the header and tensor checks.
 fn fix_crc(b: &mut [u8], len: impl Fn(&[u8]) -> usize) {
@@ -685,8 +635,8 @@ fn mlp_len(b: &[u8]) -> usize {
 fn model_blobs_under_random_input() {
     let nn = mdrone::net::estimator::SHIPPED_BLOB;
     let mlp = mdrone::learned::SHIPPED_BLOB;
-    check_blob(nn).unwrap();
-    check_blob(mlp).unwrap();
+    check_blob_contract(nn).unwrap();
+    check_blob_contract(mlp).unwrap();
     Model::parse(nn).unwrap();
     Mlp::parse(mlp).unwrap();
     let h_len = u16::from_le_bytes([nn[6], nn[7]]) as usize;
@@ -746,14 +696,14 @@ fn model_blobs_under_random_input() {
             cases.push(d);
         }
     }
-    run("model blob", &cases, check_blob);
+    run("model blob", &cases, check_blob_contract);
     let ok = accepted(&cases, |b| Model::parse(b).is_ok() || Mlp::parse(b).is_ok());
     eprintln!("blob: {ok} of {} mutated blobs accepted", cases.len());
     assert!(ok > cases.len() / 10, "{ok}");
     run(
         "model blob bytes",
         &random_cases(0xB10C, 500, 256),
-        check_blob,
+        check_blob_contract,
     );
     // Random bytes after a valid preamble.
     let mut rng = Rand::seed_from_u64(0xB10D);
@@ -776,5 +726,5 @@ fn model_blobs_under_random_input() {
             d
         })
         .collect();
-    run("model blob framed", &framed, check_blob);
+    run("model blob framed", &framed, check_blob_contract);
 }

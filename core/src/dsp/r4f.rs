@@ -572,14 +572,7 @@ fn scatter_fits(n: usize, dst_len: usize, start: usize, stride: usize) -> bool {
 pub(crate) fn scatter(src: &[Cq15], dst: &mut [Cq15], start: usize, stride: usize) {
     let n = src.len();
     if !scatter_fits(n, dst.len(), start, stride) {
-        let mut at = start;
-        for v in src {
-            if let Some(o) = dst.get_mut(at) {
-                *o = *v;
-            }
-            at += stride;
-        }
-        return;
+        return super::range::scatter_portable(src, dst, start, stride);
     }
     // SAFETY: reads the `n` words of `src`; writes `dst[start + i·stride]` for `i < n`, all
     // inside `dst` (checked above). Cq15 is a 4-byte aligned word.
@@ -615,14 +608,7 @@ pub(crate) fn scatter_mul(
 ) {
     let n = src.len();
     if !scatter_fits(n, dst.len(), start, stride) || c.re == i16::MIN || c.im == i16::MIN {
-        let mut at = start;
-        for v in src {
-            if let Some(o) = dst.get_mut(at) {
-                *o = <Cq15 as crate::num::Sample>::twiddle_mul(c, *v, ov);
-            }
-            at += stride;
-        }
-        return;
+        return super::range::scatter_mul_portable(src, c, dst, start, stride, ov);
     }
     let q: u32;
     // SAFETY: reads the `n` words of `src`; writes `dst[start + i·stride]` for `i < n`, all

@@ -436,7 +436,7 @@ impl<S: Sample> RangeProcessor<S> {
     }
 
     /// Window and range-FFT one chirp of channel `ch` into loop `l` of `cube` (its kept
-    /// bins, sign-corrected); returns the FFT's shift.
+    /// bins, corrected by the channel's feed sign or calibration); returns the FFT's shift.
     #[inline(always)]
     fn transform(
         &self,
@@ -613,6 +613,35 @@ fn mean_chirp(
 pub(crate) fn remove_mean_portable<S: Sample>(x: &mut [S], n: u32, sat: &mut bool) {
     let m = S::mean(sum_portable(x), n);
     sub_each_portable(x, m, sat);
+}
+
+/// The portable reference of every [`Sample::scatter`].
+pub(crate) fn scatter_portable<S: Sample>(src: &[S], dst: &mut [S], start: usize, stride: usize) {
+    let mut at = start;
+    for v in src {
+        if let Some(o) = dst.get_mut(at) {
+            *o = *v;
+        }
+        at += stride;
+    }
+}
+
+/// The portable reference of every [`Sample::scatter_mul`].
+pub(crate) fn scatter_mul_portable<S: Sample>(
+    src: &[S],
+    c: S,
+    dst: &mut [S],
+    start: usize,
+    stride: usize,
+    ov: &mut crate::num::Overflow,
+) {
+    let mut at = start;
+    for v in src {
+        if let Some(o) = dst.get_mut(at) {
+            *o = S::twiddle_mul(c, *v, ov);
+        }
+        at += stride;
+    }
 }
 
 /// The portable reference of every [`Sample::sum`].

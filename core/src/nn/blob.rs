@@ -160,20 +160,9 @@ impl Header {
     }
 }
 
-/// CRC-32 (IEEE 802.3, reflected, as zlib's), bit by bit: run once at load.
+/// CRC-32 (IEEE 802.3, reflected, as zlib's): the wire format's ([`crate::output::wire::crc32`]).
 pub fn crc32(bytes: &[u8]) -> u32 {
-    let mut c = !0u32;
-    for &b in bytes {
-        c ^= b as u32;
-        for _ in 0..8 {
-            c = if c & 1 != 0 {
-                (c >> 1) ^ 0xEDB8_8320
-            } else {
-                c >> 1
-            };
-        }
-    }
-    !c
+    crate::output::wire::crc32(bytes)
 }
 
 /// The conv shapes of a CNN over `in_c` maps.

@@ -204,13 +204,7 @@ pub trait Sample: Copy + Default + PartialEq + Debug + Send + Sync + 'static {
     /// [`Cq15`] replaces it on the R4F with an assembly kernel that moves the same words.
     #[inline]
     fn scatter(src: &[Self], dst: &mut [Self], start: usize, stride: usize) {
-        let mut at = start;
-        for v in src {
-            if let Some(o) = dst.get_mut(at) {
-                *o = *v;
-            }
-            at += stride;
-        }
+        crate::dsp::range::scatter_portable(src, dst, start, stride)
     }
     /// `dst[start + i·stride] = c · src[i]` ([`Self::twiddle_mul`]) for every `src[i]` that
     /// lands inside `dst`: a calibrated channel's range bins into the cube.
@@ -224,13 +218,7 @@ pub trait Sample: Copy + Default + PartialEq + Debug + Send + Sync + 'static {
         stride: usize,
         ov: &mut Overflow,
     ) {
-        let mut at = start;
-        for v in src {
-            if let Some(o) = dst.get_mut(at) {
-                *o = Self::twiddle_mul(c, *v, ov);
-            }
-            at += stride;
-        }
+        crate::dsp::range::scatter_mul_portable(src, c, dst, start, stride, ov)
     }
     /// `self · g` with `g` a real Q15 gain (a window coefficient).
     fn scale_q15(self, g: i16) -> Self;

@@ -40,6 +40,7 @@
 use super::array::{VirtualArray, VirtualElement, MAX_VIRTUAL};
 use super::config::{RadarConfig, NUM_RX};
 use crate::num::Cf32;
+use crate::output::wire::crc32;
 
 /// One coefficient of magnitude 1 in Q15, as TI's CLI turns `1` into (saturated).
 const Q15_ONE: i16 = i16::MAX;
@@ -117,18 +118,6 @@ impl core::fmt::Display for CalibrationError {
 }
 
 impl core::error::Error for CalibrationError {}
-
-/// CRC-32 (IEEE 802.3, reflected, as zlib), bitwise: 60 bytes once per setup.
-fn crc32(bytes: &[u8]) -> u32 {
-    let mut crc = !0u32;
-    for &b in bytes {
-        crc ^= b as u32;
-        for _ in 0..8 {
-            crc = (crc >> 1) ^ (0xEDB8_8320 & (crc & 1).wrapping_neg());
-        }
-    }
-    !crc
-}
 
 /// `x` in Q15, rounded, saturated to ±32767 (TI saturates to the int16 range; −32768 is
 /// left out so that a coefficient is a safe Q15 multiplier, see `num::q15_product`).
@@ -445,48 +434,6 @@ mod tests {
         let c = Calibration::nominal(&a);
         for e in a.elements() {
             assert_eq!(c.coefficient(e).re, e.sign as f32 * 32767.0 / 32768.0);
-        }
-    }
-
-    /// The range cube of one pseudo-random frame with `cal` (Q15 product path).
-    fn cube_of(cfg: &RadarConfig, cal: Option<Calibration>) -> [crate::Cq15; 4096] {
-        use crate::dsp::{Frontend, ProcessingConfig};
-        use crate::Cq15;
-        extern crate std;
-        let mut x = 12345u32;
-        let mut next = || {
-            x = x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-            (x >> 20) as i16 - 2048
-        };
-        let data: std::vec::Vec<Cq15> = (0..cfg.frame_samples())
-            .map(|_| Cq15::new(next(), next()))
-            .collect();
-        let frame = crate::AdcFrame::new(cfg, &data).unwrap();
-        let p = ProcessingConfig {
-            calibration: cal,
-            clutter: crate::dsp::ClutterRemoval::Off,
-            ..ProcessingConfig::default()
-        };
-        let n = crate::dsp::storage_len::<Cq15>(cfg, &p).unwrap();
-        let mut f = Frontend::new(cfg, &p, std::vec![Cq15::new(0, 0); n]).unwrap();
-        let (cube, _, _) = f.process(&frame).unwrap();
-        let mut out = [Cq15::new(0, 0); 4096];
-        for (o, v) in out.iter_mut().zip(cube.as_slice()) {
-            *o = *v;
-        }
-        out
-    }
-
-    #[test]
-    fn nominal_calibration_is_the_uncalibrated_chain_bit_for_bit() {
-        for cfg in [RadarConfig::ISK_3D, RadarConfig::AOP_3D] {
-            let a = VirtualArray::new(&cfg).unwrap();
-            let nominal = Calibration::nominal(&a);
-            assert_eq!(cube_of(&cfg, None), cube_of(&cfg, Some(nominal)));
-            // A real correction changes the channels it touches.
-            let mut c = nominal;
-            c.coeffs_q15[0] = [0, 32767];
-            assert_ne!(cube_of(&cfg, None), cube_of(&cfg, Some(c)));
         }
     }
 
