@@ -13,7 +13,7 @@ use mdrone::dataset::DatasetSpec;
 #[derive(Args)]
 pub struct LearnArgs {
     /// Training sequences' dataset: sequences (its training split, 8 in 10, is used).
-    #[arg(long, default_value_t = 250)]
+    #[arg(long, default_value_t = 1000)]
     pub sequences: u32,
     /// Seconds per training sequence.
     #[arg(long, default_value_t = 12.0)]
@@ -21,9 +21,13 @@ pub struct LearnArgs {
     /// Master seed of the training dataset.
     #[arg(long, default_value_t = DatasetSpec::DEFAULT_SEED)]
     pub seed: u64,
-    /// Seconds per validation sequence (the default dataset's validation split).
-    #[arg(long, default_value_t = 20.0)]
+    /// Seconds per validation sequence.
+    #[arg(long, default_value_t = 60.0)]
     pub val_seconds: f64,
+    /// Validation sequences' dataset: sequences (its validation split, 1 in 10, selects the
+    /// network: 300 give 30 flights; the default dataset's 100, its own 10).
+    #[arg(long, default_value_t = 300)]
+    pub val_sequences: u32,
     /// Azimuth FFT of the candidate search and the patch.
     #[arg(long, default_value_t = 32)]
     pub az_fft: usize,
@@ -34,7 +38,7 @@ pub struct LearnArgs {
     #[arg(long)]
     pub cache_only: bool,
     /// Epochs.
-    #[arg(long, default_value_t = 40)]
+    #[arg(long, default_value_t = 60)]
     pub epochs: usize,
     /// Frames per batch.
     #[arg(long, default_value_t = 256)]
@@ -43,7 +47,7 @@ pub struct LearnArgs {
     #[arg(long, default_value_t = 2e-3)]
     pub lr: f64,
     /// Seed of the weights, the batch order and the mirroring.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 3)]
     pub train_seed: u64,
     /// Hidden layer widths.
     #[arg(long, value_delimiter = ',', default_value = "128,128,64")]
@@ -61,6 +65,10 @@ pub struct LearnArgs {
     /// Without the mirror augmentation (the ablation).
     #[arg(long)]
     pub no_mirror: bool,
+    /// Score (and select the epoch) with the kept candidate alone, not averaged with the
+    /// others on the same drone (the ablation; the estimator always combines).
+    #[arg(long)]
+    pub no_combine: bool,
     /// Estimates whose predicted error exceeds this are flagged not valid, cm.
     #[arg(long, default_value_t = 25.0)]
     pub max_error_cm: f32,
@@ -104,6 +112,7 @@ pub fn learn(a: LearnArgs) -> Result<()> {
         ..DatasetSpec::default()
     };
     let val_spec = DatasetSpec {
+        sequences: a.val_sequences,
         seconds: a.val_seconds,
         ..DatasetSpec::default()
     };
@@ -125,6 +134,11 @@ pub fn learn(a: LearnArgs) -> Result<()> {
     if a.cache_only {
         return Ok(());
     }
+    let choice = if a.no_combine {
+        Choice::PredictedAlone
+    } else {
+        Choice::Predicted
+    };
     let cfg = TrainConfig {
         epochs: a.epochs,
         batch: a.batch,
@@ -138,6 +152,7 @@ pub fn learn(a: LearnArgs) -> Result<()> {
         az_fft: a.az_fft,
         confidence_weight: a.confidence_weight,
         max_error_cm: a.max_error_cm,
+        choice,
         out: a.out.clone(),
     };
     let t1 = std::time::Instant::now();
@@ -149,8 +164,8 @@ pub fn learn(a: LearnArgs) -> Result<()> {
     let mdln = a.out.join("learned.mdln");
     best.save_json(&json)?;
     std::fs::write(&mdln, &blob).with_context(|| format!("writing {}", mdln.display()))?;
-    let f = score::mean_error_cm(&best, &val);
-    let q = quantize::int8_error_cm(&blob, &val)?;
+    let f = score::mean_error_cm_by(&best, &val, choice);
+    let q = quantize::int8_error_cm(&blob, &val, choice)?;
     println!(
         "{} epochs ({:.0} s training, {:.0} s features); validation mean error: candidates {:.2} cm, f32 {f:.2} cm, int8 {q:.2} cm; {} parameters, {} bytes: {}, {}",
         epochs.len(),
@@ -163,7 +178,9 @@ pub fn learn(a: LearnArgs) -> Result<()> {
         mdln.display()
     );
     println!(
-        "validation, f32, by the candidate kept: the predicted best {f:.2} cm, the strongest {:.2} cm, the best in hindsight {:.2} cm",
+        "validation, f32, by the candidate kept: the predicted best with the others on the drone {:.2} cm, alone {:.2} cm, the strongest {:.2} cm, the best in hindsight {:.2} cm",
+        score::mean_error_cm_by(&best, &val, Choice::Predicted),
+        score::mean_error_cm_by(&best, &val, Choice::PredictedAlone),
         score::mean_error_cm_by(&best, &val, Choice::Strongest),
         score::mean_error_cm_by(&best, &val, Choice::Oracle)
     );
@@ -175,7 +192,7 @@ pub fn learn(a: LearnArgs) -> Result<()> {
             "ablation row: {name},32,{},{},{f:.2},{:.2},{secs:.0}",
             best.parameters(),
             epochs.len(),
-            score::mean_error_cm(&best, &test)
+            score::mean_error_cm_by(&best, &test, choice)
         );
     }
     Ok(())

@@ -28,6 +28,11 @@
 //!    sets validity. Position is analytic from (r, u, w), so the network is translation
 //!    invariant by construction: it moves a candidate by centimetres, it never answers
 //!    between a drone and a ghost.
+//! 5. **Combination**: one drone often gives two or three candidates (its rotors and body
+//!    span more than the candidates' separation), each refined onto it with its own noise.
+//!    The refined candidates within [`COMBINE_RADIUS_M`] of the kept one are averaged,
+//!    weighted by their inverse predicted error squared ([`combine`]); a ghost is farther
+//!    and does not count.
 //!
 //! A frame without a valid estimate reports the last valid one's position as its best guess
 //! for up to [`HOLD_FRAMES`] frames ([`Hold`]), still flagged not valid.
@@ -530,9 +535,10 @@ impl Refiner for Mlp<'_> {
 
 /// One frame's estimate from its candidates and their features: each candidate's features
 /// completed with the previous estimate's ([`track_features`]), the network on each, the
-/// candidate `pick` keeps ([`select`] in the estimator), its estimate, and the state it
-/// leaves for the next frame ([`track_of`]). No candidate, or a network that refuses its
-/// input: not valid, no state.
+/// candidate the `rule` keeps, averaged with the others on the same drone ([`Rule`]; the
+/// estimator's is [`Rule::ESTIMATOR`]), its estimate, and the state it leaves for the next
+/// frame ([`track_of`]). No candidate, or a network that refuses its input: not valid, no
+/// state.
 pub fn decide<N: Refiner + ?Sized>(
     net: &N,
     candidates: &[Candidate],
@@ -540,7 +546,7 @@ pub fn decide<N: Refiner + ?Sized>(
     previous: Option<&Track>,
     saturated: bool,
     min_snr_db: f32,
-    pick: &dyn Fn(&[[f32; OUTPUTS]]) -> usize,
+    rule: Rule<'_>,
 ) -> (Estimate, Option<Track>) {
     let n = candidates.len().min(inputs.len()).min(CANDIDATES);
     let mut outs = [[0.0f32; OUTPUTS]; CANDIDATES];
@@ -557,10 +563,85 @@ pub fn decide<N: Refiner + ?Sized>(
         none.saturated = saturated;
         return (none, None);
     }
-    let best = pick(&outs[..n]).min(n - 1);
-    let c = candidates[best];
-    let est = estimate_of(&c, &outs[best], saturated, min_snr_db, net.max_error_cm());
-    (est, track_of(&c, &outs[best], &est))
+    let best = (rule.pick)(&outs[..n]).min(n - 1);
+    let (c, out) = combine(&candidates[..n], &outs[..n], best, rule.combine_m);
+    let est = estimate_of(&c, &out, saturated, min_snr_db, net.max_error_cm());
+    (est, track_of(&c, &out, &est))
+}
+
+/// How a frame's estimate is made of its refined candidates.
+#[derive(Clone, Copy)]
+pub struct Rule<'a> {
+    /// Which candidate is kept, from the network's outputs.
+    pub pick: &'a dyn Fn(&[[f32; OUTPUTS]]) -> usize,
+    /// Refined candidates within this distance of the kept one are averaged with it
+    /// ([`combine`]; 0: the kept one alone), m.
+    pub combine_m: f32,
+}
+
+impl Rule<'static> {
+    /// The estimator's: the candidate predicted best ([`select`]), combined within
+    /// [`COMBINE_RADIUS_M`].
+    pub const ESTIMATOR: Rule<'static> = Rule {
+        pick: &select,
+        combine_m: COMBINE_RADIUS_M,
+    };
+}
+
+/// Refined candidates within this distance of the kept one are the same drone, m: a drone's
+/// rotors and body span up to about 0.4 m, so one drone often gives two or three candidates
+/// (they are only [`CANDIDATE_SEPARATION_BINS`] range bins apart), each refined onto it.
+pub const COMBINE_RADIUS_M: f32 = 0.2;
+
+/// The kept candidate `best` refined by `outs[best]`, averaged with the other refined
+/// candidates within `radius_m` of it, each weighted by its inverse predicted error squared
+/// (the inverse-variance mean, the network's error as its standard deviation). Returned as a
+/// candidate and outputs that do not move it, with the kept one's SNR and predicted error.
+/// A radius of 0 keeps the candidate alone.
+pub fn combine(
+    candidates: &[Candidate],
+    outs: &[[f32; OUTPUTS]],
+    best: usize,
+    radius_m: f32,
+) -> (Candidate, [f32; OUTPUTS]) {
+    let xyz = |(r, u, w, _): (f32, f32, f32, f32)| {
+        let v = libm::sqrtf((1.0 - u * u - w * w).max(0.0));
+        [r * u, r * v, r * w]
+    };
+    let kept = candidates[best].refined(&outs[best]);
+    let at = xyz(kept);
+    let mut sum = [0.0f32; 3];
+    let mut weights = 0.0f32;
+    for (k, (c, o)) in candidates.iter().zip(outs).enumerate() {
+        let ruw = c.refined(o);
+        let p = xyz(ruw);
+        let d2 = (0..3).map(|i| (p[i] - at[i]) * (p[i] - at[i])).sum::<f32>();
+        // The kept one always counts (also when its position is NaN).
+        if !(k == best || d2 < radius_m * radius_m) {
+            continue;
+        }
+        let e = ruw.3.max(1.0);
+        let wgt = 1.0 / (e * e);
+        if !wgt.is_finite() {
+            continue;
+        }
+        sum[0] += wgt * ruw.0;
+        sum[1] += wgt * ruw.1;
+        sum[2] += wgt * ruw.2;
+        weights += wgt;
+    }
+    let mean = if weights > 0.0 {
+        (sum[0] / weights, sum[1] / weights, sum[2] / weights)
+    } else {
+        (kept.0, kept.1, kept.2)
+    };
+    let c = Candidate {
+        range_m: mean.0,
+        u: mean.1,
+        w: mean.2,
+        snr_db: candidates[best].snr_db,
+    };
+    (c, [0.0, 0.0, 0.0, outs[best][3]])
 }
 
 /// `p` with an `az_fft`-point azimuth grid (the network's).
@@ -651,7 +732,7 @@ impl<S: Sample, B: AsMut<[S]>, N: Refiner> Estimator for Learned<S, B, N> {
                 self.previous.as_ref(),
                 p.saturated,
                 min_snr_db,
-                &select,
+                Rule::ESTIMATOR,
             ),
             Err(v) => {
                 self.previous = None;
@@ -723,5 +804,40 @@ mod tests {
         );
         assert_eq!(q8(f32::NAN), 0);
         assert_eq!((q8(2.0), q8(-2.0)), (127, -127));
+    }
+
+    #[test]
+    fn candidates_on_the_same_drone_are_averaged_by_their_predicted_errors() {
+        let at = |range_m: f32| Candidate {
+            range_m,
+            u: 0.1,
+            w: 0.0,
+            snr_db: 20.0,
+        };
+        // Two candidates 13 cm apart refined to 2.00 m and 2.04 m (predicted 2 cm and 4 cm),
+        // and a ghost 1 m away.
+        let cands = [at(2.0), at(2.13), at(3.0)];
+        let outs = [
+            [0.0, 0.0, 0.0, 0.2],
+            [-0.9, 0.0, 0.0, 0.4],
+            [0.0, 0.0, 0.0, 0.1],
+        ];
+        let (c, o) = combine(&cands, &outs, 0, COMBINE_RADIUS_M);
+        // Inverse-variance weights 1/4 and 1/16: (2.00 · 4 + 2.04 · 1) / 5.
+        assert!((c.range_m - 2.008).abs() < 1e-5, "{}", c.range_m);
+        assert_eq!(
+            (o[3], c.snr_db),
+            (0.2, 20.0),
+            "the kept one's error and SNR"
+        );
+        assert_eq!(c.refined(&o).0, c.range_m, "the outputs do not move it");
+        let (alone, _) = combine(&cands, &outs, 0, 0.0);
+        assert_eq!(alone.range_m, 2.0, "radius 0: the kept candidate alone");
+        let (ghost, _) = combine(&cands, &outs, 2, COMBINE_RADIUS_M);
+        assert_eq!(ghost.range_m, 3.0, "nothing else within the radius");
+        // A NaN output neither poisons the mean nor is chosen over the kept one.
+        let nan = [[0.0, 0.0, 0.0, 0.2], [f32::NAN; OUTPUTS], [0.0; OUTPUTS]];
+        let (c, _) = combine(&cands, &nan, 0, COMBINE_RADIUS_M);
+        assert_eq!(c.range_m, 2.0);
     }
 }

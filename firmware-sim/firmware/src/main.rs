@@ -171,7 +171,10 @@ impl AsMut<[Cq15]> for L3Storage {
 /// The estimator list: `entry symbol => Method variant: estimator type = |storage| build`.
 macro_rules! estimators {
     ($($entry:ident => $method:ident : $ty:ty = $build:expr),+ $(,)?) => {
-        /// The estimator that owns the range cube now.
+        /// The estimator that owns the range cube now. A tag first, `Idle` zero: the static
+        /// starts all zeros, so it lives in `.bss` and its 30 KB need no load image in TCMA
+        /// (a niche-packed `Idle` is not all zeros and would).
+        #[repr(u32)]
         enum Active {
             /// None yet.
             Idle,

@@ -103,8 +103,13 @@ pub fn to_blob(net: &LearnedNet, cal: &[Vec<f32>]) -> Result<Vec<u8>> {
 }
 
 /// Mean 3-D error of the int8 network of `blob` over the in-view frames of `data`, run as the
-/// estimator runs it, cm (as [`super::score::mean_error_cm`] scores the `f32` one).
-pub fn int8_error_cm(blob: &[u8], data: &[super::data::Sequence]) -> Result<f64> {
+/// estimator runs it (or by `choice`), cm (as [`super::score::mean_error_cm_by`] scores the
+/// `f32` one).
+pub fn int8_error_cm(
+    blob: &[u8],
+    data: &[super::data::Sequence],
+    choice: super::score::Choice,
+) -> Result<f64> {
     use mdrone_core::estimators::learned::INPUT_LEN;
     let net = Mlp::parse(blob).map_err(|e| anyhow::anyhow!("{e}"))?;
     if net.inputs() != INPUT_LEN {
@@ -114,6 +119,6 @@ pub fn int8_error_cm(blob: &[u8], data: &[super::data::Sequence]) -> Result<f64>
         );
     }
     Ok(super::score::mean_error_of(data, &|q| {
-        super::score::run_sequence(q, &net, super::score::Choice::Predicted)
+        super::score::run_sequence(q, &net, choice)
     }))
 }

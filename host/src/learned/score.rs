@@ -4,7 +4,7 @@
 //! tests; needs no training stack.
 
 use mdrone_core::estimators::learned::{
-    decide, select, Candidate, Hold, Refiner, Track, INPUT_LEN, OUTPUTS,
+    decide, select, Candidate, Hold, Refiner, Rule, Track, COMBINE_RADIUS_M, INPUT_LEN, OUTPUTS,
 };
 use rayon::prelude::*;
 
@@ -39,8 +39,11 @@ pub fn refined_position_m(c: &Candidate, o: &[f32; 4]) -> [f32; 3] {
 /// Which candidate a frame's estimate keeps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Choice {
-    /// The one the network predicts best (the estimator's rule).
+    /// The one the network predicts best, averaged with the others on the same drone (the
+    /// estimator's rule, [`mdrone_core::estimators::learned::combine`]).
     Predicted,
+    /// The one the network predicts best, alone (the ablation without the combination).
+    PredictedAlone,
     /// The strongest (the 3D FFT's).
     Strongest,
     /// The one nearest the truth after refinement (an oracle: the bound selection can reach).
@@ -67,7 +70,7 @@ pub fn run_sequence<N: Refiner + ?Sized>(seq: &Sequence, net: &N, choice: Choice
                 (0..3).map(|i| (p[i] - f.truth_m[i]).powi(2)).sum::<f32>()
             };
             let pick = |o: &[[f32; OUTPUTS]]| match choice {
-                Choice::Predicted => select(o),
+                Choice::Predicted | Choice::PredictedAlone => select(o),
                 Choice::Strongest => 0,
                 Choice::Oracle => (0..o.len())
                     .min_by(|&a, &b| err(a, o).total_cmp(&err(b, o)))
@@ -80,7 +83,13 @@ pub fn run_sequence<N: Refiner + ?Sized>(seq: &Sequence, net: &N, choice: Choice
                 previous.as_ref(),
                 false,
                 min_snr_db(),
-                &pick,
+                Rule {
+                    pick: &pick,
+                    combine_m: match choice {
+                        Choice::Predicted => COMBINE_RADIUS_M,
+                        Choice::PredictedAlone | Choice::Strongest | Choice::Oracle => 0.0,
+                    },
+                },
             );
             previous = track;
             hold.apply(est).position_m

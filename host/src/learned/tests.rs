@@ -164,6 +164,7 @@ fn training_on_a_tiny_split_lowers_the_loss_and_resumes() {
         az_fft: 32,
         confidence_weight: 0.5,
         max_error_cm: 25.0,
+        choice: super::score::Choice::Predicted,
         out: out.clone(),
     };
     let first = train(&cfg(3), tr, val, false).unwrap();
@@ -202,7 +203,7 @@ fn the_shipped_model_is_within_1_cm_of_its_f32_source_and_beats_its_candidates()
     std::fs::remove_dir_all(&dir).ok();
     let (fe, qe, ce) = (
         mean_error_cm(f, &val),
-        int8_error_cm(m.blob, &val).unwrap(),
+        int8_error_cm(m.blob, &val, super::score::Choice::Predicted).unwrap(),
         candidate_error_cm(&val),
     );
     assert!((fe - qe).abs() <= 1.0, "f32 {fe:.2} cm, int8 {qe:.2} cm");

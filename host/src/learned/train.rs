@@ -37,7 +37,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 use super::data::{candidate_position_m, Sequence};
 use super::float::{Dense, LearnedNet};
-use super::score::{mean_error_cm, usable};
+use super::score::{mean_error_cm_by, usable, Choice};
 use crate::net::train::learning_rate;
 
 /// Training choices.
@@ -68,6 +68,9 @@ pub struct TrainConfig {
     /// The validity threshold the network is scored with (as the shipped estimator uses it),
     /// cm.
     pub max_error_cm: f32,
+    /// How validation keeps a frame's candidate: [`Choice::Predicted`] as the estimator does,
+    /// or [`Choice::PredictedAlone`] for the ablation without the combination.
+    pub choice: Choice,
     /// Checkpoints and the state.
     pub out: PathBuf,
 }
@@ -338,7 +341,7 @@ pub fn train(
         }
         bar.finish_and_clear();
         let net = model.to_float(&start);
-        let val_cm = mean_error_cm(&net, val);
+        let val_cm = mean_error_cm_by(&net, val, cfg.choice);
         let report = EpochReport {
             epoch,
             train_loss_m: loss_sum / order.len() as f64,
