@@ -597,7 +597,8 @@ pub const COMBINE_RADIUS_M: f32 = 0.2;
 /// candidates within `radius_m` of it, each weighted by its inverse predicted error squared
 /// (the inverse-variance mean, the network's error as its standard deviation). Returned as a
 /// candidate and outputs that do not move it, with the kept one's SNR and predicted error.
-/// A radius of 0 keeps the candidate alone.
+/// A radius of 0 keeps the candidate alone. `best` past the end is the last candidate; no
+/// candidates give a NaN predicted error, which is not valid.
 pub fn combine(
     candidates: &[Candidate],
     outs: &[[f32; OUTPUTS]],
@@ -608,6 +609,11 @@ pub fn combine(
         let v = libm::sqrtf((1.0 - u * u - w * w).max(0.0));
         [r * u, r * v, r * w]
     };
+    let n = candidates.len().min(outs.len());
+    if n == 0 {
+        return (Candidate::default(), [0.0, 0.0, 0.0, f32::NAN]);
+    }
+    let best = best.min(n - 1);
     let kept = candidates[best].refined(&outs[best]);
     let at = xyz(kept);
     let mut sum = [0.0f32; 3];
@@ -839,5 +845,8 @@ mod tests {
         let nan = [[0.0, 0.0, 0.0, 0.2], [f32::NAN; OUTPUTS], [0.0; OUTPUTS]];
         let (c, _) = combine(&cands, &nan, 0, COMBINE_RADIUS_M);
         assert_eq!(c.range_m, 2.0);
+        // Out-of-range and empty inputs do not panic.
+        assert_eq!(combine(&cands, &outs, 7, 0.0).0.range_m, 3.0);
+        assert!(combine(&[], &outs, 0, COMBINE_RADIUS_M).1[3].is_nan());
     }
 }
