@@ -606,7 +606,7 @@ pub fn combine(
     radius_m: f32,
 ) -> (Candidate, [f32; OUTPUTS]) {
     let xyz = |(r, u, w, _): (f32, f32, f32, f32)| {
-        let v = libm::sqrtf((1.0 - u * u - w * w).max(0.0));
+        let (u, v, w) = super::unit_direction(u, w);
         [r * u, r * v, r * w]
     };
     let n = candidates.len().min(outs.len());

@@ -139,6 +139,20 @@ pub struct Estimate {
     pub saturated: bool,
 }
 
+/// The unit vector `(u, v, w)` of the direction cosines `u = x/R`, `w = z/R`, `v ≥ 0` (the
+/// radar looks along +y). A direction outside the unit circle (possible on a grid with
+/// λ/2d ≠ 1) is scaled onto it.
+pub fn unit_direction(u: f32, w: f32) -> (f32, f32, f32) {
+    let n2 = u * u + w * w;
+    let (u, w) = if n2 > 1.0 {
+        let n = libm::sqrtf(n2);
+        (u / n, w / n)
+    } else {
+        (u, w)
+    };
+    (u, libm::sqrtf((1.0 - u * u - w * w).max(0.0)), w)
+}
+
 impl Estimate {
     /// An estimate that carries no position.
     pub const fn invalid(validity: Validity) -> Self {
@@ -191,14 +205,7 @@ impl Estimate {
     /// An estimate from range and the direction cosines `u = x/R`, `w = z/R`. A direction
     /// outside the unit circle (possible on a grid with λ/2d ≠ 1) is scaled onto it.
     pub fn from_range_dir(range_m: f32, u: f32, w: f32, snr_db: f32, min_snr_db: f32) -> Self {
-        let n2 = u * u + w * w;
-        let (u, w) = if n2 > 1.0 {
-            let n = libm::sqrtf(n2);
-            (u / n, w / n)
-        } else {
-            (u, w)
-        };
-        let v = libm::sqrtf((1.0 - u * u - w * w).max(0.0));
+        let (u, v, w) = unit_direction(u, w);
         let (x, y, z) = (range_m * u, range_m * v, range_m * w);
         let deg = 180.0 / core::f32::consts::PI;
         Self {
