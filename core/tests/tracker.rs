@@ -1,9 +1,10 @@
 //! The Kalman tracker: it smooths a noisy straight flight, learns the velocity, gates an
 //! outlier out, coasts through and then drops a lost target, and takes invalid or NaN
-//! estimates without harm. Deterministic (a fixed-seed generator).
+//! estimates without harm, and weighs an estimate by its own predicted error when asked.
+//! Deterministic (a fixed-seed generator).
 
 use mdrone_core::estimators::{Estimate, Validity};
-use mdrone_core::tracker::{TrackState, Tracker, TrackerConfig};
+use mdrone_core::tracker::{TrackState, Tracker, TrackerConfig, MIN_MEAS_STD_M};
 
 /// xorshift64*, with a Box-Muller normal.
 struct Rng(u64);
@@ -140,7 +141,51 @@ fn invalid_and_non_finite_estimates_never_enter_the_filter() {
             max_misses: 0,
             ..TrackerConfig::default()
         },
+        TrackerConfig {
+            error_scale: -1.0,
+            ..TrackerConfig::default()
+        },
+        TrackerConfig {
+            error_scale: f32::INFINITY,
+            ..TrackerConfig::default()
+        },
     ] {
         assert!(Tracker::new(bad).is_err());
     }
+}
+
+#[test]
+fn an_estimates_own_predicted_error_sets_its_weight() {
+    let cfg = TrackerConfig {
+        error_scale: 1.0,
+        ..TrackerConfig::default()
+    };
+    let with_error = |p: [f32; 3], error_m: f32| Estimate {
+        error_m: (!error_m.is_nan()).then_some(error_m),
+        ..at(p)
+    };
+    // The same jump of 10 cm, once with a confident estimate, once with a doubtful one.
+    let pull = |error_m: f32| {
+        let mut tr = Tracker::new(cfg).unwrap();
+        for _ in 0..10 {
+            tr.step(&with_error([0.0, 2.0, 0.0], 0.05));
+        }
+        let out = tr.step(&with_error([0.1, 2.0, 0.0], error_m));
+        assert!(out.updated);
+        (out.position_m[0], out.position_cov_m2[0])
+    };
+    let (sure, sure_var) = pull(0.01);
+    let (doubt, doubt_var) = pull(0.5);
+    assert!(sure > 0.08 && doubt < 0.02, "{sure} {doubt}");
+    assert!(sure_var < doubt_var, "{sure_var} {doubt_var}");
+    // Without a prediction (NaN, a classical estimator), or with the scale off, `meas_std_m`
+    // applies; a prediction of no error is floored, not an exact measurement.
+    let off = TrackerConfig::default();
+    assert_eq!(off.meas_std_of(&with_error([0.0; 3], 0.01)), off.meas_std_m);
+    assert_eq!(
+        cfg.meas_std_of(&with_error([0.0; 3], f32::NAN)),
+        cfg.meas_std_m
+    );
+    assert_eq!(cfg.meas_std_of(&with_error([0.0; 3], 0.0)), MIN_MEAS_STD_M);
+    assert_eq!(cfg.meas_std_of(&with_error([0.0; 3], 0.2)), 0.2);
 }

@@ -90,10 +90,10 @@ pub const OP_RESET: u32 = 2;
 
 /// `"MDRN"`.
 pub const MAGIC: u32 = 0x4E52_444D;
-/// Result block layout version.
-pub const LAYOUT_VERSION: u32 = 1;
+/// Result block layout version (2: the estimate's predicted error at the end).
+pub const LAYOUT_VERSION: u32 = 2;
 /// Bytes of the result block.
-pub const RESULT_LEN: usize = 196;
+pub const RESULT_LEN: usize = 200;
 
 /// The status word.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -205,6 +205,7 @@ impl ResultBlock {
             az_deg: float(b, 48),
             el_deg: float(b, 52),
             snr_db: float(b, 56),
+            error_m: Some(float(b, 196)).filter(|v| !v.is_nan()),
             validity,
             saturated: word(b, 24) != 0,
         };
@@ -232,8 +233,10 @@ impl ResultBlock {
 
 /// Whether two estimates are bit for bit the same (every `f32` compared by its bits).
 pub fn bit_identical(a: &Estimate, b: &Estimate) -> bool {
-    let fa = [a.range_m, a.az_deg, a.el_deg, a.snr_db];
-    let fb = [b.range_m, b.az_deg, b.el_deg, b.snr_db];
+    // No predicted error is NaN on the wire.
+    let err = |e: &Estimate| e.error_m.unwrap_or(f32::NAN);
+    let fa = [a.range_m, a.az_deg, a.el_deg, a.snr_db, err(a)];
+    let fb = [b.range_m, b.az_deg, b.el_deg, b.snr_db, err(b)];
     a.validity == b.validity
         && a.saturated == b.saturated
         && a.position_m

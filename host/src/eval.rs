@@ -495,10 +495,15 @@ pub fn run_source(
 }
 
 /// The tracker's view of an estimate: the track's position where a track exists, else the
-/// estimate's own; valid only on a confirmed track; a bad frame stays a bad frame.
+/// estimate's own; valid only on a confirmed track; a bad frame stays a bad frame. A track's
+/// predicted error is its covariance's (the root of the trace: the expected 3-D error).
 fn tracked_estimate(e: &Estimate, t: &Track) -> Estimate {
     let mut out = if t.state != TrackState::None {
-        e.at_position(t.position_m)
+        let c = &t.position_cov_m2;
+        Estimate {
+            error_m: Some((c[0] + c[4] + c[8]).max(0.0).sqrt()),
+            ..e.at_position(t.position_m)
+        }
     } else {
         *e
     };
@@ -561,28 +566,33 @@ pub fn add_tracked(
 }
 
 /// Choose tracker settings for each method on `results` (the validation split): a grid over
-/// the acceleration noise, the measurement noise, the gate and the miss limit, scored by the
-/// tracked rows' mean error over every scored frame (the Table II figure). Returns, per
-/// untracked variant, the best settings and their mean error, cm.
+/// the acceleration noise, the measurement noise (for the learned estimator also its own
+/// predicted error, scaled), the gate and the miss limit, scored by the tracked rows' mean
+/// error over every scored frame (the Table II figure). Returns, per untracked variant, the
+/// best settings and their mean error, cm.
 pub fn tune_tracker(
     variants: &[Variant],
     results: &[FrameResult],
 ) -> Result<Vec<(Variant, TrackerConfig, f64)>> {
     let base = TrackerConfig::default();
-    let mut grid = Vec::new();
+    let mut fixed = Vec::new();
+    let mut predicted = Vec::new();
     // A track coasts at most 1 s (10 misses at 10 Hz): longer predictions are not a position
     // a flight controller should be given.
     for accel_psd in [0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0] {
-        for meas_std_m in [0.05, 0.1, 0.15, 0.25, 0.4, 0.6, 1.0] {
-            for gate_chi2 in [7.81, 11.34, 16.27, 25.0, 50.0] {
-                for max_misses in [3u16, 5, 10] {
-                    grid.push(TrackerConfig {
-                        accel_psd,
-                        meas_std_m,
-                        gate_chi2,
-                        max_misses,
-                        ..base
-                    });
+        for gate_chi2 in [7.81, 11.34, 16.27, 25.0, 50.0] {
+            for max_misses in [3u16, 5, 10] {
+                let at = TrackerConfig {
+                    accel_psd,
+                    gate_chi2,
+                    max_misses,
+                    ..base
+                };
+                for meas_std_m in [0.05, 0.1, 0.15, 0.25, 0.4, 0.6, 1.0] {
+                    fixed.push(TrackerConfig { meas_std_m, ..at });
+                }
+                for error_scale in [0.5, 0.75, 1.0, 1.5, 2.0, 3.0] {
+                    predicted.push(TrackerConfig { error_scale, ..at });
                 }
             }
         }
@@ -599,6 +609,10 @@ pub fn tune_tracker(
                     ..r.clone()
                 })
                 .collect();
+            let mut grid = fixed.clone();
+            if v.method == Method::Learned {
+                grid.extend_from_slice(&predicted);
+            }
             let scored: Vec<(TrackerConfig, f64)> = grid
                 .par_iter()
                 .map(|cfg| {
@@ -882,9 +896,11 @@ pub fn csv(stats: &[Stats], time: bool) -> String {
     s
 }
 
-/// Per-frame results as CSV lines (one per frame and variant), for resumable runs and plots.
+/// Per-frame results as CSV lines (one per frame and variant), for resumable runs and plots;
+/// `pred_error_cm` is the estimator's own predicted error ([`Estimate::error_m`], NaN when it
+/// predicts none).
 pub fn frames_csv(variants: &[Variant], results: &[FrameResult]) -> String {
-    let mut s = String::from("sequence,frame,t_s,method,arith,valid,x_m,y_m,z_m,gt_x_m,gt_y_m,gt_z_m,in_view,error_cm,ms\n");
+    let mut s = String::from("sequence,frame,t_s,method,arith,valid,x_m,y_m,z_m,gt_x_m,gt_y_m,gt_z_m,in_view,error_cm,ms,pred_error_cm\n");
     for r in results {
         // Tracked rows are derived from the others (add_tracked), so they are not stored.
         for (v, o) in variants.iter().zip(&r.outcomes).filter(|(v, _)| !v.tracked) {
@@ -894,7 +910,7 @@ pub fn frames_csv(variants: &[Variant], results: &[FrameResult]) -> String {
                 None => (f64::NAN, [f64::NAN; 3], false, f64::NAN),
             };
             s += &format!(
-                "{},{},{:.4},{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{},{:.3},{:.4}\n",
+                "{},{},{:.4},{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{},{:.3},{:.4},{:.3}\n",
                 r.sequence,
                 r.frame,
                 t,
@@ -909,7 +925,8 @@ pub fn frames_csv(variants: &[Variant], results: &[FrameResult]) -> String {
                 gt[2],
                 inv as u8,
                 err,
-                o.seconds * 1e3
+                o.seconds * 1e3,
+                e.error_m.map_or(f32::NAN, |v| v * 100.0)
             );
         }
     }
@@ -923,8 +940,8 @@ pub fn parse_frames_csv(text: &str, variants: &[Variant]) -> Result<Vec<FrameRes
     for (ln, line) in text.lines().enumerate().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
         anyhow::ensure!(
-            f.len() == 15,
-            "line {}: expected 15 fields, got {}",
+            f.len() == 16,
+            "line {}: expected 16 fields, got {}",
             ln + 1,
             f.len()
         );
@@ -960,6 +977,7 @@ pub fn parse_frames_csv(text: &str, variants: &[Variant]) -> Result<Vec<FrameRes
         } else {
             mdrone_core::Validity::NoTarget
         };
+        est.error_m = Some((num(15)? / 100.0) as f32).filter(|v| !v.is_nan());
         let entry = by_frame.entry((seq, frame)).or_insert_with(|| FrameResult {
             sequence: seq,
             frame,

@@ -1004,7 +1004,7 @@ fn with_tracker(vs: &[Variant], results: &mut [FrameResult], skip: bool) -> Resu
 fn tune_tracker(vs: &[Variant], results: &[FrameResult], path: &std::path::Path) -> Result<()> {
     let tuned = eval::tune_tracker(vs, results)?;
     let mut md = String::from(
-        "| method | accel_psd (m²/s³) | meas_std_m | gate_chi2 | max_misses | mean error (cm) | with the settings in use (cm) |\n|---|---|---|---|---|---|---|\n",
+        "| method | accel_psd (m²/s³) | meas_std_m | error_scale | gate_chi2 | max_misses | mean error (cm) | with the settings in use (cm) |\n|---|---|---|---|---|---|---|---|\n",
     );
     // The tracked rows with the settings in use now (`TrackerConfig::for_method`), once.
     let mut rs: Vec<FrameResult> = results.to_vec();
@@ -1022,10 +1022,11 @@ fn tune_tracker(vs: &[Variant], results: &[FrameResult], path: &std::path::Path)
             })
             .map_or(f64::NAN, |s| s.mean_cm);
         md += &format!(
-            "| {} | {} | {} | {} | {} | {err:.2} | {cur:.2} |\n",
+            "| {} | {} | {} | {} | {} | {} | {err:.2} | {cur:.2} |\n",
             v.label(),
             c.accel_psd,
             c.meas_std_m,
+            c.error_scale,
             c.gate_chi2,
             c.max_misses
         );

@@ -419,7 +419,8 @@ pub fn select(outs: &[[f32; OUTPUTS]]) -> usize {
 }
 
 /// The estimate of candidate `c` refined by the network's real outputs `out`: valid when the
-/// candidate's SNR reaches `min_snr_db` and the predicted error is at most `max_error_cm`.
+/// candidate's SNR reaches `min_snr_db` and the predicted error is at most `max_error_cm`;
+/// the predicted error is the estimate's [`Estimate::error_m`].
 pub fn estimate_of(
     c: &Candidate,
     out: &[f32; OUTPUTS],
@@ -437,6 +438,8 @@ pub fn estimate_of(
         est.validity = Validity::NoTarget;
     }
     est.saturated = saturated;
+    // A negative prediction (the network is not constrained) is no error, not a smaller one.
+    est.error_m = (!err_cm.is_nan()).then(|| err_cm.max(0.0) * 0.01);
     est
 }
 
@@ -808,6 +811,18 @@ mod tests {
             estimate_of(&c, &nan, false, 6.0, 30.0).validity,
             Validity::NoTarget
         );
+        // The predicted error travels with the estimate, in metres (10 cm units out); a
+        // negative one is none; NaN is no prediction.
+        assert!(
+            e.error_m.is_some_and(|v| (v - 0.05).abs() < 1e-7),
+            "{:?}",
+            e.error_m
+        );
+        assert_eq!(
+            estimate_of(&c, &[0.0, 0.0, 0.0, -0.3], false, 6.0, 30.0).error_m,
+            Some(0.0)
+        );
+        assert!(estimate_of(&c, &nan, false, 6.0, 30.0).error_m.is_none());
         assert_eq!(q8(f32::NAN), 0);
         assert_eq!((q8(2.0), q8(-2.0)), (127, -127));
     }

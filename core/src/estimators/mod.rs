@@ -132,6 +132,11 @@ pub struct Estimate {
     pub el_deg: f32,
     /// Peak above the mean of the searched cells, dB (a confidence measure).
     pub snr_db: f32,
+    /// The estimator's own prediction of this position's 3-D error, m: what the learned
+    /// estimator's network says of it (the tracker can take it as the measurement noise,
+    /// [`crate::tracker::TrackerConfig::error_scale`]). `None` when the method predicts none
+    /// (the classical ones) or the prediction is not a number.
+    pub error_m: Option<f32>,
     /// Whether the estimate can be used.
     pub validity: Validity,
     /// The ADC clipped or the fixed-point arithmetic saturated on this frame (the estimate is
@@ -162,6 +167,7 @@ impl Estimate {
             az_deg: 0.0,
             el_deg: 0.0,
             snr_db: 0.0,
+            error_m: None,
             validity,
             saturated: false,
         }
@@ -214,6 +220,7 @@ impl Estimate {
             az_deg: libm::atan2f(x, y) * deg,
             el_deg: libm::asinf(w.clamp(-1.0, 1.0)) * deg,
             snr_db,
+            error_m: None,
             validity: if snr_db >= min_snr_db {
                 Validity::Valid
             } else {

@@ -175,6 +175,7 @@ pub fn estimate_of(position_m: [f32; 3], prepared: &Prepared<'_>, min_snr_db: f3
         az_deg: libm::atan2f(x, y) * deg,
         el_deg: libm::atan2f(z, libm::sqrtf(x * x + y * y)) * deg,
         snr_db: prepared.snr_db,
+        error_m: None,
         // A frame without power has no target, whatever the network says.
         validity: if !prepared.silent && prepared.snr_db >= min_snr_db + SNR_MARGIN_DB {
             Validity::Valid

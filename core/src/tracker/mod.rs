@@ -5,7 +5,11 @@
 //! # Model
 //! State `[x, y, z, vx, vy, vz]` (m, m/s), constant velocity with white acceleration noise of
 //! spectral density `accel_psd` (m²/s³, the "discrete white noise acceleration" model), a
-//! position measurement with standard deviation `meas_std_m` per axis.
+//! position measurement with standard deviation `meas_std_m` per axis, or, for an estimator
+//! that predicts its own error ([`Estimate::error_m`], the learned one) and a positive
+//! `error_scale`, `error_scale · error_m` (at least [`MIN_MEAS_STD_M`]) for that frame: a
+//! frame the network doubts moves the track less, and the track's covariance (the MAVLink
+//! output's) follows the network's confidence.
 //!
 //! # Gating and track life
 //! A valid estimate is used only when its squared Mahalanobis distance to the prediction is
@@ -46,7 +50,15 @@ pub struct TrackerConfig {
     pub max_misses: u16,
     /// Initial velocity standard deviation, m/s (default 2).
     pub init_speed_std: f32,
+    /// When positive, an estimate's own predicted error ([`Estimate::error_m`], where it has one)
+    /// times this is its measurement standard deviation per axis instead of `meas_std_m`
+    /// (default 0: off).
+    pub error_scale: f32,
 }
+
+/// The smallest measurement standard deviation an estimate's predicted error gives, m: a
+/// network that predicts (nearly) no error is not an exact measurement.
+pub const MIN_MEAS_STD_M: f32 = 0.005;
 
 impl Default for TrackerConfig {
     fn default() -> Self {
@@ -58,6 +70,7 @@ impl Default for TrackerConfig {
             confirm_hits: 3,
             max_misses: 5,
             init_speed_std: 2.0,
+            error_scale: 0.0,
         }
     }
 }
@@ -66,25 +79,38 @@ impl TrackerConfig {
     /// The settings for the estimates of `method`, chosen on the simulated validation split
     /// (6 000 frames) by `mdrone eval --split val --tune-tracker`: a grid over `accel_psd`,
     /// `meas_std_m`, `gate_chi2` and `max_misses` (at most 10: a track coasts 1 s at most),
-    /// minimising the mean 3-D error. The rest are the defaults.
+    /// minimising the mean 3-D error; for the learned estimator, which predicts its own
+    /// error, also over `error_scale`. The rest are the defaults.
     pub fn for_method(method: crate::estimators::Method) -> Self {
         use crate::estimators::Method;
-        // (accel_psd, meas_std_m, gate_chi2, max_misses)
-        let (accel_psd, meas_std_m, gate_chi2, max_misses) = match method {
-            Method::PointCloud => (4.0, 0.25, 50.0, 10),
-            Method::Fft2d => (4.0, 0.25, 7.81, 10),
-            Method::Fft3d => (4.0, 0.25, 25.0, 10),
-            Method::Music2d => (16.0, 0.6, 7.81, 10),
-            Method::Music3d => (16.0, 0.6, 11.34, 10),
-            Method::Net => (1.0, 0.25, 7.81, 10),
-            Method::Learned => (32.0, 0.1, 7.81, 3),
+        // (accel_psd, meas_std_m, gate_chi2, max_misses, error_scale)
+        let (accel_psd, meas_std_m, gate_chi2, max_misses, error_scale) = match method {
+            Method::PointCloud => (4.0, 0.25, 50.0, 10, 0.0),
+            Method::Fft2d => (4.0, 0.25, 7.81, 10, 0.0),
+            Method::Fft3d => (4.0, 0.25, 25.0, 10, 0.0),
+            Method::Music2d => (16.0, 0.6, 7.81, 10, 0.0),
+            Method::Music3d => (16.0, 0.6, 11.34, 10, 0.0),
+            Method::Net => (1.0, 0.25, 7.81, 10, 0.0),
+            // On the 30 validation flights its network was selected on (`--sequences 300`,
+            // 18 000 frames): 4.65 cm, against 4.70 with a fixed noise (32, 0.1 m, 7.81, 3).
+            Method::Learned => (1.0, 0.15, 25.0, 3, 0.5),
         };
         Self {
             accel_psd,
             meas_std_m,
             gate_chi2,
             max_misses,
+            error_scale,
             ..Self::default()
+        }
+    }
+    /// The measurement standard deviation per axis of estimate `e`, m.
+    pub fn meas_std_of(&self, e: &Estimate) -> f32 {
+        match e.error_m {
+            Some(err) if self.error_scale > 0.0 && err.is_finite() && err >= 0.0 => {
+                (self.error_scale * err).max(MIN_MEAS_STD_M)
+            }
+            _ => self.meas_std_m,
         }
     }
 }
@@ -132,7 +158,6 @@ pub struct Tracker {
     cfg: TrackerConfig,
     f: M6,
     q: M6,
-    r: M3,
     x: V6,
     p: M6,
     state: TrackState,
@@ -145,14 +170,17 @@ pub struct Tracker {
 pub struct TrackerConfigError;
 
 impl Tracker {
-    /// A tracker with `cfg`; fails when a setting is not finite and positive (or a count is 0).
+    /// A tracker with `cfg`; fails when a setting is not finite and positive (or a count is 0;
+    /// `error_scale` may be 0).
     pub fn new(cfg: TrackerConfig) -> Result<Self, TrackerConfigError> {
         let positive = |v: f32| v.is_finite() && v > 0.0;
         if !(positive(cfg.dt_s)
             && positive(cfg.accel_psd)
             && positive(cfg.meas_std_m)
             && positive(cfg.gate_chi2)
-            && positive(cfg.init_speed_std))
+            && positive(cfg.init_speed_std)
+            && cfg.error_scale.is_finite()
+            && cfg.error_scale >= 0.0)
             || cfg.confirm_hits == 0
             || cfg.max_misses == 0
         {
@@ -173,12 +201,10 @@ impl Tracker {
             q[(i + 3, i)] = q12;
             q[(i + 3, i + 3)] = q22;
         }
-        let r = M3::identity() * (cfg.meas_std_m * cfg.meas_std_m);
         Ok(Self {
             cfg,
             f,
             q,
-            r,
             x: V6::zeros(),
             p: M6::identity(),
             state: TrackState::None,
@@ -198,18 +224,19 @@ impl Tracker {
     pub fn step(&mut self, e: &Estimate) -> Track {
         let z = V3::new(e.position_m[0], e.position_m[1], e.position_m[2]);
         let usable = e.validity == Validity::Valid && z.iter().all(|v| v.is_finite());
+        let std_m = self.cfg.meas_std_of(e);
         let mut updated = false;
         match self.state {
             TrackState::None => {
                 if usable {
-                    self.start(z);
+                    self.start(z, std_m);
                     updated = true;
                 }
             }
             _ => {
                 self.x = self.f * self.x;
                 self.p = self.f * self.p * self.f.transpose() + self.q;
-                if usable && self.update(z) {
+                if usable && self.update(z, std_m) {
                     updated = true;
                     self.hits = self.hits.saturating_add(1);
                     self.misses = 0;
@@ -227,10 +254,10 @@ impl Tracker {
         self.output(updated)
     }
 
-    fn start(&mut self, z: V3) {
+    fn start(&mut self, z: V3, std_m: f32) {
         self.x = V6::new(z[0], z[1], z[2], 0.0, 0.0, 0.0);
         let (sp, sv) = (
-            self.cfg.meas_std_m * self.cfg.meas_std_m,
+            std_m * std_m,
             self.cfg.init_speed_std * self.cfg.init_speed_std,
         );
         self.p = M6::from_diagonal(&V6::new(sp, sp, sp, sv, sv, sv));
@@ -243,12 +270,14 @@ impl Tracker {
         };
     }
 
-    /// The gated Kalman update; false (state unchanged) when `z` is outside the gate or the
-    /// innovation covariance is singular.
-    fn update(&mut self, z: V3) -> bool {
+    /// The gated Kalman update with measurement standard deviation `std_m` per axis; false
+    /// (state unchanged) when `z` is outside the gate or the innovation covariance is
+    /// singular.
+    fn update(&mut self, z: V3, std_m: f32) -> bool {
         let h = M36::from_fn(|r, c| if r == c { 1.0 } else { 0.0 });
+        let r = M3::identity() * (std_m * std_m);
         let y = z - h * self.x;
-        let s = h * self.p * h.transpose() + self.r;
+        let s = h * self.p * h.transpose() + r;
         let Some(s_inv) = s.try_inverse() else {
             return false;
         };
@@ -260,7 +289,7 @@ impl Tracker {
         let x = self.x + k * y;
         // Joseph form: stays symmetric and positive in f32.
         let i_kh = M6::identity() - k * h;
-        let p = i_kh * self.p * i_kh.transpose() + k * self.r * k.transpose();
+        let p = i_kh * self.p * i_kh.transpose() + k * r * k.transpose();
         if !(x.iter().all(|v| v.is_finite()) && p.iter().all(|v| v.is_finite())) {
             return false;
         }

@@ -12,7 +12,7 @@ use mdrone_core::{Estimate, Method, Validity};
 /// `"MDRN"`, written at start-up.
 pub const MAGIC: u32 = 0x4E52_444D;
 /// Version of this layout.
-pub const LAYOUT_VERSION: u32 = 1;
+pub const LAYOUT_VERSION: u32 = 2;
 /// Bytes of the panic file name kept.
 pub const PANIC_FILE_LEN: usize = 120;
 
@@ -83,6 +83,8 @@ pub struct ResultBlock {
     pub panic_file_len: u32,
     /// Panic location: file (truncated, UTF-8).
     pub panic_file: [u8; PANIC_FILE_LEN],
+    /// The estimate's own predicted error, m (NaN: none). Layout 2.
+    pub error_m: f32,
 }
 
 const ZERO_BLOCK: ResultBlock = ResultBlock {
@@ -104,6 +106,7 @@ const ZERO_BLOCK: ResultBlock = ResultBlock {
     panic_column: 0,
     panic_file_len: 0,
     panic_file: [0; PANIC_FILE_LEN],
+    error_m: 0.0,
 };
 
 #[unsafe(no_mangle)]
@@ -158,6 +161,7 @@ pub fn publish(method: Method, e: &Estimate) -> u32 {
     put!(az_deg, e.az_deg);
     put!(el_deg, e.el_deg);
     put!(snr_db, e.snr_db);
+    put!(error_m, e.error_m.unwrap_or(f32::NAN));
     // SAFETY: as in `put!`; a read of a live static.
     let n = unsafe { core::ptr::read_volatile(addr_of_mut!((*block()).frame_counter)) };
     let n = n.wrapping_add(1);
