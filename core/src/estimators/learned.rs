@@ -68,8 +68,11 @@ pub const PAST_LEN: usize = 5 + CELLS;
 pub const FEATURES_LEN: usize = CURRENT_LEN + HISTORY * PAST_LEN;
 /// Features of the estimator's own previous estimate ([`track_features`]).
 pub const TRACK_LEN: usize = 4;
-/// The network's input length.
-pub const INPUT_LEN: usize = FEATURES_LEN + TRACK_LEN;
+/// The network's input length: the features and the previous estimate's, rounded up to whole
+/// words with inputs that are always zero, so that the first layer's weight rows suit the
+/// R4F's SMLAD dot product (`dsp::r4f::dot_fits`: word-aligned rows, a multiple of four
+/// long); 393 values would take the portable loop, 0.70 M cycles more a frame (`mdrone-fwsim profile --method learned`).
+pub const INPUT_LEN: usize = (FEATURES_LEN + TRACK_LEN).next_multiple_of(4);
 /// The network's outputs: Δrange, Δu, Δw, predicted error.
 pub const OUTPUTS: usize = 4;
 /// The real unit of each output: 0.1 m of range, 0.05 of u and of w, 10 cm of error.
@@ -158,10 +161,15 @@ pub fn mask(input: &mut [i8], history: usize, flags: u16) {
     for v in input.iter_mut().take(FEATURES_LEN).skip(past) {
         *v = 0;
     }
-    if flags & FLAG_TRACK == 0 {
-        for v in input.iter_mut().skip(FEATURES_LEN) {
-            *v = 0;
-        }
+    let read = FEATURES_LEN
+        + if flags & FLAG_TRACK == 0 {
+            0
+        } else {
+            TRACK_LEN
+        };
+    // The padding to whole words is never read either.
+    for v in input.iter_mut().skip(read) {
+        *v = 0;
     }
 }
 
@@ -179,7 +187,7 @@ pub struct Track {
 /// Write the previous estimate's features for candidate `c` into `input[FEATURES_LEN..]`:
 /// present (127 or 0), Δrange / 0.5 m, Δu / 0.25, Δw / 0.25 (previous minus candidate).
 pub fn track_features(input: &mut [i8], previous: Option<&Track>, c: &Candidate) {
-    let Some(x) = input.get_mut(FEATURES_LEN..INPUT_LEN) else {
+    let Some(x) = input.get_mut(FEATURES_LEN..FEATURES_LEN + TRACK_LEN) else {
         return;
     };
     match previous {
@@ -775,7 +783,15 @@ mod tests {
         assert!(x[CURRENT_LEN + 2 * PAST_LEN..].iter().all(|&v| v == 0));
         let mut y = [1i8; INPUT_LEN];
         mask(&mut y, HISTORY, FLAG_CROSS | FLAG_TRACK);
-        assert!(y.iter().all(|&v| v == 1), "a full model reads everything");
+        let (read, padding) = y.split_at(FEATURES_LEN + TRACK_LEN);
+        assert!(
+            read.iter().all(|&v| v == 1),
+            "a full model reads everything"
+        );
+        assert!(
+            padding.iter().all(|&v| v == 0) && INPUT_LEN % 4 == 0,
+            "but the padding"
+        );
     }
 
     #[test]
