@@ -790,7 +790,7 @@ mod tests {
             "a full model reads everything"
         );
         assert!(
-            padding.iter().all(|&v| v == 0) && INPUT_LEN % 4 == 0,
+            padding.iter().all(|&v| v == 0) && INPUT_LEN.is_multiple_of(4),
             "but the padding"
         );
     }
