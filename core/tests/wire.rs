@@ -27,6 +27,7 @@ fn typical() -> Report {
         covariance_m2: [0.011, 0.001, -0.002, 0.013, 0.0005, 0.02],
         estimate_m: [0.45, 3.7, 1.18],
         snr_db: 23.5,
+        estimate_error_m: 0.043,
     }
 }
 
@@ -87,6 +88,7 @@ fn random_report(rng: &mut Mix) -> Report {
         covariance_m2: [f(), f(), f(), f(), f(), f()],
         estimate_m: [f(), f(), f()],
         snr_db: f(),
+        estimate_error_m: f(),
     };
     r.frame = (rng.next() as u32) >> (rng.next() % 33).min(31);
     r.timestamp_us = rng.next() >> (rng.next() % 64);
@@ -221,8 +223,8 @@ fn cobs_round_trips_random_data() {
 
 #[test]
 fn max_frame_bytes_is_the_worst_case() {
-    assert_eq!(MAX_PAYLOAD_BYTES, 82);
-    assert_eq!(MAX_FRAME_BYTES, 88);
+    assert_eq!(MAX_PAYLOAD_BYTES, 86);
+    assert_eq!(MAX_FRAME_BYTES, 92);
     let worst = Report {
         frame: u32::MAX,
         timestamp_us: u64::MAX,
@@ -233,6 +235,7 @@ fn max_frame_bytes_is_the_worst_case() {
         covariance_m2: [-f32::MAX; 6],
         estimate_m: [f32::INFINITY; 3],
         snr_db: f32::NEG_INFINITY,
+        estimate_error_m: f32::MAX,
     };
     let m = msg(&worst);
     assert_eq!(m.len(), MAX_FRAME_BYTES);
@@ -263,12 +266,12 @@ fn message_sizes() {
         timestamp_us: 0,
         ..typical()
     };
-    assert_eq!(msg(&smallest).len(), 75);
+    assert_eq!(msg(&smallest).len(), 79);
     let t = msg(&typical());
     // frame 12000: 2-byte varint, 600 s in µs: 5-byte varint.
-    assert_eq!(t.len(), 80);
+    assert_eq!(t.len(), 84);
     println!(
-        "wire message sizes: smallest 75, typical (frame 12000, 600 s) {}, max {MAX_FRAME_BYTES}",
+        "wire message sizes: smallest 79, typical (frame 12000, 600 s) {}, max {MAX_FRAME_BYTES}",
         t.len()
     );
 }
@@ -300,7 +303,8 @@ fn message_layout_by_hand() {
         payload.extend_from_slice(&f.to_le_bytes());
     }
     payload.extend_from_slice(&r.snr_db.to_le_bytes());
-    assert_eq!(payload.len(), 1 + 2 + 5 + 2 + 64);
+    payload.extend_from_slice(&r.estimate_error_m.to_le_bytes());
+    assert_eq!(payload.len(), 1 + 2 + 5 + 2 + 68);
     assert_eq!(msg(&r), frame_of_payload(&payload));
 }
 
@@ -341,6 +345,7 @@ fn typical_and_extreme_reports_round_trip_bit_for_bit() {
             covariance_m2: [-0.0, 0.0, f32::MIN_POSITIVE, 1e-45, f32::MAX, f32::MIN],
             estimate_m: [f32::from_bits(nans[3]), f32::from_bits(nans[4]), -0.0],
             snr_db: f32::NAN,
+            estimate_error_m: f32::from_bits(nans[0]),
             ..t
         },
     ];
@@ -567,26 +572,26 @@ fn empty_frames_give_nothing() {
 #[test]
 fn newer_versions_are_reported_not_misparsed() {
     let r = typical();
-    let mut v1 = Vec::new();
-    v1.extend_from_slice(&postcard::to_slice(&(WIRE_VERSION, r), &mut [0u8; 128]).unwrap()[..]);
-    // Version 2: the same fields and one appended f32, as the versioning rule allows.
-    let mut v2 = v1.clone();
-    v2[0] = 2;
-    v2.extend_from_slice(&1.5f32.to_le_bytes());
-    // The same bytes under version 1 would be bytes left over: malformed, not a report.
-    let mut v1_long = v2.clone();
-    v1_long[0] = WIRE_VERSION;
-    let mut v0 = v1.clone();
+    let mut v2 = Vec::new();
+    v2.extend_from_slice(&postcard::to_slice(&(WIRE_VERSION, r), &mut [0u8; 128]).unwrap()[..]);
+    // Version 3: the same fields and one appended f32, as the versioning rule allows.
+    let mut v3 = v2.clone();
+    v3[0] = 3;
+    v3.extend_from_slice(&1.5f32.to_le_bytes());
+    // The same bytes under version 2 would be bytes left over: malformed, not a report.
+    let mut v2_long = v3.clone();
+    v2_long[0] = WIRE_VERSION;
+    let mut v0 = v2.clone();
     v0[0] = 0;
     let s = [
-        frame_of_payload(&v2),
-        frame_of_payload(&v1_long),
+        frame_of_payload(&v3),
+        frame_of_payload(&v2_long),
         frame_of_payload(&v0),
         msg(&r),
     ]
     .concat();
     let (res, st) = decode_all(&s);
-    assert_eq!(res[0], Err(WireError::Version(2)));
+    assert_eq!(res[0], Err(WireError::Version(3)));
     assert_eq!(res[1], Err(WireError::Malformed));
     assert_eq!(res[2], Err(WireError::Version(0)));
     assert_same(res[3].as_ref().unwrap(), &r);
@@ -596,6 +601,44 @@ fn newer_versions_are_reported_not_misparsed() {
         decode_frame(&mut frame_of_payload(&[9])),
         Err(WireError::Version(9))
     );
+}
+
+/// A version-1 sender (no `estimate_error_m`) still reaches a version-2 receiver: every field
+/// it sent bit for bit, the missing one NaN. Its truncations stay malformed, and a version-1
+/// byte in front of a full version-2 report is bytes left over.
+#[test]
+fn version_1_messages_decode_with_no_predicted_error() {
+    let mut rng = Mix(0x51);
+    let mut sent = vec![typical()];
+    sent.extend((0..200).map(|_| random_report(&mut rng)));
+    for r in &sent {
+        let v2 = postcard::to_slice(&(WIRE_VERSION, r), &mut [0u8; 128])
+            .unwrap()
+            .to_vec();
+        // Version 1's layout: version 2's without the last f32.
+        let mut v1 = v2[..v2.len() - 4].to_vec();
+        v1[0] = 1;
+        let got = decode_frame(&mut frame_of_payload(&v1)).expect("a version-1 report");
+        assert_eq!(got.bits()[..20], r.bits()[..20]);
+        assert!(got.estimate_error_m.is_nan());
+        let (res, st) = decode_all(&frame_of_payload(&v1));
+        assert_eq!(res.len(), 1);
+        assert_eq!(res[0].as_ref().unwrap().bits(), got.bits());
+        assert_eq!(st.frames, 1);
+        for k in 1..v1.len() {
+            assert_eq!(
+                decode_frame(&mut frame_of_payload(&v1[..k])),
+                Err(WireError::Malformed),
+                "cut at {k}"
+            );
+        }
+        let mut v1_long = v2.clone();
+        v1_long[0] = 1;
+        assert_eq!(
+            decode_frame(&mut frame_of_payload(&v1_long)),
+            Err(WireError::Malformed)
+        );
+    }
 }
 
 #[test]

@@ -31,6 +31,7 @@ fn report(frame: u32, t_us: u64, f: u8, p: [f32; 3], cov_diag: [f32; 3]) -> Repo
         covariance_m2: [cov_diag[0], 0.0, 0.0, cov_diag[1], 0.0, cov_diag[2]],
         estimate_m: p,
         snr_db: 20.0,
+        estimate_error_m: f32::NAN,
     }
 }
 

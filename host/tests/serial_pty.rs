@@ -100,6 +100,7 @@ fn reports(n: usize) -> Vec<Report> {
                 covariance_m2: [f(0), f(2), f(4), f(1), f(3), f(5)],
                 estimate_m: [0.25 * i as f32, f32::INFINITY, f32::NAN],
                 snr_db: f(1),
+                estimate_error_m: f(2),
             }
         })
         .collect()

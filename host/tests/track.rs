@@ -106,6 +106,104 @@ fn replay_log_matches_the_offline_evaluation() {
     );
 }
 
+/// The learned estimator's predicted error reaches the user: every CSV and JSON line of a
+/// replay carries the offline evaluation's `error_m` of the same frame (NaN / null where the
+/// network predicts none), and the classical 3D FFT's log carries none.
+#[test]
+fn replay_logs_carry_the_learned_predicted_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cap = capture(tmp.path());
+    let (csv, json) = (tmp.path().join("l.csv"), tmp.path().join("l.jsonl"));
+    for out in [
+        format!("csv:{}", csv.display()),
+        format!("json:{}", json.display()),
+    ] {
+        let o = mdrone(&[
+            "track",
+            "--replay",
+            cap.to_str().unwrap(),
+            "--pace",
+            "fast",
+            "--method",
+            "learned",
+            "--out",
+            &out,
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let rows = parse_log(&std::fs::read_to_string(&csv).unwrap()).unwrap();
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(&json)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let src = eval::CaptureSource::open(&cap).unwrap();
+    let v = [Variant::new(Method::Learned, Arith::Q15)];
+    let offline = eval::run_source(&src, 0, &v, &Settings::default(), &|| {}).unwrap();
+    assert_eq!((rows.len(), lines.len(), offline.len()), (50, 50, 50));
+    let mut predicted = 0;
+    for ((row, line), r) in rows.iter().zip(&lines).zip(&offline) {
+        let e = &r.outcomes[0].estimate;
+        let json_err = line["estimate_error_m"].as_f64();
+        match e.error_m.filter(|x| x.is_finite()) {
+            Some(want) => {
+                predicted += 1;
+                // The CSV keeps 0.1 mm.
+                assert!(
+                    (row.estimate_error_m - want).abs() <= 0.6e-4,
+                    "frame {}",
+                    r.frame
+                );
+                assert!(
+                    (json_err.unwrap() - f64::from(want)).abs() <= 1e-6,
+                    "frame {}",
+                    r.frame
+                );
+            }
+            None => {
+                assert!(row.estimate_error_m.is_nan(), "frame {}", r.frame);
+                assert_eq!(json_err, None, "frame {}", r.frame);
+            }
+        }
+    }
+    assert!(
+        predicted >= 40,
+        "{predicted} of 50 frames with a prediction"
+    );
+    // A classical estimator predicts nothing.
+    let o = mdrone(&[
+        "track",
+        "--replay",
+        cap.to_str().unwrap(),
+        "--pace",
+        "fast",
+        "--method",
+        "fft3d",
+        "--out",
+        &format!("csv:{}", csv.display()),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows = parse_log(&std::fs::read_to_string(&csv).unwrap()).unwrap();
+    assert!(rows.iter().all(|r| r.estimate_error_m.is_nan()));
+}
+
+/// Logs written before the `est_error_m` column still read (the column NaN); a log whose
+/// rows do not match its header is refused with the line named.
+#[test]
+fn old_track_logs_still_read() {
+    use mdrone::output::text::CSV_HEADER_V1;
+    let row = "3,0.3000,fft3d,1,confirmed,1,0,0,0.1000,2.0000,0.3000,0,0,0,0.01,0,0,0.01,0,0.01,1,0.1100,2.0100,0.3100,21.50";
+    let rows = parse_log(&format!("{CSV_HEADER_V1}\n{row}\n")).unwrap();
+    assert_eq!(rows.len(), 1);
+    assert_eq!(rows[0].estimate_m, [0.11, 2.01, 0.31]);
+    assert!(rows[0].estimate_error_m.is_nan());
+    let err = parse_log(&format!("{}\n{row}\n", mdrone::output::text::CSV_HEADER)).unwrap_err();
+    assert!(
+        err.to_string().contains("line 2: 25 fields, expected 26"),
+        "{err}"
+    );
+}
+
 #[test]
 fn track_errors_are_clear() {
     let o = mdrone(&["track", "--replay", "/nonexistent/capture"]);

@@ -56,6 +56,10 @@ pub struct Report {
     pub estimate_m: [f32; 3],
     /// The estimate's SNR, dB.
     pub snr_db: f32,
+    /// The estimator's own prediction of how far `estimate_m` is from the drone, m (the
+    /// learned estimator's confidence, [`Estimate::error_m`]); NaN when the estimator predicts
+    /// none (the classical ones). Wire version 2 on; a version-1 message decodes with NaN.
+    pub estimate_error_m: f32,
 }
 
 impl Report {
@@ -114,6 +118,7 @@ impl Report {
             covariance_m2,
             estimate_m: estimate.position_m,
             snr_db: estimate.snr_db,
+            estimate_error_m: estimate.error_m.unwrap_or(f32::NAN),
         }
     }
     /// Whether a flag bit is set.
@@ -130,8 +135,8 @@ impl Report {
     }
     /// Every field as bits (the floats by `to_bits`), in field order: what "the same report"
     /// means for a receiver, NaN payloads and signed zeros included.
-    pub fn bits(&self) -> [u64; 20] {
-        let mut out = [0u64; 20];
+    pub fn bits(&self) -> [u64; 21] {
+        let mut out = [0u64; 21];
         out[0] = u64::from(self.frame);
         out[1] = self.timestamp_us;
         out[2] = u64::from(self.method);
@@ -142,7 +147,7 @@ impl Report {
             .chain(&self.velocity_mps)
             .chain(&self.covariance_m2)
             .chain(&self.estimate_m)
-            .chain(core::iter::once(&self.snr_db));
+            .chain([&self.snr_db, &self.estimate_error_m]);
         for (o, f) in out[4..].iter_mut().zip(floats) {
             *o = u64::from(f.to_bits());
         }

@@ -12,7 +12,7 @@
 //! | step | bytes | content |
 //! |---|---|---|
 //! | payload | 1 | [`WIRE_VERSION`] (`u8`, raw byte) |
-//! | payload | 68 … 81 | the [`Report`] in postcard (fields below) |
+//! | payload | 72 … 85 | the [`Report`] in postcard (fields below) |
 //! | check | 4 | CRC-32/ISO-HDLC of the payload bytes, little-endian |
 //! | framing | +1 | COBS (Cheshire & Baker): the bytes above with every 0x00 removed, one code byte per block of up to 254 bytes |
 //! | delimiter | 1 | 0x00 |
@@ -37,23 +37,25 @@
 //! | `covariance_m2` | `[f32; 6]` | f32 LE (xx, xy, xz, yy, yz, zz) | 24 |
 //! | `estimate_m` | `[f32; 3]` | f32 LE | 12 |
 //! | `snr_db` | `f32` | f32 LE | 4 |
+//! | `estimate_error_m` | `f32` | f32 LE (NaN: none; from version 2) | 4 |
 //!
 //! Floats travel bit for bit (NaN payloads and ±∞ included).
 //!
 //! # Sizes
 //!
-//! Payload 69 … [`MAX_PAYLOAD_BYTES`] (82) bytes, with the CRC 73 … 86, on the wire 75 …
-//! [`MAX_FRAME_BYTES`] (88) bytes including the delimiter (COBS adds exactly one byte to
+//! Payload 73 … [`MAX_PAYLOAD_BYTES`] (86) bytes, with the CRC 77 … 90, on the wire 79 …
+//! [`MAX_FRAME_BYTES`] (92) bytes including the delimiter (COBS adds exactly one byte to
 //! anything up to 254 bytes). A typical report (frame 128 … 16383, timestamp 2²⁸ … 2³⁵ µs,
-//! 4.5 min … 9.5 h) takes 80 bytes: at 20 Hz 1.6 kB/s, 14 % of a 115200 baud link (8N1).
+//! 4.5 min … 9.5 h) takes 84 bytes: at 20 Hz 1.7 kB/s, 15 % of a 115200 baud link (8N1).
 //!
 //! # Versioning
 //!
 //! [`WIRE_VERSION`] is the first payload byte. A new version only appends fields to the end of
 //! the report (so an old message stays a prefix of the new layout) and raises the version.
-//! Receivers reject any version they do not know with [`WireError::Version`] (after the CRC
-//! has matched, so line noise never reads as a new version) instead of guessing at its
-//! contents. A newer version's message longer than this version's [`MAX_FRAME_BYTES`] does not
+//! A receiver reads every version up to its own: version 1 (without `estimate_error_m`)
+//! decodes with that field NaN. It rejects any later version with [`WireError::Version`]
+//! (after the CRC has matched, so line noise never reads as a new version) instead of
+//! guessing at its contents. A newer version's message longer than this version's [`MAX_FRAME_BYTES`] does not
 //! fit the [`Decoder`]'s buffer and counts as [`WireError::TooLong`].
 //!
 //! # Receiving
@@ -69,7 +71,7 @@
 //! # use mdrone_core::output::Report;
 //! # let report = Report { frame: 7, timestamp_us: 700_000, method: 0, flags: 0b111,
 //! #     position_m: [0.5, 3.0, 1.2], velocity_mps: [0.0; 3], covariance_m2: [0.01; 6],
-//! #     estimate_m: [0.5, 3.0, 1.2], snr_db: 21.0 };
+//! #     estimate_m: [0.5, 3.0, 1.2], snr_db: 21.0, estimate_error_m: 0.04 };
 //! # let mut rx = [0u8; MAX_FRAME_BYTES];
 //! # let n = encode(&report, &mut rx).unwrap();
 //! # let received: &[u8] = &rx[..n];
@@ -95,15 +97,20 @@
 
 use super::Report;
 
-/// The version byte of this layout (the first payload byte).
-pub const WIRE_VERSION: u8 = 1;
+/// The version byte of this layout (the first payload byte). Version 2 appended
+/// [`Report::estimate_error_m`] to version 1.
+pub const WIRE_VERSION: u8 = 2;
+
+/// Entry `k`: the bytes version `k + 1` appended to the report (version 1's whole report is a
+/// prefix of every later one). Every appended field so far is an `f32` whose "none" is NaN.
+const APPENDED_BYTES: [usize; WIRE_VERSION as usize] = [0, 4];
 
 /// The longest postcard varint of a `u32` (⌈32 / 7⌉ bytes).
 const VARINT_MAX_U32: usize = 5;
 /// The longest postcard varint of a `u64` (⌈64 / 7⌉ bytes).
 const VARINT_MAX_U64: usize = 10;
-/// The number of `f32` fields of a [`Report`] (3 + 3 + 6 + 3 + 1).
-const REPORT_F32S: usize = 16;
+/// The number of `f32` fields of a [`Report`] (3 + 3 + 6 + 3 + 1 + 1).
+const REPORT_F32S: usize = 17;
 
 /// The longest postcard payload: the version byte and a [`Report`] with the longest varints.
 pub const MAX_PAYLOAD_BYTES: usize = 1 + VARINT_MAX_U32 + VARINT_MAX_U64 + 1 + 1 + 4 * REPORT_F32S;
@@ -111,7 +118,7 @@ pub const MAX_PAYLOAD_BYTES: usize = 1 + VARINT_MAX_U32 + VARINT_MAX_U64 + 1 + 1
 /// Bytes of the CRC-32 after the payload.
 pub const CRC_BYTES: usize = 4;
 
-/// The longest encoded message, COBS overhead and the 0x00 delimiter included (88).
+/// The longest encoded message, COBS overhead and the 0x00 delimiter included (92).
 pub const MAX_FRAME_BYTES: usize = cobs_max_encoded_len(MAX_PAYLOAD_BYTES + CRC_BYTES) + 1;
 
 /// Why a message could not be encoded or decoded.
@@ -125,7 +132,7 @@ pub enum WireError {
     Cobs,
     /// The CRC does not match, or the frame is too short to hold one.
     Crc,
-    /// The CRC matched but the message is of a version this decoder does not know.
+    /// The CRC matched but the message is of a later version than this decoder's (or 0).
     Version(u8),
     /// The CRC and version matched but the postcard bytes are not one [`Report`] (too short,
     /// an over-long varint, or bytes left over).
@@ -143,7 +150,7 @@ impl core::fmt::Display for WireError {
             Self::Crc => write!(f, "wire frame CRC mismatch"),
             Self::Version(v) => write!(
                 f,
-                "wire message version {v} not supported (this decoder reads version {WIRE_VERSION})"
+                "wire message version {v} not supported (this decoder reads versions 1 to {WIRE_VERSION})"
             ),
             Self::Malformed => write!(f, "wire message does not hold a report"),
             Self::TooLong => write!(f, "wire frame longer than {MAX_FRAME_BYTES} bytes"),
@@ -320,10 +327,22 @@ pub fn decode_frame(frame: &mut [u8]) -> Result<Report, WireError> {
         return Err(WireError::Crc);
     }
     let (&version, body) = payload.split_first().ok_or(WireError::Crc)?;
-    if version != WIRE_VERSION {
+    if version == 0 || version > WIRE_VERSION {
         return Err(WireError::Version(version));
     }
-    match postcard::take_from_bytes::<Report>(body) {
+    // An older version is a prefix of this layout: complete it with the later fields' "none"
+    // (NaN for `estimate_error_m`) and decode it as this version.
+    let missing: usize = APPENDED_BYTES[usize::from(version)..].iter().sum();
+    let mut full = [0u8; MAX_PAYLOAD_BYTES];
+    let Some(dst) = full.get_mut(..body.len() + missing) else {
+        return Err(WireError::Malformed);
+    };
+    let (old, later) = dst.split_at_mut(body.len());
+    old.copy_from_slice(body);
+    for chunk in later.chunks_exact_mut(4) {
+        chunk.copy_from_slice(&f32::NAN.to_le_bytes());
+    }
+    match postcard::take_from_bytes::<Report>(dst) {
         Ok((report, [])) => Ok(report),
         _ => Err(WireError::Malformed),
     }

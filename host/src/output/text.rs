@@ -9,7 +9,9 @@
 //! (this frame's estimate updated the track), `lossy` (bytes of the frame were lost on the
 //! link), `saturated`, `x_m,y_m,z_m` (track, or the estimate without a track),
 //! `vx_mps,vy_mps,vz_mps`, `cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2`,
-//! `est_valid`, `est_x_m,est_y_m,est_z_m`, `snr_db`. Flags are 0 / 1.
+//! `est_valid`, `est_x_m,est_y_m,est_z_m`, `snr_db`, `est_error_m` (the estimator's predicted
+//! error of its estimate, `NaN` when it predicts none). Flags are 0 / 1. [`parse_log`] also
+//! reads logs written before `est_error_m` was added ([`CSV_HEADER_V1`]).
 
 use std::io::Write;
 
@@ -20,7 +22,10 @@ use mdrone_core::Method;
 use super::{Report, Sink};
 
 /// The CSV header line (without the line break).
-pub const CSV_HEADER: &str = "frame,t_s,method,valid,track,updated,lossy,saturated,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2,est_valid,est_x_m,est_y_m,est_z_m,snr_db";
+pub const CSV_HEADER: &str = "frame,t_s,method,valid,track,updated,lossy,saturated,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2,est_valid,est_x_m,est_y_m,est_z_m,snr_db,est_error_m";
+
+/// The header of logs written before the `est_error_m` column: [`CSV_HEADER`] without it.
+pub const CSV_HEADER_V1: &str = "frame,t_s,method,valid,track,updated,lossy,saturated,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2,est_valid,est_x_m,est_y_m,est_z_m,snr_db";
 
 fn track_name(r: &Report) -> &'static str {
     if r.has(flags::TRACK_CONFIRMED) {
@@ -77,7 +82,7 @@ impl<W: Write + Send> TextSink<W> {
                 let c = r.covariance_m2;
                 let [ex, ey, ez] = r.estimate_m;
                 format!(
-                    "{},{t_s:.4},{},{},{},{},{},{},{x:.4},{y:.4},{z:.4},{vx:.4},{vy:.4},{vz:.4},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{ex:.4},{ey:.4},{ez:.4},{:.2}",
+                    "{},{t_s:.4},{},{},{},{},{},{},{x:.4},{y:.4},{z:.4},{vx:.4},{vy:.4},{vz:.4},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{ex:.4},{ey:.4},{ez:.4},{:.2},{:.4}",
                     r.frame,
                     method_name(r),
                     b(flags::TRACK_CONFIRMED),
@@ -93,6 +98,7 @@ impl<W: Write + Send> TextSink<W> {
                     c[5],
                     b(flags::ESTIMATE_VALID),
                     r.snr_db,
+                    r.estimate_error_m,
                 )
             }
             TextFormat::JsonLines => {
@@ -120,6 +126,7 @@ impl<W: Write + Send> TextSink<W> {
                     "estimate_valid": r.has(flags::ESTIMATE_VALID),
                     "estimate_m": arr(&r.estimate_m),
                     "snr_db": num(r.snr_db),
+                    "estimate_error_m": num(r.estimate_error_m),
                 })
                 .to_string()
             }
@@ -161,16 +168,18 @@ pub struct LogRow {
     pub estimate_valid: bool,
     /// The estimate, m.
     pub estimate_m: [f32; 3],
+    /// The estimator's predicted error of the estimate, m; NaN when none (and in old logs).
+    pub estimate_error_m: f32,
 }
 
 /// Read a CSV track log written by [`TextSink`]; errors name the line.
 pub fn parse_log(text: &str) -> Result<Vec<LogRow>> {
     let mut lines = text.lines().enumerate();
-    match lines.next() {
-        Some((_, h)) if h.trim() == CSV_HEADER => {}
+    let n_cols = match lines.next() {
+        Some((_, h)) if h.trim() == CSV_HEADER => CSV_HEADER.split(',').count(),
+        Some((_, h)) if h.trim() == CSV_HEADER_V1 => CSV_HEADER_V1.split(',').count(),
         _ => anyhow::bail!("not an mdrone track log: the first line must be `{CSV_HEADER}`"),
-    }
-    let n_cols = CSV_HEADER.split(',').count();
+    };
     let mut rows = Vec::new();
     for (i, line) in lines {
         if line.trim().is_empty() {
@@ -208,6 +217,7 @@ pub fn parse_log(text: &str) -> Result<Vec<LogRow>> {
             position_m: [num(8)?, num(9)?, num(10)?],
             estimate_valid: flag(20),
             estimate_m: [num(21)?, num(22)?, num(23)?],
+            estimate_error_m: if n_cols > 25 { num(25)? } else { f32::NAN },
         });
     }
     Ok(rows)
