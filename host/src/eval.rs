@@ -668,6 +668,56 @@ pub fn error_cm(e: &Estimate, t: &Truth) -> f64 {
     d.sqrt() * 100.0
 }
 
+/// `position_m` with its direction moved back by a board's boresight offset `[Δu, Δw]`
+/// ([`crate::sim::Calibration::boresight_offset`]), its range kept: where the estimate would
+/// have been on a board whose electrical boresight were exact. `None` for a non-finite or
+/// zero position.
+pub fn without_board_offset(position_m: [f32; 3], offset: [f64; 2]) -> Option<[f64; 3]> {
+    let p = position_m.map(f64::from);
+    let r = p.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if !(r.is_finite() && r > 0.0) {
+        return None;
+    }
+    let (u, w) = (p[0] / r - offset[0], p[2] / r - offset[1]);
+    let v = (1.0 - u * u - w * w).max(0.0).sqrt().copysign(p[1]);
+    Some([r * u, r * v, r * w])
+}
+
+/// The mean error of each variant over the frames [`statistics`] scores, as Table II has it,
+/// and the same mean with every flight's board boresight offset removed from the estimates
+/// ([`without_board_offset`]; `offsets` by sequence id, a sequence without one kept as it
+/// is): `(mean cm, without the offset cm)`. The difference is what the board's calibration
+/// residual costs the estimator, which no estimator can recover without a reference.
+pub fn board_offset_share(
+    variants: &[Variant],
+    results: &[FrameResult],
+    offsets: &std::collections::HashMap<u32, [f64; 2]>,
+) -> Vec<(f64, f64)> {
+    (0..variants.len())
+        .map(|vi| {
+            let (mut n, mut raw, mut without) = (0usize, 0.0, 0.0);
+            for r in results {
+                let (Some(s), Some(t)) = (scored(r, vi), r.truth) else {
+                    continue;
+                };
+                let e = &r.outcomes[vi].estimate;
+                let fixed = offsets
+                    .get(&r.sequence)
+                    .and_then(|&o| without_board_offset(e.position_m, o))
+                    .map_or(s.error_cm, |q| {
+                        let d: f64 = (0..3).map(|i| (q[i] - t.position_m[i]).powi(2)).sum();
+                        d.sqrt() * 100.0
+                    });
+                n += 1;
+                raw += s.error_cm;
+                without += fixed;
+            }
+            let n = n.max(1) as f64;
+            (raw / n, without / n)
+        })
+        .collect()
+}
+
 /// One scored frame of one variant.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Scored {

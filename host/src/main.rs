@@ -758,6 +758,7 @@ fn report(a: ReportArgs) -> Result<()> {
 
     eprintln!("report 4/4: generalisation");
     let runs = generalisation_runs(&a)?;
+    let board = board_table(e, &vs, &all)?;
     let g_provenance = format!(
         "The first {} s of each of the {} split's {} flights (dataset seed {:#x}), the same \
          flights under every condition; the shipped model; mdrone {}, commit {commit}.",
@@ -789,6 +790,7 @@ fn report(a: ReportArgs) -> Result<()> {
             runs: &runs,
             provenance: g_provenance,
         }),
+        board: Some(&board),
     };
     let files = report::write(&a.report_out, &inputs)?;
     println!(
@@ -919,6 +921,38 @@ fn slope_table(vs: &[eval::Variant], all: &[eval::FrameResult]) -> String {
     md
 }
 
+/// What each flight's board costs each variant ([`eval::board_offset_share`]), from the
+/// simulated boards' calibration residuals, as Markdown.
+fn board_table(a: &EvalArgs, vs: &[eval::Variant], all: &[eval::FrameResult]) -> Result<String> {
+    let spec = a.data.spec(&a.radar)?;
+    let mut offsets = std::collections::HashMap::new();
+    for id in spec.ids(Some(parse_split(&a.split)?)) {
+        if let Some(o) = spec.scenario(id).calibration.boresight_offset(&spec.radar) {
+            offsets.insert(id, o);
+        }
+    }
+    let n = offsets.len().max(1) as f64;
+    let mean_abs = |k: usize| offsets.values().map(|o: &[f64; 2]| o[k].abs()).sum::<f64>() / n;
+    let mut md = format!(
+        "The boards' boresight offsets (simulation truth; first order of each board's \
+         calibration residual, `Calibration::boresight_offset`): mean |Δu| {:.4}, mean |Δw| \
+         {:.4} over {} flights. Mean error as scored, and with each flight's offset removed from \
+         the estimates (what the board costs; no estimator can see it without a reference):\n\n\
+         | variant | mean (cm) | board offset removed (cm) | the board's share |\n|---|---|---|---|\n",
+        mean_abs(0),
+        mean_abs(1),
+        offsets.len()
+    );
+    for (v, (raw, without)) in vs.iter().zip(eval::board_offset_share(vs, all, &offsets)) {
+        md += &format!(
+            "| {} | {raw:.2} | {without:.2} | {:.0} % |\n",
+            v.label(),
+            100.0 * (raw - without) / raw
+        );
+    }
+    Ok(md)
+}
+
 fn eval_cmd(a: EvalArgs) -> Result<()> {
     let methods = parse_methods(&a.methods)?;
     let vs = variants(&methods, a.float);
@@ -950,8 +984,11 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
     let slopes = slope_table(&vs, &all);
     println!("{slopes}");
     std::fs::write(a.out.join("slope.md"), &slopes)?;
+    let board = board_table(&a, &vs, &all)?;
+    println!("{board}");
+    std::fs::write(a.out.join("board.md"), &board)?;
     println!(
-        "written: {}/table.md, table.csv, slope.md, frames/",
+        "written: {}/table.md, table.csv, slope.md, board.md, frames/",
         a.out.display()
     );
     Ok(())

@@ -55,6 +55,7 @@ fn report_on_a_tiny_split_writes_every_file() {
         "cdf.csv",
         "distance.csv",
         "generalisation.csv",
+        "board.md",
         "cdf.svg",
         "trajectory_network.svg",
         "ablation.svg",
@@ -112,10 +113,32 @@ fn report_on_a_tiny_split_writes_every_file() {
         let f: Vec<f64> = l.split(',').skip(1).map(|v| v.parse().unwrap()).collect();
         assert!((f[1] - f[0] - 0.1).abs() < 1e-9, "{l}");
     }
+    // The boards' share: a row per Table II row, the offset-removed mean no larger than
+    // it by more than noise, in the README too.
+    let board = read("board.md");
+    let brows: Vec<Vec<f64>> = board
+        .lines()
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| variant"))
+        .map(|l| {
+            l.split('|')
+                .skip(2)
+                .take(2)
+                .map(|v| v.trim().parse().unwrap())
+                .collect()
+        })
+        .collect();
+    assert_eq!(brows.len(), 8, "{board}");
+    assert!(brows.iter().all(|r| r[0] > 0.0 && r[1] > 0.0), "{board}");
+    assert!(
+        board.contains("boresight offsets") && board.contains("over 1 flights"),
+        "{board}"
+    );
     // Every figure is an SVG document, and the README shows each one.
     let readme = read("README.md");
     assert!(
-        readme.contains("seed 0x") && readme.contains("commit"),
+        readme.contains("seed 0x")
+            && readme.contains("commit")
+            && readme.contains("## The board's share of the error"),
         "{readme}"
     );
     let svgs: Vec<String> = std::fs::read_dir(&rep)

@@ -64,6 +64,9 @@ pub struct Inputs<'a> {
     pub ablation: Option<Ablation<'a>>,
     /// The generalisation table.
     pub generalisation: Option<Generalisation<'a>>,
+    /// What the boards' boresight offsets cost each row (Markdown, `board.md` of `mdrone
+    /// eval`); simulated splits only.
+    pub board: Option<&'a str>,
 }
 
 /// The commit of the source tree this binary was built from (`git describe --always
@@ -146,8 +149,13 @@ pub fn write(dir: &Path, inputs: &Inputs<'_>) -> Result<Vec<PathBuf>> {
     }
     md += &format!(
         "## Mean error against distance (Fig. 12)\n\n![distance](distance.svg)\n\nData: \
-         `distance.csv`. {prov}\n\n## Table III: time per frame\n\n"
+         `distance.csv`. {prov}\n\n"
     );
+    if let Some(board) = inputs.board {
+        put("board.md", board.to_string(), &mut files)?;
+        md += &format!("## The board's share of the error\n\n{board}\n{prov}\n\n");
+    }
+    md += "## Table III: time per frame\n\n";
     match &inputs.timing {
         Some(t) => {
             let text = t.table.markdown();

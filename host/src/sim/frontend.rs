@@ -29,7 +29,7 @@
 //! - Rounding to int16 with clipping.
 
 use super::geom::{self, Vec3, C64};
-use mdrone_core::radar::ArrayKind;
+use mdrone_core::radar::{ArrayKind, VirtualArray};
 use mdrone_core::RadarConfig;
 
 /// Boltzmann constant, J/K.
@@ -181,6 +181,57 @@ impl Calibration {
             geom::db_amp(self.gain_db[ch]),
             self.phase_deg[ch].to_radians(),
         )
+    }
+
+    /// The board's boresight offset: the shift `[Δu, Δw]` (direction cosines, x right, z up)
+    /// that this residual gives every beamformer on `radar`'s virtual array, to first order.
+    ///
+    /// A phase error that grows linearly across the array looks exactly like a target in
+    /// another direction (the IF phase of an element at `col·λ/2` is `−π·u·col`), so the
+    /// least-squares plane `c + a·col + b·row` through the channels' phase errors moves every
+    /// estimate by `(−a/π, −b/π)`; what is left of the residual only blurs the beam. No
+    /// estimator can see this offset without a reference in a known direction: it is
+    /// the part of the error that belongs to the board, not to the estimator. `[Δu, 0]` for a
+    /// single-row array, `None` for an invalid configuration.
+    pub fn boresight_offset(&self, radar: &RadarConfig) -> Option<[f64; 2]> {
+        let array = VirtualArray::new(radar).ok()?;
+        let planar = array.rows() > 1;
+        // Normal equations of the plane fit, unknowns (c, a, b).
+        let (mut m, mut v) = ([[0f64; 3]; 3], [0f64; 3]);
+        for (ch, e) in array.elements().iter().enumerate() {
+            let x = [1.0, f64::from(e.pos.col), f64::from(e.pos.row)];
+            let y = self.phase_deg.get(ch)?.to_radians();
+            for i in 0..3 {
+                v[i] += x[i] * y;
+                for j in 0..3 {
+                    m[i][j] += x[i] * x[j];
+                }
+            }
+        }
+        if !planar {
+            // b is not observable: fit (c, a) alone.
+            m[2] = [0.0, 0.0, 1.0];
+            (m[0][2], m[1][2], v[2]) = (0.0, 0.0, 0.0);
+        }
+        let det = |m: &[[f64; 3]; 3]| {
+            m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+                - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+                + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+        };
+        let d = det(&m);
+        if d.abs() < 1e-9 {
+            return None;
+        }
+        // Cramer's rule for a and b.
+        let solve = |k: usize| {
+            let mut mk = m;
+            for (row, &vi) in mk.iter_mut().zip(&v) {
+                row[k] = vi;
+            }
+            det(&mk) / d
+        };
+        let pi = std::f64::consts::PI;
+        Some([-solve(1) / pi, -solve(2) / pi])
     }
 }
 
