@@ -31,11 +31,8 @@ fn capture(dir: &Path) -> std::path::PathBuf {
     dir.join("seq_009")
 }
 
-#[test]
-fn replay_log_matches_the_offline_evaluation() {
-    let tmp = tempfile::tempdir().unwrap();
-    let cap = capture(tmp.path());
-    let log = tmp.path().join("track.csv");
+/// `mdrone track --replay CAP --pace fast --method METHOD --out OUT`, which must succeed.
+fn replay(cap: &Path, method: &str, out: &str) -> std::process::Output {
     let o = mdrone(&[
         "track",
         "--replay",
@@ -43,12 +40,21 @@ fn replay_log_matches_the_offline_evaluation() {
         "--pace",
         "fast",
         "--method",
-        "fft3d",
+        method,
         "--out",
-        &format!("csv:{}", log.display()),
+        out,
     ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    o
+}
+
+#[test]
+fn replay_log_matches_the_offline_evaluation() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cap = capture(tmp.path());
+    let log = tmp.path().join("track.csv");
+    let o = replay(&cap, "fft3d", &format!("csv:{}", log.display()));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{err}");
     assert!(
         err.contains("50 frames") && err.contains("end of stream"),
         "{err}"
@@ -118,18 +124,7 @@ fn replay_logs_carry_the_learned_predicted_error() {
         format!("csv:{}", csv.display()),
         format!("json:{}", json.display()),
     ] {
-        let o = mdrone(&[
-            "track",
-            "--replay",
-            cap.to_str().unwrap(),
-            "--pace",
-            "fast",
-            "--method",
-            "learned",
-            "--out",
-            &out,
-        ]);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        replay(&cap, "learned", &out);
     }
     let rows = parse_log(&std::fs::read_to_string(&csv).unwrap()).unwrap();
     let lines: Vec<serde_json::Value> = std::fs::read_to_string(&json)
@@ -171,18 +166,7 @@ fn replay_logs_carry_the_learned_predicted_error() {
         "{predicted} of 50 frames with a prediction"
     );
     // A classical estimator predicts nothing.
-    let o = mdrone(&[
-        "track",
-        "--replay",
-        cap.to_str().unwrap(),
-        "--pace",
-        "fast",
-        "--method",
-        "fft3d",
-        "--out",
-        &format!("csv:{}", csv.display()),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    replay(&cap, "fft3d", &format!("csv:{}", csv.display()));
     let rows = parse_log(&std::fs::read_to_string(&csv).unwrap()).unwrap();
     assert!(rows.iter().all(|r| r.estimate_error_m.is_nan()));
 }
