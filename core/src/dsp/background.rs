@@ -33,8 +33,12 @@
 //!   constant, as the per-frame removal would cancel it within a frame; what stays are the
 //!   rotors' micro-Doppler (their mean over a frame is not the background's) and the body's
 //!   own wander (1–2° attitude jitter and centimetres of position hold move the body's
-//!   two-way phase by radians, λ = 4.8 mm), so the worst case is the paper's per-frame removal,
-//!   never worse, and the body comes back at full strength as soon as it moves.
+//!   two-way phase by radians, λ = 4.8 mm), so while it hovers the worst case is the paper's
+//!   per-frame removal, and the body comes back at full strength as soon as it moves.
+//! - **A target that leaves after hovering** (or was hovering in view when the background
+//!   started): its body's share of the cells stays behind as a ghost, fading with the time
+//!   constant. It has no micro-Doppler, but a peak picker can take it (the README measures
+//!   what it costs); nothing here removes it yet.
 
 use super::range::RangeCube;
 use crate::num::Sample;
