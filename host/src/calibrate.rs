@@ -19,9 +19,14 @@ use mdrone_core::{AdcFrame, Cf32, Cq15, RadarConfig};
 /// What `mdrone calibrate` measures with.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MeasureOptions {
-    /// Distance of the reflector from the radar, m (boresight; TI asks for ≥ 0.5 m, and the
-    /// range window mdrone searches starts at 0.5 m).
+    /// Distance of the reflector from the radar along the boresight, m (TI asks for ≥ 0.5 m,
+    /// and the range window mdrone searches starts at 0.5 m).
     pub distance_m: f32,
+    /// The reflector's offset from the boresight line through the antennas' centre, right and
+    /// up, m, as measured (TI's procedure assumes `[0, 0]`). A reflector off the line that is
+    /// taken to be on it is calibrated into the board as a steering of its direction: every
+    /// later estimate would carry that boresight offset.
+    pub offset_m: [f32; 2],
     /// Width of the range window the peak is searched in, m (TI's `searchWin`).
     pub window_m: f32,
     /// Frames averaged at most (from the first); `None`: all.
@@ -52,6 +57,13 @@ pub fn measure(
     if !(d.is_finite() && d >= 0.5) {
         bail!("--distance-m must be at least 0.5 m (TI's procedure; nearer bins hold the TX→RX leakage), not {d}");
     }
+    let [ox, oz] = opts.offset_m;
+    if !(ox.is_finite() && oz.is_finite() && ox.hypot(oz) <= d) {
+        bail!("--offset-m {ox},{oz}: the reflector must be within 45° of the boresight (offset at most the distance, {d} m)");
+    }
+    let reflector_m = [ox, d, oz];
+    // The range the peak is searched at.
+    let d = (d * d + (ox * ox + oz * oz)).sqrt();
     if !(w.is_finite() && w > 0.0 && w <= 2.0) {
         bail!("--window-m must be in (0, 2] m, not {w}");
     }
@@ -111,8 +123,9 @@ pub fn measure(
         .map(|&(re, im)| Cf32::new((re / used as f64) as f32, (im / used as f64) as f32))
         .collect();
     let first_range_m = front.range_of_bin(0);
-    let calibration = Calibration::measure(&zero_doppler, radar, first_range_m, bin_m, d, w)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let calibration =
+        Calibration::measure_at(&zero_doppler, radar, first_range_m, bin_m, reflector_m, w)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
     // What the user should see: channel gains and phases, and how clear the peak was.
     let power: Vec<f32> = (0..bins)
         .map(|b| {

@@ -60,16 +60,24 @@ fn frames(
 }
 
 /// A corner reflector (10 dBsm: a trihedral of ~8 cm edge at 60 GHz) at boresight: in front of
-/// the centre of the antennas the profile uses (the radar frame's origin is TX1). A lateral
-/// offset δ would be calibrated in as a steering of δ / D rad, as in TI's procedure.
+/// the centre of the antennas the profile uses (the radar frame's origin is TX1).
 fn reflector(board: BoardErrors) -> Vec<Vec<Cq15>> {
+    reflector_off(board, [0.0; 2])
+}
+
+/// The reflector `offset_m` (right, up) off the boresight line through the antennas' centre.
+fn reflector_off(board: BoardErrors, offset_m: [f64; 2]) -> Vec<Vec<Cq15>> {
     let g = ArrayGeometry::new(RADAR.array);
     let antennas: Vec<[f64; 3]> = g.tx_m.iter().chain(g.rx_m.iter()).copied().collect();
     let n = antennas.len() as f64;
     let centre = |i: usize| antennas.iter().map(|p| p[i]).sum::<f64>() / n;
     frames(
         board,
-        &[[centre(0), REFLECTOR_M as f64, centre(2)]],
+        &[[
+            centre(0) + offset_m[0],
+            REFLECTOR_M as f64,
+            centre(2) + offset_m[1],
+        ]],
         10.0,
         8,
         3,
@@ -77,12 +85,19 @@ fn reflector(board: BoardErrors) -> Vec<Vec<Cq15>> {
 }
 
 fn measured(board: BoardErrors) -> Calibration {
+    measured_off(board, [0.0; 2], [0.0; 2])
+}
+
+/// The calibration of `board` from the reflector at `at` off the boresight line, told to
+/// `mdrone calibrate` as `told` (`--offset-m`).
+fn measured_off(board: BoardErrors, at: [f64; 2], told: [f32; 2]) -> Calibration {
     let opts = MeasureOptions {
         distance_m: REFLECTOR_M,
+        offset_m: told,
         window_m: 0.2,
         max_frames: None,
     };
-    calibrate::measure(&RADAR, reflector(board).into_iter().map(Ok), &opts)
+    calibrate::measure(&RADAR, reflector_off(board, at).into_iter().map(Ok), &opts)
         .expect("the reflector is found")
         .calibration
 }
@@ -146,6 +161,37 @@ fn a_calibrated_board_locates_as_an_ideal_one() {
     assert!((bias - board().range_bias_m).abs() < 0.003, "{bias} m");
 }
 
+/// A reflector 12 cm right of and 8 cm above the boresight line at 1.5 m (4.6° and 3.0° off).
+/// Taken to be on the line, as TI's procedure does, its direction is calibrated into the board
+/// and every estimate carries it; told where it is (`--offset-m`), the board locates as an
+/// ideal one.
+#[test]
+fn a_reflector_off_the_boresight_is_calibrated_from_where_it_is() {
+    let at = [0.12, 0.08];
+    let ideal = errors(BoardErrors::PERFECT, None);
+    let assumed = errors(board(), Some(measured_off(board(), at, [0.0; 2])));
+    let told = errors(board(), Some(measured_off(board(), at, [0.12, 0.08])));
+    println!(
+        "mean angle / range error: ideal {:.2}° / {:.1} mm, reflector taken on the axis {:.2}° \
+         / {:.1} mm, at its offset {:.2}° / {:.1} mm",
+        ideal.0,
+        ideal.1 * 1e3,
+        assumed.0,
+        assumed.1 * 1e3,
+        told.0,
+        told.1 * 1e3
+    );
+    // The reflector's direction is 5.5° off the axis.
+    assert!(assumed.0 > ideal.0 + 4.0, "{assumed:?} vs {ideal:?}");
+    assert!(told.0 <= ideal.0 + 0.5, "{told:?} vs {ideal:?}");
+    assert!(told.1 <= ideal.1 + 0.002, "{told:?} vs {ideal:?}");
+    // On the axis, an offset of zero is TI's procedure exactly.
+    assert_eq!(
+        measured_off(board(), [0.0; 2], [0.0; 2]).to_bytes(),
+        measured(board()).to_bytes()
+    );
+}
+
 #[test]
 fn an_ideal_board_measures_as_nominal() {
     // Every correction of an ideal board is the same within 1° and 0.5 dB (the reflector's
@@ -205,6 +251,32 @@ fn the_command_writes_the_file_and_the_cfg_line() {
         .expect("the cfg line is printed");
     assert_eq!(line.split_whitespace().count(), 26, "{line}");
     assert_eq!(line, calibrate::cfg_line(&file));
+    // `--offset-m` reaches the measurement; a reflector beyond 45° is refused.
+    let told = dir.join("told.mdcal");
+    let run = Command::new(env!("CARGO_BIN_EXE_mdrone"))
+        .args(["calibrate", "--input"])
+        .arg(&dir)
+        .args(["--distance-m", "1.5", "--offset-m", "-0.05,0.03", "--out"])
+        .arg(&told)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert_eq!(
+        calibrate::read_file(&told).unwrap(),
+        measured_off(board(), [0.0; 2], [-0.05, 0.03])
+    );
+    let run = Command::new(env!("CARGO_BIN_EXE_mdrone"))
+        .args(["calibrate", "--input"])
+        .arg(&dir)
+        .args(["--distance-m", "1.5", "--offset-m", "2,0"])
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    assert!(String::from_utf8_lossy(&run.stderr).contains("within 45°"));
     // A reflector that is not there is a clear error.
     let run = Command::new(env!("CARGO_BIN_EXE_mdrone"))
         .args(["calibrate", "--input"])

@@ -251,13 +251,8 @@ impl Calibration {
     /// channel of `radar`'s array, `[bin][channel]`, of raw data (corrected by
     /// [`Self::IDENTITY`], no clutter removal) with a reflector at boresight at `distance_m`;
     /// the peak is searched within `distance_m ± window_m / 2`. Channels of transmitters the
-    /// configuration does not use keep coefficient 1.
-    ///
-    /// One step beyond TI's: the reflector is not in the array's far field (at 1.5 m the
-    /// spherical wavefront reaches the ISK's outer virtual channels 3.5° late), so each
-    /// channel's expected phase for a point at `distance_m` in front of the antennas' centre
-    /// is taken out before the coefficients are formed; otherwise that curvature would be
-    /// calibrated into the board as a channel error.
+    /// configuration does not use keep coefficient 1. [`Self::measure_at`] with the reflector
+    /// at `[0, distance_m, 0]`.
     pub fn measure(
         zero_doppler: &[Cf32],
         radar: &RadarConfig,
@@ -266,6 +261,40 @@ impl Calibration {
         distance_m: f32,
         window_m: f32,
     ) -> Result<Self, CalibrationError> {
+        Self::measure_at(
+            zero_doppler,
+            radar,
+            first_range_m,
+            bin_m,
+            [0.0, distance_m, 0.0],
+            window_m,
+        )
+    }
+
+    /// [`Self::measure`] with the reflector at `reflector_m` from the antennas' centre (x
+    /// right, y forward, z up, m; y > 0), not necessarily at boresight: the range searched and
+    /// the range bias are `|reflector_m|`'s.
+    ///
+    /// Each channel's expected phase for a point at `reflector_m` (its exact two-way path
+    /// over the centre's, a spherical wavefront) is taken out before the coefficients are
+    /// formed. That is one step beyond TI's procedure twice over: the reflector is not in the
+    /// array's far field (at 1.5 m the wavefront reaches the ISK's outer virtual channels 3.5°
+    /// late), and a reflector that is not exactly at boresight would otherwise be calibrated
+    /// into the board as a steering of its direction, a boresight offset that every later
+    /// estimate carries (a reflector 5 cm above the axis at 1.5 m: 1.9° in elevation).
+    pub fn measure_at(
+        zero_doppler: &[Cf32],
+        radar: &RadarConfig,
+        first_range_m: f32,
+        bin_m: f32,
+        reflector_m: [f32; 3],
+        window_m: f32,
+    ) -> Result<Self, CalibrationError> {
+        if !(reflector_m.iter().all(|v| v.is_finite()) && reflector_m[1] > 0.0) {
+            return Err(CalibrationError::OutOfRange(None));
+        }
+        let [x, y, z] = reflector_m;
+        let distance_m = libm::sqrtf(y * y + (x * x + z * z));
         let array = VirtualArray::new(radar).map_err(|_| CalibrationError::Shape)?;
         let n = array.len();
         if n == 0 || !zero_doppler.len().is_multiple_of(n) {
@@ -335,7 +364,7 @@ impl Calibration {
         let root = libm::sqrtf(min_mag2);
         let mut c = Self::IDENTITY;
         c.range_bias_m = range_bias_m;
-        let near = NearField::new(radar, distance_m);
+        let near = NearField::new(radar, reflector_m);
         for (e, x) in array.elements().iter().zip(row) {
             let x = near.remove(e, *x);
             let s = root / x.norm_sqr();
@@ -347,20 +376,22 @@ impl Calibration {
     }
 }
 
-/// The two-way excess path of each physical antenna to a point at distance `D` in front of
-/// the antennas' centre, over the far-field (plane-wave) path: `ρ² / (√(D² + ρ²) + D)` for an
-/// antenna `ρ` off the axis (no cancellation in `f32`).
+/// The two-way excess path of each physical antenna to the reflector at `p` (from the
+/// antennas' centre), over the centre's own path: `|p − a| − |p|` for an antenna `a` off the
+/// centre, as `(|a|² − 2 p·a) / (|p − a| + |p|)` (no cancellation in `f32`). On the axis
+/// (`p = [0, D, 0]`) that is the wavefront's curvature alone; off it, also the reflector's
+/// direction.
 struct NearField {
     tx: [[f32; 2]; 3],
     rx: [[f32; 2]; NUM_RX],
     centre: [f32; 2],
-    distance_m: f32,
+    reflector_m: [f32; 3],
     /// 2π / λ at the profile's centre frequency.
     k: f32,
 }
 
 impl NearField {
-    fn new(radar: &RadarConfig, distance_m: f32) -> Self {
+    fn new(radar: &RadarConfig, reflector_m: [f32; 3]) -> Self {
         let kind = radar.array;
         let d = kind.pitch_m() as f32;
         let at = |g: super::array::GridPos| [g.col as f32 * d, g.row as f32 * d];
@@ -384,15 +415,18 @@ impl NearField {
             tx,
             rx,
             centre,
-            distance_m,
+            reflector_m,
             k: 2.0 * core::f32::consts::PI / radar.wavelength_m() as f32,
         }
     }
-    fn excess_m(&self, p: [f32; 2]) -> f32 {
-        let (dx, dz) = (p[0] - self.centre[0], p[1] - self.centre[1]);
-        let rho2 = dx * dx + dz * dz;
-        let dist = self.distance_m;
-        rho2 / (libm::sqrtf(dist * dist + rho2) + dist)
+    /// `|p − a| − |p|` for the antenna at `a` (board x, z), from the centre.
+    fn excess_m(&self, a: [f32; 2]) -> f32 {
+        let (ax, az) = (a[0] - self.centre[0], a[1] - self.centre[1]);
+        let [px, py, pz] = self.reflector_m;
+        // On the axis these are TI-style `√(D² + ρ²)` and `D`, bit for bit.
+        let to_a = libm::sqrtf(py * py + ((px - ax) * (px - ax) + (pz - az) * (pz - az)));
+        let to_c = libm::sqrtf(py * py + (px * px + pz * pz));
+        (ax * ax + az * az - 2.0 * (px * ax + pz * az)) / (to_a + to_c)
     }
     /// `x` with channel `e`'s expected near-field phase taken out.
     fn remove(&self, e: &VirtualElement, x: Cf32) -> Cf32 {
