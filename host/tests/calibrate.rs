@@ -132,22 +132,26 @@ fn errors(board: BoardErrors, calibration: Option<Calibration>) -> (f64, f64) {
     (angle / n, range / n)
 }
 
+/// One line of `(name, (mean angle error °, mean range error m))`.
+fn print_errors(cases: &[(&str, (f64, f64))]) {
+    let parts: Vec<String> = cases
+        .iter()
+        .map(|(n, (a, r))| format!("{n} {a:.2}° / {:.1} mm", r * 1e3))
+        .collect();
+    println!("mean angle / range error: {}", parts.join(", "));
+}
+
 #[test]
 fn a_calibrated_board_locates_as_an_ideal_one() {
     let ideal = errors(BoardErrors::PERFECT, None);
     let raw = errors(board(), None);
     let cal = measured(board());
     let fixed = errors(board(), Some(cal));
-    println!(
-        "mean angle / range error: ideal {:.2}° / {:.1} mm, uncalibrated {:.2}° / {:.1} mm, \
-         calibrated {:.2}° / {:.1} mm",
-        ideal.0,
-        ideal.1 * 1e3,
-        raw.0,
-        raw.1 * 1e3,
-        fixed.0,
-        fixed.1 * 1e3
-    );
+    print_errors(&[
+        ("ideal", ideal),
+        ("uncalibrated", raw),
+        ("calibrated", fixed),
+    ]);
     // The board's errors matter: uncorrected, the angles are off by more than a degree more.
     assert!(raw.0 > ideal.0 + 1.0, "{raw:?} vs {ideal:?}");
     // Corrected, they are back to an ideal board's (within 0.5°), and so is the range.
@@ -171,16 +175,11 @@ fn a_reflector_off_the_boresight_is_calibrated_from_where_it_is() {
     let ideal = errors(BoardErrors::PERFECT, None);
     let assumed = errors(board(), Some(measured_off(board(), at, [0.0; 2])));
     let told = errors(board(), Some(measured_off(board(), at, [0.12, 0.08])));
-    println!(
-        "mean angle / range error: ideal {:.2}° / {:.1} mm, reflector taken on the axis {:.2}° \
-         / {:.1} mm, at its offset {:.2}° / {:.1} mm",
-        ideal.0,
-        ideal.1 * 1e3,
-        assumed.0,
-        assumed.1 * 1e3,
-        told.0,
-        told.1 * 1e3
-    );
+    print_errors(&[
+        ("ideal", ideal),
+        ("reflector taken on the axis", assumed),
+        ("at its offset", told),
+    ]);
     // The reflector's direction is 5.5° off the axis.
     assert!(assumed.0 > ideal.0 + 4.0, "{assumed:?} vs {ideal:?}");
     assert!(told.0 <= ideal.0 + 0.5, "{told:?} vs {ideal:?}");
