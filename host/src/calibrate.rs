@@ -63,7 +63,7 @@ pub fn measure(
     }
     let reflector_m = [ox, d, oz];
     // The range the peak is searched at.
-    let d = (d * d + (ox * ox + oz * oz)).sqrt();
+    let d = Calibration::reflector_range_m(reflector_m);
     if !(w.is_finite() && w > 0.0 && w <= 2.0) {
         bail!("--window-m must be in (0, 2] m, not {w}");
     }

@@ -672,14 +672,14 @@ pub fn error_cm(e: &Estimate, t: &Truth) -> f64 {
 /// ([`crate::sim::Calibration::boresight_offset`]), its range kept: where the estimate would
 /// have been on a board whose electrical boresight were exact. `None` for a non-finite or
 /// zero position.
-pub fn without_board_offset(position_m: [f32; 3], offset: [f64; 2]) -> Option<[f64; 3]> {
-    let p = position_m.map(f64::from);
-    let r = p.iter().map(|v| v * v).sum::<f64>().sqrt();
+pub fn without_board_offset(position_m: [f32; 3], offset: [f64; 2]) -> Option<[f32; 3]> {
+    let [x, y, z] = position_m;
+    let r = (x * x + y * y + z * z).sqrt();
     if !(r.is_finite() && r > 0.0) {
         return None;
     }
-    let (u, w) = (p[0] / r - offset[0], p[2] / r - offset[1]);
-    let v = (1.0 - u * u - w * w).max(0.0).sqrt().copysign(p[1]);
+    let (u, v, w) =
+        mdrone_core::estimators::unit_direction(x / r - offset[0] as f32, z / r - offset[1] as f32);
     Some([r * u, r * v, r * w])
 }
 
@@ -704,10 +704,7 @@ pub fn board_offset_share(
                 let fixed = offsets
                     .get(&r.sequence)
                     .and_then(|&o| without_board_offset(e.position_m, o))
-                    .map_or(s.error_cm, |q| {
-                        let d: f64 = (0..3).map(|i| (q[i] - t.position_m[i]).powi(2)).sum();
-                        d.sqrt() * 100.0
-                    });
+                    .map_or(s.error_cm, |q| error_cm(&e.at_position(q), &t));
                 n += 1;
                 raw += s.error_cm;
                 without += fixed;

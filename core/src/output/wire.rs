@@ -334,15 +334,20 @@ pub fn decode_frame(frame: &mut [u8]) -> Result<Report, WireError> {
     // (NaN for `estimate_error_m`) and decode it as this version.
     let missing: usize = APPENDED_BYTES[usize::from(version)..].iter().sum();
     let mut full = [0u8; MAX_PAYLOAD_BYTES];
-    let Some(dst) = full.get_mut(..body.len() + missing) else {
-        return Err(WireError::Malformed);
+    let body = if missing == 0 {
+        body
+    } else {
+        let Some(dst) = full.get_mut(..body.len() + missing) else {
+            return Err(WireError::Malformed);
+        };
+        let (old, later) = dst.split_at_mut(body.len());
+        old.copy_from_slice(body);
+        for chunk in later.chunks_exact_mut(4) {
+            chunk.copy_from_slice(&f32::NAN.to_le_bytes());
+        }
+        &*dst
     };
-    let (old, later) = dst.split_at_mut(body.len());
-    old.copy_from_slice(body);
-    for chunk in later.chunks_exact_mut(4) {
-        chunk.copy_from_slice(&f32::NAN.to_le_bytes());
-    }
-    match postcard::take_from_bytes::<Report>(dst) {
+    match postcard::take_from_bytes::<Report>(body) {
         Ok((report, [])) => Ok(report),
         _ => Err(WireError::Malformed),
     }

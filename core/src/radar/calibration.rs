@@ -271,6 +271,13 @@ impl Calibration {
         )
     }
 
+    /// The range of a reflector at `reflector_m` from the antennas' centre, m (on the axis,
+    /// `[0, D, 0]`, exactly `D`).
+    pub fn reflector_range_m(reflector_m: [f32; 3]) -> f32 {
+        let [x, y, z] = reflector_m;
+        libm::sqrtf(y * y + (x * x + z * z))
+    }
+
     /// [`Self::measure`] with the reflector at `reflector_m` from the antennas' centre (x
     /// right, y forward, z up, m; y > 0), not necessarily at boresight: the range searched and
     /// the range bias are `|reflector_m|`'s.
@@ -293,8 +300,7 @@ impl Calibration {
         if !(reflector_m.iter().all(|v| v.is_finite()) && reflector_m[1] > 0.0) {
             return Err(CalibrationError::OutOfRange(None));
         }
-        let [x, y, z] = reflector_m;
-        let distance_m = libm::sqrtf(y * y + (x * x + z * z));
+        let distance_m = Self::reflector_range_m(reflector_m);
         let array = VirtualArray::new(radar).map_err(|_| CalibrationError::Shape)?;
         let n = array.len();
         if n == 0 || !zero_doppler.len().is_multiple_of(n) {
