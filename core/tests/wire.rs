@@ -1,7 +1,8 @@
 //! The serial wire format (`mdrone_core::output::wire`): CRC check values, the COBS examples,
-//! the maximum size, round trips (NaN and infinities bit for bit), truncation and single-byte
-//! corruption always detected, resynchronisation after noise and over-long garbage, unknown
-//! versions, and random bytes never panicking with stats that add up (the property of the fuzz
+//! the maximum size, round trips (NaN and infinities bit for bit, every track-id varint length),
+//! truncation and single-byte corruption always detected, resynchronisation after noise and
+//! over-long garbage, unknown versions, versions 1 and 2 still decoding (their missing fields
+//! "none"), and random bytes never panicking with stats that add up (the property of the fuzz
 //! target `fuzz/fuzz_targets/wire_decoder.rs`, here on stable with seeded input).
 
 mod common;
@@ -28,7 +29,42 @@ fn typical() -> Report {
         estimate_m: [0.45, 3.7, 1.18],
         snr_db: 23.5,
         estimate_error_m: 0.043,
+        track_id: 0,
     }
+}
+
+/// [`typical`] as a multi-target tracker's track 3.
+fn typical_track() -> Report {
+    typical().with_track_id(3)
+}
+
+/// A `u16` whose varint length is 1, 2 or 3 bytes, evenly.
+fn random_u16(rng: &mut Mix) -> u16 {
+    match rng.next() % 3 {
+        0 => (rng.next() % 128) as u16,
+        1 => 128 + (rng.next() % (16384 - 128)) as u16,
+        _ => 16384 + (rng.next() % (65536 - 16384)) as u16,
+    }
+}
+
+/// The version-2 payload of `r` (version byte first): this version's without `track_id`
+/// (sent as 0, whose varint is the last byte).
+fn v2_payload(r: &Report) -> Vec<u8> {
+    let v3 = postcard::to_slice(&(WIRE_VERSION, r.with_track_id(0)), &mut [0u8; 128])
+        .unwrap()
+        .to_vec();
+    assert_eq!(*v3.last().unwrap(), 0x00, "track_id 0 is one byte 0x00");
+    let mut v2 = v3[..v3.len() - 1].to_vec();
+    v2[0] = 2;
+    v2
+}
+
+/// The version-1 payload of `r`: version 2's without `estimate_error_m` (its last 4 bytes).
+fn v1_payload(r: &Report) -> Vec<u8> {
+    let v2 = v2_payload(r);
+    let mut v1 = v2[..v2.len() - 4].to_vec();
+    v1[0] = 1;
+    v1
 }
 
 fn assert_same(a: &Report, b: &Report) {
@@ -89,6 +125,12 @@ fn random_report(rng: &mut Mix) -> Report {
         estimate_m: [f(), f(), f()],
         snr_db: f(),
         estimate_error_m: f(),
+        track_id: 0,
+    };
+    r.track_id = if rng.next().is_multiple_of(4) {
+        0
+    } else {
+        random_u16(rng)
     };
     r.frame = (rng.next() as u32) >> (rng.next() % 33).min(31);
     r.timestamp_us = rng.next() >> (rng.next() % 64);
@@ -223,8 +265,8 @@ fn cobs_round_trips_random_data() {
 
 #[test]
 fn max_frame_bytes_is_the_worst_case() {
-    assert_eq!(MAX_PAYLOAD_BYTES, 86);
-    assert_eq!(MAX_FRAME_BYTES, 92);
+    assert_eq!(MAX_PAYLOAD_BYTES, 89);
+    assert_eq!(MAX_FRAME_BYTES, 95);
     let worst = Report {
         frame: u32::MAX,
         timestamp_us: u64::MAX,
@@ -236,6 +278,7 @@ fn max_frame_bytes_is_the_worst_case() {
         estimate_m: [f32::INFINITY; 3],
         snr_db: f32::NEG_INFINITY,
         estimate_error_m: f32::MAX,
+        track_id: u16::MAX,
     };
     let m = msg(&worst);
     assert_eq!(m.len(), MAX_FRAME_BYTES);
@@ -266,12 +309,23 @@ fn message_sizes() {
         timestamp_us: 0,
         ..typical()
     };
-    assert_eq!(msg(&smallest).len(), 79);
+    assert_eq!(msg(&smallest).len(), 80);
     let t = msg(&typical());
-    // frame 12000: 2-byte varint, 600 s in µs: 5-byte varint.
-    assert_eq!(t.len(), 84);
+    // frame 12000: 2-byte varint, 600 s in µs: 5-byte varint, track_id 0: 1 byte.
+    assert_eq!(t.len(), 85);
+    // Track ids by varint length: 1 … 127 cost nothing more than 0, then one byte per 7 bits.
+    for (id, len) in [
+        (1u16, 85),
+        (127, 85),
+        (128, 86),
+        (16383, 86),
+        (16384, 87),
+        (u16::MAX, 87),
+    ] {
+        assert_eq!(msg(&typical().with_track_id(id)).len(), len, "track {id}");
+    }
     println!(
-        "wire message sizes: smallest 79, typical (frame 12000, 600 s) {}, max {MAX_FRAME_BYTES}",
+        "wire message sizes: smallest 80, typical (frame 12000, 600 s, track 0) {}, max {MAX_FRAME_BYTES}",
         t.len()
     );
 }
@@ -304,8 +358,13 @@ fn message_layout_by_hand() {
     }
     payload.extend_from_slice(&r.snr_db.to_le_bytes());
     payload.extend_from_slice(&r.estimate_error_m.to_le_bytes());
-    assert_eq!(payload.len(), 1 + 2 + 5 + 2 + 68);
+    let mut with_id = payload.clone();
+    payload.push(0x00); // track_id 0
+    assert_eq!(payload.len(), 1 + 2 + 5 + 2 + 68 + 1);
     assert_eq!(msg(&r), frame_of_payload(&payload));
+    // track 300 = 0x12C: 0x2C|0x80, 0x02.
+    with_id.extend_from_slice(&[0xAC, 0x02]);
+    assert_eq!(msg(&r.with_track_id(300)), frame_of_payload(&with_id));
 }
 
 #[test]
@@ -348,6 +407,13 @@ fn typical_and_extreme_reports_round_trip_bit_for_bit() {
             estimate_error_m: f32::from_bits(nans[0]),
             ..t
         },
+        typical_track(),
+        t.with_track_id(1),
+        t.with_track_id(127),
+        t.with_track_id(128),
+        t.with_track_id(16383),
+        t.with_track_id(16384),
+        t.with_track_id(u16::MAX),
     ];
     for r in &extremes {
         let m = msg(r);
@@ -422,7 +488,12 @@ fn every_truncation_gives_no_report() {
 #[test]
 fn every_single_byte_corruption_is_detected() {
     let mut rng = Mix(99);
-    let reports = [typical(), random_report(&mut rng), random_report(&mut rng)];
+    let reports = [
+        typical(),
+        typical().with_track_id(20_000),
+        random_report(&mut rng),
+        random_report(&mut rng),
+    ];
     let next = msg(&Report {
         frame: 1,
         ..typical()
@@ -571,27 +642,28 @@ fn empty_frames_give_nothing() {
 
 #[test]
 fn newer_versions_are_reported_not_misparsed() {
-    let r = typical();
-    let mut v2 = Vec::new();
-    v2.extend_from_slice(&postcard::to_slice(&(WIRE_VERSION, r), &mut [0u8; 128]).unwrap()[..]);
-    // Version 3: the same fields and one appended f32, as the versioning rule allows.
-    let mut v3 = v2.clone();
-    v3[0] = 3;
-    v3.extend_from_slice(&1.5f32.to_le_bytes());
-    // The same bytes under version 2 would be bytes left over: malformed, not a report.
-    let mut v2_long = v3.clone();
-    v2_long[0] = WIRE_VERSION;
-    let mut v0 = v2.clone();
+    let r = typical_track();
+    let next = WIRE_VERSION + 1;
+    let mut cur = Vec::new();
+    cur.extend_from_slice(&postcard::to_slice(&(WIRE_VERSION, r), &mut [0u8; 128]).unwrap()[..]);
+    // The next version: the same fields and one appended f32, as the versioning rule allows.
+    let mut newer = cur.clone();
+    newer[0] = next;
+    newer.extend_from_slice(&1.5f32.to_le_bytes());
+    // The same bytes under this version would be bytes left over: malformed, not a report.
+    let mut cur_long = newer.clone();
+    cur_long[0] = WIRE_VERSION;
+    let mut v0 = cur.clone();
     v0[0] = 0;
     let s = [
-        frame_of_payload(&v3),
-        frame_of_payload(&v2_long),
+        frame_of_payload(&newer),
+        frame_of_payload(&cur_long),
         frame_of_payload(&v0),
         msg(&r),
     ]
     .concat();
     let (res, st) = decode_all(&s);
-    assert_eq!(res[0], Err(WireError::Version(3)));
+    assert_eq!(res[0], Err(WireError::Version(next)));
     assert_eq!(res[1], Err(WireError::Malformed));
     assert_eq!(res[2], Err(WireError::Version(0)));
     assert_same(res[3].as_ref().unwrap(), &r);
@@ -603,24 +675,20 @@ fn newer_versions_are_reported_not_misparsed() {
     );
 }
 
-/// A version-1 sender (no `estimate_error_m`) still reaches a version-2 receiver: every field
-/// it sent bit for bit, the missing one NaN. Its truncations stay malformed, and a version-1
-/// byte in front of a full version-2 report is bytes left over.
+/// A version-1 sender (no `estimate_error_m`, no `track_id`) still reaches this receiver:
+/// every field it sent bit for bit, the missing ones "none" (NaN, 0). Its truncations stay
+/// malformed, and a version-1 byte in front of a longer report is bytes left over.
 #[test]
-fn version_1_messages_decode_with_no_predicted_error() {
+fn version_1_messages_decode_with_no_predicted_error_and_no_track_id() {
     let mut rng = Mix(0x51);
-    let mut sent = vec![typical()];
+    let mut sent = vec![typical(), typical_track()];
     sent.extend((0..200).map(|_| random_report(&mut rng)));
     for r in &sent {
-        let v2 = postcard::to_slice(&(WIRE_VERSION, r), &mut [0u8; 128])
-            .unwrap()
-            .to_vec();
-        // Version 1's layout: version 2's without the last f32.
-        let mut v1 = v2[..v2.len() - 4].to_vec();
-        v1[0] = 1;
+        let v1 = v1_payload(r);
         let got = decode_frame(&mut frame_of_payload(&v1)).expect("a version-1 report");
         assert_eq!(got.bits()[..20], r.bits()[..20]);
         assert!(got.estimate_error_m.is_nan());
+        assert_eq!(got.track_id, 0);
         let (res, st) = decode_all(&frame_of_payload(&v1));
         assert_eq!(res.len(), 1);
         assert_eq!(res[0].as_ref().unwrap().bits(), got.bits());
@@ -632,13 +700,77 @@ fn version_1_messages_decode_with_no_predicted_error() {
                 "cut at {k}"
             );
         }
-        let mut v1_long = v2.clone();
-        v1_long[0] = 1;
+        // Version 2's and this version's bytes under a version-1 byte: bytes left over.
+        for longer in [
+            v2_payload(r),
+            postcard::to_slice(&(WIRE_VERSION, r), &mut [0u8; 128])
+                .unwrap()
+                .to_vec(),
+        ] {
+            let mut v1_long = longer;
+            v1_long[0] = 1;
+            assert_eq!(
+                decode_frame(&mut frame_of_payload(&v1_long)),
+                Err(WireError::Malformed)
+            );
+        }
+    }
+}
+
+/// A version-2 sender (no `track_id`) still reaches this receiver: every field it sent bit
+/// for bit, `track_id` 0 (single-target). Its truncations stay malformed, and a version-2 byte
+/// in front of a version-3 report with a track id is bytes left over (never a report whose
+/// track id became part of another field).
+#[test]
+fn version_2_messages_decode_as_single_target() {
+    let mut rng = Mix(0x52);
+    let mut sent = vec![typical(), typical_track()];
+    sent.extend((0..200).map(|_| random_report(&mut rng)));
+    for r in &sent {
+        let v2 = v2_payload(r);
+        let got = decode_frame(&mut frame_of_payload(&v2)).expect("a version-2 report");
+        assert_eq!(got.bits()[..21], r.bits()[..21]);
+        assert_eq!(got.track_id, 0);
+        assert_eq!(got.bits(), r.with_track_id(0).bits());
+        let (res, st) = decode_all(&frame_of_payload(&v2));
+        assert_eq!(res.len(), 1);
+        assert_eq!(res[0].as_ref().unwrap().bits(), got.bits());
+        assert_eq!(st.frames, 1);
+        for k in 1..v2.len() {
+            assert_eq!(
+                decode_frame(&mut frame_of_payload(&v2[..k])),
+                Err(WireError::Malformed),
+                "cut at {k}"
+            );
+        }
+        let mut v2_long =
+            postcard::to_slice(&(WIRE_VERSION, r.with_track_id(300)), &mut [0u8; 128])
+                .unwrap()
+                .to_vec();
+        v2_long[0] = 2;
         assert_eq!(
-            decode_frame(&mut frame_of_payload(&v1_long)),
+            decode_frame(&mut frame_of_payload(&v2_long)),
             Err(WireError::Malformed)
         );
     }
+    // Versions 1, 2 and 3 interleaved on one stream, each decoded as its sender meant it.
+    let r = typical_track();
+    let s = [
+        frame_of_payload(&v1_payload(&r)),
+        msg(&r),
+        frame_of_payload(&v2_payload(&r)),
+        msg(&r),
+    ]
+    .concat();
+    let (res, st) = decode_all(&s);
+    let ids: Vec<u16> = res.iter().map(|x| x.as_ref().unwrap().track_id).collect();
+    assert_eq!(ids, [0, 3, 0, 3]);
+    assert!(res[0].as_ref().unwrap().estimate_error_m.is_nan());
+    assert_eq!(
+        res[2].as_ref().unwrap().estimate_error_m,
+        r.estimate_error_m
+    );
+    assert_eq!(st.frames, 4);
 }
 
 #[test]
@@ -661,6 +793,36 @@ fn malformed_payloads_with_a_good_crc() {
     assert_eq!(
         decode_frame(&mut frame_of_payload(&bad)),
         Err(WireError::Malformed)
+    );
+    // `track_id` out of range for a u16 (3-byte varint of 2²¹ − 1), and over-long (4 bytes).
+    let cur = postcard::to_slice(&(WIRE_VERSION, r), &mut [0u8; 128])
+        .unwrap()
+        .to_vec();
+    for bad_id in [&[0xFF, 0xFF, 0x7F][..], &[0x80, 0x80, 0x80, 0x01], &[0x80]] {
+        let mut bad = cur[..cur.len() - 1].to_vec();
+        bad.extend_from_slice(bad_id);
+        assert_eq!(
+            decode_frame(&mut frame_of_payload(&bad)),
+            Err(WireError::Malformed),
+            "track_id bytes {bad_id:02X?}"
+        );
+    }
+    // An older version's body longer than any report (decode_frame takes any length).
+    for v in 1..WIRE_VERSION {
+        let mut long = vec![v];
+        long.extend(std::iter::repeat_n(0x11, 300));
+        assert_eq!(
+            decode_frame(&mut frame_of_payload(&long)),
+            Err(WireError::Malformed),
+            "version {v}"
+        );
+    }
+    // The largest track id in its 3 bytes is fine.
+    let mut max = cur[..cur.len() - 1].to_vec();
+    max.extend_from_slice(&[0xFF, 0xFF, 0x03]);
+    assert_eq!(
+        decode_frame(&mut frame_of_payload(&max)).unwrap().track_id,
+        u16::MAX
     );
     // Too short to carry a CRC.
     for short in [&[0x01][..], &[0x02, 0x11], &[0x05, 1, 2, 3, 4]] {

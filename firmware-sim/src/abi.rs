@@ -245,3 +245,142 @@ pub fn bit_identical(a: &Estimate, b: &Estimate) -> bool {
             .chain(fa.iter().zip(&fb))
             .all(|(x, y)| x.to_bits() == y.to_bits())
 }
+
+/// The multi-target tracker's entry and blocks (`firmware/src/multitrack.rs`): the host writes
+/// one frame's candidates into the input block, calls the entry with [`OP_FRAME`], and reads
+/// the live tracks from the output block. Little-endian, `#[repr(C)]`; change both sides
+/// together.
+pub mod multitrack {
+    use mdrone_core::tracker::{IdTrack, Track, TrackState};
+    use mdrone_core::{Estimate, Validity};
+
+    /// The entry (same operations and status words as an estimator's).
+    pub const ENTRY: &str = "mdrone_entry_multitrack";
+    /// The input block: `count: u32`, then [`CANDIDATES`] candidates of [`CANDIDATE_LEN`]
+    /// bytes: x, y, z (f32, m), SNR (f32, dB), predicted error (f32, m; NaN: none), validity
+    /// (u32: 0 valid, 1 no target, 2 bad frame).
+    pub const INPUT: &str = "MDRONE_MT_INPUT";
+    /// The output block: frames stepped since setup (u32), live tracks (u32), then [`TRACKS`]
+    /// tracks of [`TRACK_LEN`] bytes: id, state (1 tentative, 2 confirmed), updated, misses
+    /// (u32 each), position (3 f32), velocity (3 f32), position covariance (9 f32).
+    pub const OUTPUT: &str = "MDRONE_MT_OUTPUT";
+    /// The tracker's static (its size is the tracker's memory).
+    pub const STATE: &str = "MDRONE_MULTITRACK";
+    /// Candidates the input block holds (`mdrone_core::tracker::MAX_CANDIDATES`).
+    pub const CANDIDATES: usize = 16;
+    /// Tracks the output block holds (the firmware's `MultiTracker<4>`).
+    pub const TRACKS: usize = 4;
+    /// Bytes of one candidate.
+    pub const CANDIDATE_LEN: usize = 24;
+    /// Bytes of the input block.
+    pub const INPUT_LEN: usize = 4 + CANDIDATES * CANDIDATE_LEN;
+    /// Bytes of one track.
+    pub const TRACK_LEN: usize = 76;
+    /// Bytes of the output block.
+    pub const OUTPUT_LEN: usize = 8 + TRACKS * TRACK_LEN;
+    /// The goal for one frame of the tracker, cycles (5 ms at 200 MHz: 5 % of a frame).
+    pub const CYCLE_GOAL: u64 = 1_000_000;
+
+    fn validity_code(v: Validity) -> u32 {
+        match v {
+            Validity::Valid => 0,
+            Validity::NoTarget => 1,
+            Validity::BadFrame => 2,
+        }
+    }
+
+    /// The input block of `candidates`: `count` is their number, the first [`CANDIDATES`]
+    /// are written (the firmware reads at most that many).
+    pub fn encode_input(candidates: &[Estimate]) -> Vec<u8> {
+        let mut b = Vec::with_capacity(INPUT_LEN);
+        b.extend_from_slice(&(candidates.len() as u32).to_le_bytes());
+        for j in 0..CANDIDATES {
+            let e = candidates
+                .get(j)
+                .copied()
+                .unwrap_or(Estimate::invalid(Validity::BadFrame));
+            let words = [
+                e.position_m[0].to_bits(),
+                e.position_m[1].to_bits(),
+                e.position_m[2].to_bits(),
+                e.snr_db.to_bits(),
+                e.error_m.unwrap_or(f32::NAN).to_bits(),
+                validity_code(e.validity),
+            ];
+            for w in words {
+                b.extend_from_slice(&w.to_le_bytes());
+            }
+        }
+        b
+    }
+
+    /// `e` as the firmware rebuilds it from the input block: position, SNR, predicted error
+    /// (NaN: none) and validity; the rest as `Estimate::invalid`'s.
+    pub fn on_the_wire(e: &Estimate) -> Estimate {
+        Estimate {
+            position_m: e.position_m,
+            snr_db: e.snr_db,
+            error_m: e.error_m.filter(|v| !v.is_nan()),
+            validity: e.validity,
+            ..Estimate::invalid(Validity::BadFrame)
+        }
+    }
+
+    fn word(b: &[u8], at: usize) -> u32 {
+        u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])
+    }
+
+    /// The output block decoded: (frames stepped, live tracks in slot order); `None` when it is
+    /// short or its count or a state is out of range.
+    pub fn decode_output(b: &[u8]) -> Option<(u32, Vec<IdTrack>)> {
+        if b.len() < OUTPUT_LEN {
+            return None;
+        }
+        let (frames, count) = (word(b, 0), word(b, 4) as usize);
+        if count > TRACKS {
+            return None;
+        }
+        let mut tracks = Vec::with_capacity(count);
+        for k in 0..count {
+            let at = 8 + k * TRACK_LEN;
+            let f = |i: usize| f32::from_bits(word(b, at + 16 + 4 * i));
+            let state = match word(b, at + 4) {
+                1 => TrackState::Tentative,
+                2 => TrackState::Confirmed,
+                _ => return None,
+            };
+            tracks.push(IdTrack {
+                id: u16::try_from(word(b, at)).ok()?,
+                track: Track {
+                    position_m: [f(0), f(1), f(2)],
+                    velocity_mps: [f(3), f(4), f(5)],
+                    position_cov_m2: std::array::from_fn(|i| f(6 + i)),
+                    state,
+                    updated: word(b, at + 8) != 0,
+                    misses: u16::try_from(word(b, at + 12)).ok()?,
+                },
+            });
+        }
+        Some((frames, tracks))
+    }
+
+    /// Whether two lists of tracks are bit for bit the same (every `f32` by its bits).
+    pub fn tracks_bit_identical(a: &[IdTrack], b: &[IdTrack]) -> bool {
+        let floats = |t: &Track| -> Vec<u32> {
+            t.position_m
+                .iter()
+                .chain(&t.velocity_mps)
+                .chain(&t.position_cov_m2)
+                .map(|v| v.to_bits())
+                .collect()
+        };
+        a.len() == b.len()
+            && a.iter().zip(b).all(|(x, y)| {
+                x.id == y.id
+                    && x.track.state == y.track.state
+                    && x.track.updated == y.track.updated
+                    && x.track.misses == y.track.misses
+                    && floats(&x.track) == floats(&y.track)
+            })
+    }
+}

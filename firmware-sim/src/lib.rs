@@ -4,7 +4,8 @@
 //! exactly like the IWR6843's MSS, and proves its budgets: cycles per frame from a documented
 //! Cortex-R4F cost model ([`cost`]), bytes per memory region from the ELF ([`elf`]), peak stack
 //! from a fill pattern, no access outside the map ([`machine`]), and estimates bit-identical to
-//! the host build of the core on the same frames ([`report`]).
+//! the host build of the core on the same frames ([`report`]); the same for the multi-target
+//! tracker on a synthetic scene of candidates ([`multitrack`]).
 //!
 //! Licence: GPL-2.0-or-later, because it links unicorn (GPL-2.0); the rest of mdrone stays
 //! MIT OR Apache-2.0.
@@ -14,6 +15,7 @@ pub mod cost;
 pub mod elf;
 pub mod frames;
 pub mod machine;
+pub mod multitrack;
 pub mod report;
 
 use std::path::PathBuf;

@@ -426,6 +426,32 @@ impl Machine {
             .collect())
     }
 
+    /// Write `bytes` at `addr` (a block the firmware reads, e.g. the multi-target tracker's
+    /// input), which must lie inside one region of the map.
+    pub fn write_bytes(&mut self, addr: u64, bytes: &[u8]) -> Result<(), Error> {
+        Self::check_span(addr, bytes.len())?;
+        self.uc
+            .mem_write(addr, bytes)
+            .map_err(uc_err("write a block"))
+    }
+
+    /// `len` bytes at `addr` (a block the firmware writes), inside one region of the map.
+    pub fn read_bytes(&self, addr: u64, len: usize) -> Result<Vec<u8>, Error> {
+        Self::check_span(addr, len)?;
+        self.uc
+            .mem_read_as_vec(addr, len)
+            .map_err(uc_err("read a block"))
+    }
+
+    fn check_span(addr: u64, len: usize) -> Result<(), Error> {
+        match abi::region_of(addr) {
+            Some(r) if addr + len as u64 <= r.base + r.size => Ok(()),
+            _ => Err(Error(format!(
+                "{len} bytes at {addr:#010x} are not inside one region of the map"
+            ))),
+        }
+    }
+
     /// Call the entry at `entry` with `op` in r0, returning to the idle loop.
     pub fn call(&mut self, entry: u64, op: u32) -> Result<CallStats, Error> {
         self.run(entry, Some(op))

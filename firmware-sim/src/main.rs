@@ -1,14 +1,18 @@
 //! `mdrone-fwsim`: run the mdrone firmware in the emulated IWR6843 MSS.
 //!
-//! `mdrone-fwsim report` runs every estimator on the standard frames and prints the budget
-//! table; it exits non-zero when an estimate differs from the host or a budget is exceeded.
+//! `mdrone-fwsim report` runs every estimator on the standard frames and the multi-target
+//! tracker on its scene, and prints the budget tables; it exits non-zero when an estimate or a
+//! track differs from the host or a budget (the tracker's cycle goal) is exceeded.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use mdrone_core::Method;
-use mdrone_fwsim::{default_elf_path, elf::Firmware, frames, report};
+use mdrone_fwsim::{default_elf_path, elf::Firmware, frames, multitrack, report};
+
+/// `report --only`'s name of the multi-target tracker.
+const MULTITRACK: &str = "multitrack";
 
 #[derive(Parser)]
 #[command(
@@ -25,9 +29,11 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Every estimator on the standard frames: cycles, memory, stack, parity with the host.
+    /// Every estimator on the standard frames, and the multi-target tracker on its scene:
+    /// cycles, memory, stack, parity with the host.
     Report {
-        /// Only these estimators (e.g. fft3d); default all.
+        /// Only these estimators (e.g. fft3d), or `multitrack` for the multi-target tracker;
+        /// default all of them.
         #[arg(long, value_delimiter = ',')]
         only: Vec<String>,
         /// Only the first N frames of the standard set.
@@ -126,11 +132,12 @@ fn main() -> ExitCode {
                     return ExitCode::from(2);
                 }
             };
+            let with_multitrack = only.is_empty() || only.iter().any(|n| n == MULTITRACK);
             let methods: Vec<Method> = if only.is_empty() {
                 Method::ALL.to_vec()
             } else {
                 let mut v = Vec::new();
-                for n in &only {
+                for n in only.iter().filter(|n| *n != MULTITRACK) {
                     match Method::from_name(n) {
                         Some(m) => v.push(m),
                         None => {
@@ -161,7 +168,26 @@ fn main() -> ExitCode {
                     }
                 }
             }
-            print!("{}", report::render(&reports, verbose));
+            if !reports.is_empty() {
+                print!("{}", report::render(&reports, verbose));
+            }
+            let multitrack = if with_multitrack {
+                match multitrack::run_standard(&fw) {
+                    Ok(r) => {
+                        if !reports.is_empty() {
+                            println!();
+                        }
+                        print!("{}", multitrack::render(&r));
+                        Some(r)
+                    }
+                    Err(e) => {
+                        eprintln!("error: {MULTITRACK}: {e}");
+                        return ExitCode::from(2);
+                    }
+                }
+            } else {
+                None
+            };
             if let Some(path) = csv {
                 let provenance = format!(
                     "mdrone-fwsim {} report, commit {}: firmware {} ({} bytes), {} standard frames, Cortex-R4F cost model with +{} L3 wait states, {} MHz",
@@ -184,8 +210,14 @@ fn main() -> ExitCode {
                     return ExitCode::from(2);
                 }
             }
-            if reports.iter().all(|r| r.passed()) {
-                println!("\nall budgets met, every estimate bit-identical to the host");
+            if reports.iter().all(|r| r.passed()) && multitrack.as_ref().is_none_or(|r| r.passed())
+            {
+                let what = match (reports.is_empty(), multitrack.is_some()) {
+                    (false, true) => "every estimate and track",
+                    (true, _) => "every track",
+                    (false, false) => "every estimate",
+                };
+                println!("\nall budgets met, {what} bit-identical to the host");
                 ExitCode::SUCCESS
             } else {
                 println!("\nFAILED");

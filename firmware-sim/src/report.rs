@@ -220,7 +220,9 @@ fn sum_spans(spans: &[SpanStats], range: std::ops::Range<usize>) -> SpanStats {
         })
 }
 
-fn check_call(
+/// Record in `failures` what went wrong in one firmware call `what` (budget violations, a
+/// status other than `want`, a halt, a full stack, dropped log bytes).
+pub(crate) fn check_call(
     what: &str,
     s: &CallStats,
     want: Status,

@@ -13,7 +13,7 @@
 //! seeds and split, so a condition's test split is the nominal test split under that setting.
 
 use crate::sim::rng::splitmix64;
-use crate::sim::{Condition, Scenario, Simulator};
+use crate::sim::{Condition, Scenario, Simulator, MAX_DRONES};
 use mdrone_core::RadarConfig;
 
 /// Which part of the dataset a sequence belongs to.
@@ -57,6 +57,70 @@ pub struct DatasetSpec {
     /// Held-out evaluation condition applied to every scenario (default
     /// [`Condition::Nominal`]: [`Scenario::random`] unchanged).
     pub condition: Condition,
+    /// Drones per sequence (default 1: the single-drone dataset, [`Scenario::random`]
+    /// unchanged). With more, every sequence keeps its single-drone scene and drone and
+    /// gains extra drones ([`Scenario::with_drones`]).
+    pub drones: DroneRange,
+}
+
+/// How many drones fly in each sequence: `min ..= max`, 1 … [`MAX_DRONES`]; a sequence's count
+/// is drawn from its seed alone ([`DroneRange::count_for`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DroneRange {
+    /// Fewest drones.
+    pub min: u8,
+    /// Most drones.
+    pub max: u8,
+}
+
+impl DroneRange {
+    /// One drone: the single-drone dataset.
+    pub const ONE: DroneRange = DroneRange { min: 1, max: 1 };
+
+    /// The drones of the sequence with scenario seed `seed`: `min` plus a draw from the seed's
+    /// own mix (independent of every simulator stream), uniform over the range.
+    pub fn count_for(&self, seed: u64) -> usize {
+        let span = u64::from(self.max.saturating_sub(self.min)) + 1;
+        usize::from(self.min) + (splitmix64(seed ^ 0xD0_0E5) % span) as usize
+    }
+    /// Whether this is the single-drone dataset.
+    pub fn is_single(&self) -> bool {
+        *self == Self::ONE
+    }
+}
+
+impl std::fmt::Display for DroneRange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.min == self.max {
+            write!(f, "{}", self.min)
+        } else {
+            write!(f, "{}-{}", self.min, self.max)
+        }
+    }
+}
+
+/// Why a drone count was refused.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("drones '{0}': give a count or a range such as 2-3, from 1 to {MAX_DRONES}")]
+pub struct DroneRangeError(pub String);
+
+impl std::str::FromStr for DroneRange {
+    type Err = DroneRangeError;
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        let bad = || DroneRangeError(text.to_string());
+        let num = |t: &str| t.trim().parse::<u8>().map_err(|_| bad());
+        let (min, max) = match text.split_once('-') {
+            Some((a, b)) => (num(a)?, num(b)?),
+            None => {
+                let n = num(text)?;
+                (n, n)
+            }
+        };
+        if min < 1 || max < min || usize::from(max) > MAX_DRONES {
+            return Err(bad());
+        }
+        Ok(DroneRange { min, max })
+    }
 }
 
 impl Default for DatasetSpec {
@@ -67,6 +131,7 @@ impl Default for DatasetSpec {
             seconds: 60.0,
             radar: RadarConfig::default(),
             condition: Condition::Nominal,
+            drones: DroneRange::ONE,
         }
     }
 }
@@ -83,14 +148,14 @@ impl DatasetSpec {
     }
 
     /// The scenario of sequence `id`: [`Scenario::random`] with [`DatasetSpec::condition`]
-    /// applied.
+    /// applied, then [`DatasetSpec::drones`] drones in all.
     pub fn scenario(&self, id: u32) -> Scenario {
-        let mut s = Scenario::random(
-            sequence_seed(self.master_seed, id),
-            &self.radar,
-            self.seconds,
-        );
+        let seed = sequence_seed(self.master_seed, id);
+        let mut s = Scenario::random(seed, &self.radar, self.seconds);
         self.condition.apply(&mut s);
+        if !self.drones.is_single() {
+            s = s.with_drones(self.drones.count_for(seed));
+        }
         s
     }
 
@@ -170,5 +235,38 @@ mod tests {
             assert_ne!(spec.scenario(9), nominal.scenario(9), "{c}");
             assert_eq!(spec.ids(Some(Split::Test)), nominal.ids(Some(Split::Test)));
         }
+    }
+
+    #[test]
+    fn dataset_drones_add_to_the_single_drone_scene() {
+        let one = DatasetSpec {
+            seconds: 20.0,
+            ..DatasetSpec::default()
+        };
+        let multi = DatasetSpec {
+            drones: "2-3".parse().unwrap(),
+            ..one.clone()
+        };
+        let mut counts = [0usize; 5];
+        for id in [9, 19, 29, 39] {
+            let single = one.scenario(id);
+            let s = multi.scenario(id);
+            // The single-drone scene, drone and flight are kept.
+            assert_eq!(s.drone, single.drone);
+            assert_eq!(s.trajectory, single.trajectory);
+            assert_eq!(s.clutter, single.clutter);
+            assert!((2..=3).contains(&s.drone_count()), "{}", s.drone_count());
+            counts[s.drone_count()] += 1;
+            let sep = s.min_separation_m().unwrap();
+            assert!(sep >= crate::sim::MIN_SEPARATION_M, "{id}: {sep}");
+            // Seeds to bytes: the same spec gives the same scene.
+            assert_eq!(s, multi.scenario(id));
+        }
+        assert!(counts[2] > 0 && counts[3] > 0, "{counts:?}");
+        for bad in ["0", "5", "3-2", "x", "1-9", ""] {
+            assert!(bad.parse::<DroneRange>().is_err(), "{bad}");
+        }
+        assert_eq!("2".parse::<DroneRange>().unwrap().to_string(), "2");
+        assert_eq!("2-3".parse::<DroneRange>().unwrap().to_string(), "2-3");
     }
 }

@@ -444,6 +444,37 @@ pub fn run_source(
     settings: &Settings,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Vec<FrameResult>> {
+    let rows = run_frames(source, variants, settings, tick, &|r, frame| {
+        let t0 = Instant::now();
+        let estimate = r.estimate(frame);
+        Outcome {
+            estimate,
+            seconds: t0.elapsed().as_secs_f64(),
+        }
+    })?;
+    Ok(rows
+        .into_iter()
+        .map(|(frame, truth, outcomes)| FrameResult {
+            sequence,
+            frame,
+            truth,
+            outcomes,
+        })
+        .collect())
+}
+
+/// One frame of [`run_frames`]: its index, its truth, each variant's answer.
+pub type FrameRow<T> = (usize, Option<Truth>, Vec<T>);
+
+/// The runner behind [`run_source`]: `each(estimator, frame)` for every variant and frame, in
+/// frame order per variant; returns per frame its index, truth and the variants' answers.
+pub fn run_frames<T: Send>(
+    source: &dyn FrameSource,
+    variants: &[Variant],
+    settings: &Settings,
+    tick: &(dyn Fn() + Sync),
+    each: &(dyn Fn(&mut (dyn Estimator + Send), &AdcFrame<'_>) -> T + Sync),
+) -> Result<Vec<FrameRow<T>>> {
     // A chunk per thread's worth of frames: simulation dominates, estimators are a tenth.
     const CHUNK: usize = 16;
     let n = source.num_frames();
@@ -463,7 +494,7 @@ pub fn run_source(
                 Ok((buf, truth))
             })
             .collect::<Result<_>>()?;
-        let outcomes: Vec<Vec<Outcome>> = runners
+        let mut outcomes: Vec<std::vec::IntoIter<T>> = runners
             .par_iter_mut()
             .map(|r| {
                 frames
@@ -471,23 +502,17 @@ pub fn run_source(
                     .map(|(buf, _)| {
                         let frame =
                             AdcFrame::new(&radar, buf).map_err(|e| anyhow::anyhow!("{e}"))?;
-                        let t0 = Instant::now();
-                        let estimate = r.estimate(&frame);
-                        Ok(Outcome {
-                            estimate,
-                            seconds: t0.elapsed().as_secs_f64(),
-                        })
+                        Ok(each(r.as_mut(), &frame))
                     })
                     .collect::<Result<Vec<_>>>()
             })
-            .collect::<Result<_>>()?;
+            .collect::<Result<Vec<_>>>()?
+            .into_iter()
+            .map(Vec::into_iter)
+            .collect();
         for (k, (_, truth)) in frames.into_iter().enumerate() {
-            all.push(FrameResult {
-                sequence,
-                frame: a + k,
-                truth,
-                outcomes: outcomes.iter().map(|o| o[k]).collect(),
-            });
+            let row = outcomes.iter_mut().filter_map(Iterator::next).collect();
+            all.push((a + k, truth, row));
             tick();
         }
     }

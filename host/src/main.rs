@@ -15,6 +15,7 @@ use mdrone_core::{Method, RadarConfig};
 
 mod calibrate_cmd;
 mod learn_cmd;
+mod multi_cmd;
 mod register_cmd;
 mod track_cmd;
 mod train_cmd;
@@ -316,6 +317,10 @@ struct DatasetArgs {
     /// person (someone walking outside the flight volume).
     #[arg(long, default_value = "nominal")]
     condition: mdrone::sim::Condition,
+    /// Drones per sequence: a count or a range (2-3), 1 to 4. Each sequence keeps its
+    /// single-drone scene and drone (id 1) and gains independent flights kept 1 m apart.
+    #[arg(long, default_value = "1")]
+    drones: mdrone::dataset::DroneRange,
 }
 
 impl DatasetArgs {
@@ -326,6 +331,7 @@ impl DatasetArgs {
             seconds: self.seconds,
             radar: radar.radar()?,
             condition: self.condition,
+            drones: self.drones,
         })
     }
     /// [`Self::spec`] for training (train, quantize, ablation): refuses a held-out condition,
@@ -388,7 +394,8 @@ struct EvalArgs {
     #[arg(long)]
     no_register: bool,
     /// Choose the tracker's settings per method on this split (use --split val) and write
-    /// them to OUT/tracker_tuning.md.
+    /// them to OUT/tracker_tuning.md (with --drones: the multi-target tracker's track life,
+    /// OUT/multi_tracker_tuning.md).
     #[arg(long)]
     tune_tracker: bool,
     /// Split to evaluate: train, val or test.
@@ -466,6 +473,16 @@ struct ReportArgs {
     /// The generalisation table's flights: the split's sequences, this many seconds each.
     #[arg(long, default_value_t = 20.0)]
     generalisation_seconds: f64,
+    /// The multi-drone section: drones per flight (a count or a range such as 2-3), or `off`.
+    #[arg(long, default_value = "2-3")]
+    multi_drones: String,
+    /// The multi-drone section's methods (those that yield several candidates).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "pointcloud,fft3d,learned"
+    )]
+    multi_methods: Vec<String>,
 }
 
 #[derive(Args)]
@@ -900,6 +917,21 @@ fn report(a: ReportArgs) -> Result<()> {
 
     eprintln!("report 4/4: generalisation");
     let runs = generalisation_runs(&a)?;
+    let multi_md = match a.multi_drones.as_str() {
+        "off" => None,
+        d => {
+            eprintln!("report: several drones ({d} per flight)");
+            let drones: mdrone::dataset::DroneRange = d
+                .parse()
+                .map_err(|e| anyhow::anyhow!("--multi-drones: {e}"))?;
+            let mv = variants(&parse_methods(&a.multi_methods)?, false);
+            let md = multi_cmd::eval_multi(e, &mv, drones, &a.report_out)?;
+            Some(format!(
+                "{md}\n### The multi-target tracker on the R4F\n\n{}\n",
+                fwsim_multitrack(&a.fwsim)
+            ))
+        }
+    };
     let mut board = board_table(e, &vs, &raw, registration.as_ref().map(|_| &all[..]))?;
     if let Some(reg) = &registration {
         board += &format!("\n{reg}");
@@ -936,6 +968,7 @@ fn report(a: ReportArgs) -> Result<()> {
             provenance: g_provenance,
         }),
         board: Some(&board),
+        multi: multi_md.as_deref(),
     };
     let files = report::write(&a.report_out, &inputs)?;
     println!(
@@ -944,6 +977,40 @@ fn report(a: ReportArgs) -> Result<()> {
         a.report_out.display()
     );
     Ok(())
+}
+
+/// The multi-target tracker's R4F figures (`mdrone-fwsim report --only multitrack`, run when
+/// `--fwsim auto` finds it beside this binary), or why there are none.
+fn fwsim_multitrack(arg: &str) -> String {
+    let cmd = "`mdrone-fwsim report --only multitrack`";
+    if arg != "auto" {
+        return format!("Not measured in this report (`--fwsim {arg}`): run {cmd}.");
+    }
+    let exe = std::env::current_exe()
+        .ok()
+        .and_then(|p| p.parent().map(|d| d.join("mdrone-fwsim")))
+        .filter(|p| p.is_file());
+    let Some(exe) = exe else {
+        return format!("No `mdrone-fwsim` beside this binary: build it and run {cmd}.");
+    };
+    eprintln!("  R4F: {} report --only multitrack", exe.display());
+    match std::process::Command::new(&exe)
+        .args(["report", "--only", "multitrack"])
+        .output()
+    {
+        Ok(o) if o.status.success() => format!(
+            "{}\nMeasured by {cmd} (the firmware in the emulated IWR6843 MSS).",
+            String::from_utf8_lossy(&o.stdout).trim_end()
+        ),
+        Ok(o) => format!(
+            "{cmd} failed: {}",
+            String::from_utf8_lossy(&o.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
+        ),
+        Err(e) => format!("running {}: {e}", exe.display()),
+    }
 }
 
 /// Table III's R4F figures as `--fwsim` asks, or why there are none.
@@ -1161,6 +1228,14 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
             return eval_oob_stream(input, &a);
         }
         return eval_capture(input, a.input_cfg.as_deref(), &a, &vs);
+    }
+    if !a.data.drones.is_single() {
+        let md = multi_cmd::eval_multi(&a, &vs, a.data.drones, &a.out)?;
+        println!(
+            "{md}\nwritten: {}/multi.md, multi_trajectory.svg, frames/",
+            a.out.display()
+        );
+        return Ok(());
     }
     let ScoredSplit {
         vs,
@@ -1461,6 +1536,12 @@ fn write_sequence(
     }
     let truth: Vec<mdrone::io::TruthSample> = s.ground_truth().iter().map(Into::into).collect();
     w.append_truth(&truth)?;
+    if s.scenario().drone_count() > 1 {
+        // Several drones: every drone's truth and id per frame beside drone 1's mocap CSV.
+        let path = dir.join(mdrone::multi::DRONES_TRUTH_FILE);
+        std::fs::write(&path, mdrone::multi::drones_truth_csv(s))
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
     w.finish()?;
     Ok(())
 }

@@ -21,7 +21,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use mdrone_core::estimators::dbscan::{Dbscan, DbscanParams, MAX_POINTS};
+use mdrone_core::estimators::MAX_CANDIDATES;
 use mdrone_core::output::{flags, Report};
+use mdrone_core::tracker::multi::{MultiTracker, MultiTrackerConfig};
 use mdrone_core::tracker::{Track, TrackState, Tracker, TrackerConfig};
 use mdrone_core::{AdcFrame, Estimate, Estimator, Method, RadarConfig, Validity};
 
@@ -56,6 +58,8 @@ pub struct Pipeline {
     last: Option<u64>,
     tracking: bool,
     registration: Option<crate::register::Registration>,
+    /// Several drones: the multi-target tracker (raw ADC only), one report per track.
+    multi: Option<Box<MultiTracker<{ crate::multi::TRACKS }>>>,
 }
 
 impl Pipeline {
@@ -122,7 +126,120 @@ impl Pipeline {
             last: None,
             tracking: true,
             registration: None,
+            multi: None,
         })
+    }
+
+    /// Several drones (raw ADC frames only): each frame's candidates
+    /// ([`Estimator::estimate_candidates`]) go through the multi-target tracker with `cfg`
+    /// (its time step the frame period), and [`Pipeline::process_adc_all`] gives one report
+    /// per confirmed track, each with its [`Report::track_id`].
+    pub fn with_multi_target(mut self, cfg: MultiTrackerConfig) -> Result<Self> {
+        anyhow::ensure!(
+            matches!(self.locator, Locator::Adc { .. }),
+            "several drones need raw ADC frames (the point clouds give one drone)"
+        );
+        let cfg = MultiTrackerConfig {
+            track: TrackerConfig {
+                dt_s: self.frame_period_s as f32,
+                ..cfg.track
+            },
+            ..cfg
+        };
+        let t = MultiTracker::new(cfg)
+            .map_err(|_| anyhow::anyhow!("multi-target tracker settings refused: {cfg:?}"))?;
+        self.multi = Some(Box::new(t));
+        Ok(self)
+    }
+
+    /// Process one raw ADC frame: its reports. One report as [`Pipeline::process_adc`] gives
+    /// it; with [`Pipeline::with_multi_target`] one per confirmed track (ids ≥ 1), or, with no
+    /// confirmed track, one report without a track (id 0) that says what the frame was.
+    pub fn process_adc_all(&mut self, frame: &LiveFrame) -> Result<Vec<Report>> {
+        if self.multi.is_none() {
+            return Ok(vec![self.process_adc(frame)?]);
+        }
+        let Locator::Adc { estimator, radar } = &mut self.locator else {
+            anyhow::bail!("this pipeline takes point clouds, not ADC frames");
+        };
+        let restarted = match self.last {
+            Some(last) if frame.index <= last => {
+                estimator.reset();
+                true
+            }
+            Some(last) => {
+                let missing = frame.index.saturating_sub(last).saturating_sub(1);
+                if missing > 0 {
+                    estimator.gap(missing.min(u64::from(u32::MAX)) as u32);
+                }
+                false
+            }
+            None => false,
+        };
+        let lossy = frame.is_lossy();
+        let mut cands = [Estimate::invalid(Validity::NoTarget); MAX_CANDIDATES];
+        let (estimate, n) = match AdcFrame::new(radar, &frame.samples) {
+            Ok(_) if lossy => {
+                estimator.gap(1);
+                (Estimate::invalid(Validity::BadFrame), 0)
+            }
+            Ok(f) => estimator.estimate_candidates(&f, &mut cands),
+            Err(_) => (Estimate::invalid(Validity::BadFrame), 0),
+        };
+        let n = if lossy { 0 } else { n };
+        let (estimate, cands) = match &self.registration {
+            Some(r) => {
+                for c in &mut cands[..n] {
+                    *c = r.apply(c);
+                }
+                (r.apply(&estimate), &cands[..n])
+            }
+            None => (estimate, &cands[..n]),
+        };
+        let index = frame.index;
+        self.first.get_or_insert(index);
+        let tracker = self.multi.as_mut().expect("checked above");
+        if restarted {
+            tracker.reset();
+            self.first = Some(index);
+        } else if let Some(last) = self.last {
+            // Frames the link lost entirely: a frame without candidates each.
+            let gap = index.saturating_sub(last).saturating_sub(1);
+            let limit = u64::from(tracker.config().track.max_misses) + 1;
+            for _ in 0..gap.min(limit) {
+                tracker.step(&[]);
+            }
+        }
+        self.last = Some(index);
+        tracker.step(cands);
+        let since = index.saturating_sub(self.first.unwrap_or(index));
+        let timestamp_us = (since as f64 * self.frame_period_s * 1e6).round() as u64;
+        let report = |track: &Track| {
+            Report::new(
+                index as u32,
+                timestamp_us,
+                self.method,
+                &estimate,
+                track,
+                lossy,
+            )
+        };
+        let mut out: Vec<Report> = tracker
+            .tracks()
+            .filter(|t| t.track.is_valid())
+            .map(|t| report(&t.track).with_track_id(t.id))
+            .collect();
+        if out.is_empty() {
+            out.push(report(&Track {
+                position_m: estimate.position_m,
+                velocity_mps: [0.0; 3],
+                position_cov_m2: [0.0; 9],
+                state: TrackState::None,
+                updated: false,
+                misses: 0,
+            }));
+        }
+        Ok(out)
     }
 
     /// Without the tracker: each report carries the raw estimate, "confirmed" exactly when the
@@ -289,6 +406,8 @@ pub struct Summary {
     pub frames: u64,
     /// Frames with a confirmed track.
     pub confirmed: u64,
+    /// Reports written (one a frame; with several drones, one per confirmed track).
+    pub reports: u64,
     /// Frames with a valid estimate.
     pub valid_estimates: u64,
     /// Frames flagged lossy.
@@ -375,15 +494,15 @@ pub fn run(
         }
         let next = match input {
             Input::Adc(src) => src.next_frame(poll).and_then(|f| {
-                f.map(|f| Ok((pipeline.process_adc(&f)?, f.completed_at)))
+                f.map(|f| Ok((pipeline.process_adc_all(&f)?, f.completed_at)))
                     .transpose()
             }),
             Input::Points(src) => src.next_points(poll).and_then(|f| {
-                f.map(|f| Ok((pipeline.process_points(&f)?, f.received_at)))
+                f.map(|f| Ok((vec![pipeline.process_points(&f)?], f.received_at)))
                     .transpose()
             }),
         };
-        let (report, completed_at) = match next {
+        let (reports, completed_at) = match next {
             Ok(Some(x)) => x,
             Ok(None) => {
                 let idle = last_frame.elapsed();
@@ -409,19 +528,25 @@ pub fn run(
         last_frame = Instant::now();
         warned = false;
         let mut failed = None;
-        for sink in sinks.iter_mut() {
-            if let Err(e) = sink.write(&report) {
-                failed = Some(e);
-                break;
+        'sinks: for report in &reports {
+            for sink in sinks.iter_mut() {
+                if let Err(e) = sink.write(report) {
+                    failed = Some(e);
+                    break 'sinks;
+                }
             }
         }
         s.latencies_ms
             .push(completed_at.elapsed().as_secs_f64() * 1e3);
         s.frames += 1;
-        s.confirmed += u64::from(report.has(flags::TRACK_CONFIRMED));
-        s.valid_estimates += u64::from(report.has(flags::ESTIMATE_VALID));
-        s.lossy += u64::from(report.has(flags::FRAME_LOSSY));
-        on_report(&report);
+        let any = |flag: u8| u64::from(reports.iter().any(|r| r.has(flag)));
+        s.confirmed += any(flags::TRACK_CONFIRMED);
+        s.valid_estimates += any(flags::ESTIMATE_VALID);
+        s.lossy += any(flags::FRAME_LOSSY);
+        s.reports += reports.len() as u64;
+        for report in &reports {
+            on_report(report);
+        }
         if let Some(e) = failed {
             break Err(e);
         }

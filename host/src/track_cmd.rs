@@ -96,6 +96,17 @@ pub struct TrackArgs {
     /// is taken out of every estimate.
     #[arg(long, value_name = "FILE")]
     registration: Option<PathBuf>,
+    /// Several drones (raw ADC only; pointcloud, fft3d or learned): the multi-target tracker
+    /// (up to 4 tracks), one report per confirmed track with its id (the CSV / JSON
+    /// `track_id`, the wire format's; MAVLink: see --mavlink-tracks).
+    #[arg(long)]
+    multi: bool,
+    /// With --multi, what each track becomes on MAVLink: none, own:ID (that track as this
+    /// vehicle's position), traffic:LAT,LON,ALT[,ICAO_BASE] (ADSB_VEHICLE per track, for
+    /// avoidance) or follow:LAT,LON,ALT[,SYSID_BASE] (GLOBAL_POSITION_INT per track as its
+    /// own system, for ArduPilot's Follow mode); LAT,LON,ALT is the radar frame's origin.
+    #[arg(long, default_value = "none")]
+    mavlink_tracks: mdrone::output::mavlink::TrackMapping,
     #[command(flatten)]
     radar: RadarArgs,
     #[command(flatten)]
@@ -304,6 +315,16 @@ pub fn track(a: TrackArgs) -> Result<()> {
     if a.no_tracker {
         pipeline = pipeline.without_tracker();
     }
+    if a.multi {
+        if a.no_tracker {
+            bail!("--multi is the multi-target tracker: it cannot go with --no-tracker");
+        }
+        pipeline = pipeline.with_multi_target(mdrone::multi::tracker_config(method))?;
+        eprintln!(
+            "several drones: up to {} tracks, one report per confirmed track",
+            mdrone::multi::TRACKS
+        );
+    }
     if let Some(path) = &a.registration {
         let r = mdrone::register::Registration::read(path)?;
         eprintln!(
@@ -381,6 +402,7 @@ fn mavlink_options(a: &TrackArgs) -> Result<mdrone::output::mavlink::MavlinkOpti
         message,
         pose,
         nan_attitude: a.mavlink_nan_attitude,
+        tracks: a.mavlink_tracks,
         ..Default::default()
     })
 }

@@ -1,15 +1,20 @@
 //! MAVLink output against a real "autopilot": a UDP socket on loopback (and a PTY pair for
 //! the serial transport). Every datagram is decoded back with the `mavlink` crate and
 //! checked field by field; the expected NED values are derived by hand in the tests, not
-//! with the code under test.
+//! with the code under test. Multi-target reports (`track_id` ≥ 1) under each
+//! `TrackMapping`: nothing by default, one selected track as the own vehicle, every track as
+//! ADS-B traffic or as a system to follow, each track told apart by the receiver; and
+//! single-target reports (`track_id` 0) sent the same under every mapping.
 
 use std::net::UdpSocket;
 use std::time::Duration;
 
+use mavlink::dialects::common::{AdsbAltitudeType, AdsbEmitterType, AdsbFlags};
 use mavlink::dialects::common::{MavAutopilot, MavMessage, MavState, MavType};
 use mavlink::{MavHeader, MavlinkReader, MavlinkVersion, Message};
 use mdrone::output::mavlink::{
-    MavlinkOptions, MavlinkSink, MocapMessage, ANGLE_VARIANCE_UNKNOWN_RAD2,
+    FollowOptions, GeoOrigin, MavlinkOptions, MavlinkSink, MocapMessage, TrackMapping,
+    TrafficOptions, ANGLE_VARIANCE_UNKNOWN_RAD2,
 };
 use mdrone::output::transform::{RadarPose, WorldFrame};
 use mdrone::output::{Report, Sink};
@@ -32,6 +37,7 @@ fn report(frame: u32, t_us: u64, f: u8, p: [f32; 3], cov_diag: [f32; 3]) -> Repo
         estimate_m: p,
         snr_db: 20.0,
         estimate_error_m: f32::NAN,
+        track_id: 0,
     }
 }
 
@@ -155,6 +161,7 @@ fn att_pos_mocap_fields_ids_and_nan_attitude() {
         pose,
         heartbeat: false,
         nan_attitude: false,
+        tracks: TrackMapping::None,
     };
     let mut sink = MavlinkSink::open(&addr, opts).unwrap();
     let p = [0.0f32, 2.0, 0.0];
@@ -397,4 +404,261 @@ fn serial_transport_through_a_pty() {
         assert_eq!((a.x, a.y, a.z), (2.0, 1.0, -3.0));
     }
     drop(slave);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Several drones: multi-target reports
+
+/// A confirmed report of track `id` with a velocity (radar frame).
+fn track(frame: u32, id: u16, f: u8, p: [f32; 3], v: [f32; 3]) -> Report {
+    Report {
+        velocity_mps: v,
+        ..report(frame, u64::from(frame) * 100_000, f, p, [0.01; 3])
+    }
+    .with_track_id(id)
+}
+
+/// Zurich-ish, 400 m AMSL. Hand values (WGS-84 at 47° N, 400 m up): meridian radius of
+/// curvature 6 370 020.0 m, prime vertical 6 389 986.8 m, so a metre north is 89.946e-7°
+/// of latitude and a metre east 1 / (6 389 986.8 · cos 47°) rad = 131.474e-7° of longitude.
+fn origin() -> GeoOrigin {
+    GeoOrigin::new(47.0, 8.0, 400.0).unwrap()
+}
+const LAT_E7_PER_M_NORTH: f64 = 89.946;
+const LON_E7_PER_M_EAST: f64 = 131.474;
+
+fn near(a: i32, b: f64) -> bool {
+    (f64::from(a) - b).abs() <= 1.0
+}
+
+fn traffic() -> TrackMapping {
+    TrackMapping::Traffic(TrafficOptions {
+        origin: origin(),
+        icao_base: 0xF0_0000,
+    })
+}
+
+fn follow() -> TrackMapping {
+    TrackMapping::Follow(FollowOptions {
+        origin: origin(),
+        system_id_base: 100,
+    })
+}
+
+/// The single-target output does not depend on the mapping: the same message, the same ids.
+#[test]
+fn track_id_zero_is_sent_the_same_under_every_mapping() {
+    let (_ap, addr) = autopilot();
+    let base = MavlinkOptions {
+        pose: pose_up_yawed_tilted(),
+        ..MavlinkOptions::default()
+    };
+    let reference = MavlinkSink::open(&addr, base).unwrap();
+    let reports = [
+        report(1, 100_000, CONFIRMED, [0.2, 3.0, 0.1], [0.01, 0.04, 0.09]),
+        report(2, 200_000, TENTATIVE, [0.2, 3.0, 0.1], [0.01; 3]),
+    ];
+    for tracks in [
+        TrackMapping::OwnVehicle { track_id: 2 },
+        traffic(),
+        follow(),
+    ] {
+        let sink = MavlinkSink::open(&addr, MavlinkOptions { tracks, ..base }).unwrap();
+        for r in &reports {
+            assert_eq!(sink.message_for(r), reference.message_for(r), "{tracks}");
+        }
+        let (h, m) = sink.message_for(&reports[0]).unwrap();
+        assert_eq!((h.system_id, h.component_id), (1, 197));
+        assert_eq!(m.message_id(), 102);
+    }
+}
+
+#[test]
+fn multi_target_reports_send_nothing_by_default() {
+    let (ap, addr) = autopilot();
+    let opts = MavlinkOptions {
+        heartbeat: false,
+        ..MavlinkOptions::default()
+    };
+    let mut sink = MavlinkSink::open(&addr, opts).unwrap();
+    let p = [0.0f32, 2.0, 0.5];
+    sink.write(&track(0, 1, CONFIRMED, p, [0.0; 3])).unwrap();
+    sink.write(&track(0, 2, CONFIRMED, p, [0.0; 3])).unwrap();
+    sink.write(&report(1, 100_000, CONFIRMED, p, [0.1; 3]))
+        .unwrap();
+    let (_, m) = recv(&ap);
+    let MavMessage::VISION_POSITION_ESTIMATE(v) = m else {
+        panic!("the single-target report, got {m:?}")
+    };
+    assert_eq!(v.usec, 100_000);
+    let st = sink.stats();
+    assert_eq!((st.positions, st.targets, st.skipped), (1, 0, 2));
+}
+
+/// `OwnVehicle`: of three tracks in every frame only the selected one reaches the autopilot,
+/// as the single-target message; the other tracks' births and losses do not move its
+/// `reset_counter`.
+#[test]
+fn own_vehicle_sends_only_the_selected_track() {
+    let (ap, addr) = autopilot();
+    let opts = MavlinkOptions {
+        heartbeat: false,
+        tracks: TrackMapping::OwnVehicle { track_id: 2 },
+        ..MavlinkOptions::default()
+    };
+    let mut sink = MavlinkSink::open(&addr, opts).unwrap();
+    // (flags of track 1, flags of track 3): the others come and go.
+    let others = [
+        (CONFIRMED, TENTATIVE),
+        (NO_TRACK, CONFIRMED),
+        (TENTATIVE, NO_TRACK),
+        (CONFIRMED, TENTATIVE),
+        (NO_TRACK, CONFIRMED),
+    ];
+    for (i, (f1, f3)) in others.iter().enumerate() {
+        let i = i as u32;
+        let y = 2.0 + i as f32 * 0.1;
+        sink.write(&track(i, 1, *f1, [-1.0, y, 0.0], [0.0; 3]))
+            .unwrap();
+        sink.write(&track(i, 2, CONFIRMED, [0.5, y, 1.0], [0.0; 3]))
+            .unwrap();
+        sink.write(&track(i, 3, *f3, [1.0, y, 2.0], [0.0; 3]))
+            .unwrap();
+    }
+    for i in 0..others.len() {
+        let (h, m) = recv(&ap);
+        assert_eq!((h.system_id, h.component_id), (1, 197));
+        let MavMessage::VISION_POSITION_ESTIMATE(v) = m else {
+            panic!("VISION_POSITION_ESTIMATE, got {m:?}")
+        };
+        // default pose: radar (0.5, y, 1.0) ENU -> NED (y, 0.5, -1.0): track 2's, frame i's
+        assert_eq!(v.usec, i as u64 * 100_000);
+        assert!(close(v.x, 2.0 + i as f64 * 0.1, 1e-6), "{}", v.x);
+        assert_eq!((v.y, v.z), (0.5, -1.0));
+        assert_eq!(v.reset_counter, 0);
+    }
+    let st = sink.stats();
+    assert_eq!((st.positions, st.targets, st.skipped), (5, 0, 10));
+    assert_eq!(sink.reset_counter(), 0);
+}
+
+/// `Traffic`: each confirmed track is an `ADSB_VEHICLE` the autopilot keeps apart by ICAO
+/// address, with its own callsign, at the latitude / longitude of its NED position.
+#[test]
+fn traffic_sends_one_adsb_vehicle_per_track() {
+    let (ap, addr) = autopilot();
+    let opts = MavlinkOptions {
+        heartbeat: false,
+        tracks: traffic(),
+        ..MavlinkOptions::default()
+    };
+    let mut sink = MavlinkSink::open(&addr, opts).unwrap();
+    // Default pose: radar x east, y north, z up. Track 1: 1 m east, 2 m north, 0.5 m up,
+    // flying north at 1 m/s and climbing 0.2 m/s; track 2: 3 m west, 4 m north, 1 m up,
+    // flying west at 1.5 m/s; track 3 only tentative.
+    sink.write(&track(5, 1, CONFIRMED, [1.0, 2.0, 0.5], [0.0, 1.0, 0.2]))
+        .unwrap();
+    sink.write(&track(5, 2, CONFIRMED, [-3.0, 4.0, 1.0], [-1.5, 0.0, 0.0]))
+        .unwrap();
+    sink.write(&track(5, 3, TENTATIVE, [0.0, 1.0, 1.0], [0.0; 3]))
+        .unwrap();
+    // A non-finite velocity: position only.
+    sink.write(&track(
+        5,
+        40_000,
+        CONFIRMED,
+        [0.0, 0.0, 2.0],
+        [f32::NAN, 0.0, 0.0],
+    ))
+    .unwrap();
+    let want = [
+        // (ICAO, callsign, north, east, up, heading cdeg, hor cm/s, ver cm/s)
+        (0xF0_0001u32, "MDR00001", 2.0, 1.0, 0.5, 0u16, 100u16, 20i16),
+        (0xF0_0002, "MDR00002", 4.0, -3.0, 1.0, 27_000, 150, 0),
+    ];
+    for (icao, call, n, e, u, hdg, hor, ver) in want {
+        let (h, m) = recv(&ap);
+        assert_eq!((h.system_id, h.component_id), (1, 197));
+        assert_eq!(m.message_id(), 246);
+        let MavMessage::ADSB_VEHICLE(a) = m else {
+            panic!("ADSB_VEHICLE, got {m:?}")
+        };
+        assert_eq!(a.ICAO_address, icao);
+        assert_eq!(a.callsign.to_str().unwrap(), call);
+        assert!(
+            near(a.lat, 470_000_000.0 + n * LAT_E7_PER_M_NORTH),
+            "{}",
+            a.lat
+        );
+        assert!(
+            near(a.lon, 80_000_000.0 + e * LON_E7_PER_M_EAST),
+            "{}",
+            a.lon
+        );
+        assert_eq!(a.altitude, (400_000.0 + u * 1000.0) as i32);
+        assert_eq!(
+            a.altitude_type,
+            AdsbAltitudeType::ADSB_ALTITUDE_TYPE_GEOMETRIC
+        );
+        assert_eq!((a.heading, a.hor_velocity, a.ver_velocity), (hdg, hor, ver));
+        assert!(a.flags.contains(
+            AdsbFlags::ADSB_FLAGS_VALID_COORDS
+                | AdsbFlags::ADSB_FLAGS_VALID_ALTITUDE
+                | AdsbFlags::ADSB_FLAGS_VALID_HEADING
+                | AdsbFlags::ADSB_FLAGS_VALID_VELOCITY
+                | AdsbFlags::ADSB_FLAGS_VALID_CALLSIGN
+                | AdsbFlags::ADSB_FLAGS_VERTICAL_VELOCITY_VALID
+        ));
+        assert_eq!(a.emitter_type, AdsbEmitterType::ADSB_EMITTER_TYPE_UAV);
+        assert_eq!(a.tslc, 0);
+    }
+    let (_, m) = recv(&ap);
+    let MavMessage::ADSB_VEHICLE(a) = m else {
+        panic!("ADSB_VEHICLE, got {m:?}")
+    };
+    assert_eq!(a.ICAO_address, 0xF0_0000 + 40_000);
+    assert_eq!(a.callsign.to_str().unwrap(), "MDR40000");
+    assert!(near(a.lat, 470_000_000.0) && near(a.lon, 80_000_000.0));
+    assert!(!a.flags.contains(AdsbFlags::ADSB_FLAGS_VALID_VELOCITY));
+    assert!(a.flags.contains(AdsbFlags::ADSB_FLAGS_VALID_COORDS));
+    let st = sink.stats();
+    assert_eq!((st.positions, st.targets, st.skipped), (0, 3, 1));
+}
+
+/// `Follow`: each track is its own system (`system_id_base + k`), so ArduPilot's
+/// `FOLL_SYSID` picks one; ids past 255 are not sent.
+#[test]
+fn follow_sends_each_track_as_its_own_system() {
+    let (ap, addr) = autopilot();
+    let opts = MavlinkOptions {
+        heartbeat: false,
+        tracks: follow(),
+        ..MavlinkOptions::default()
+    };
+    let mut sink = MavlinkSink::open(&addr, opts).unwrap();
+    sink.write(&track(9, 1, CONFIRMED, [1.0, 2.0, 0.5], [0.5, -1.0, 0.25]))
+        .unwrap();
+    sink.write(&track(9, 155, CONFIRMED, [0.0, 3.0, 1.5], [0.0; 3]))
+        .unwrap();
+    sink.write(&track(9, 156, CONFIRMED, [0.0, 3.0, 1.5], [0.0; 3]))
+        .unwrap();
+    let (h, m) = recv(&ap);
+    assert_eq!((h.system_id, h.component_id), (101, 197));
+    let MavMessage::GLOBAL_POSITION_INT(g) = m else {
+        panic!("GLOBAL_POSITION_INT, got {m:?}")
+    };
+    assert_eq!(g.time_boot_ms, 900);
+    assert!(near(g.lat, 470_000_000.0 + 2.0 * LAT_E7_PER_M_NORTH));
+    assert!(near(g.lon, 80_000_000.0 + LON_E7_PER_M_EAST));
+    assert_eq!((g.alt, g.relative_alt), (400_500, 500));
+    // ENU velocity (0.5 east, -1 north, 0.25 up) -> NED cm/s (-100, 50, -25)
+    assert_eq!((g.vx, g.vy, g.vz, g.hdg), (-100, 50, -25, u16::MAX));
+    let (h, m) = recv(&ap);
+    assert_eq!(h.system_id, 255);
+    let MavMessage::GLOBAL_POSITION_INT(g) = m else {
+        panic!("GLOBAL_POSITION_INT, got {m:?}")
+    };
+    assert_eq!(g.relative_alt, 1500);
+    let st = sink.stats();
+    assert_eq!((st.positions, st.targets, st.skipped), (0, 2, 1));
 }

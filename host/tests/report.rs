@@ -59,6 +59,8 @@ fn report_on_a_tiny_split_writes_every_file() {
         "cdf.svg",
         "trajectory_network.svg",
         "ablation.svg",
+        "multi.md",
+        "multi_trajectory.svg",
     ] {
         let (a, b) = (rep.join(n), again.join(n));
         assert_eq!(
@@ -69,6 +71,21 @@ fn report_on_a_tiny_split_writes_every_file() {
     }
     let read =
         |n: &str| std::fs::read_to_string(rep.join(n)).unwrap_or_else(|e| panic!("{n}: {e}"));
+    // The multi-drone section: the test split's flight with two or three drones, each method's
+    // CLEAR MOT and OSPA and its per-drone errors, the figure, all in the page.
+    let multi = read("multi.md");
+    for want in [
+        "Point cloud",
+        "3D FFT",
+        "Learned",
+        "MOTA",
+        "OSPA",
+        "drone 2",
+        "multi_trajectory.svg",
+    ] {
+        assert!(multi.contains(want), "{want} missing:\n{multi}");
+    }
+    assert!(read("README.md").contains("## Several drones at once"));
     // Eight rows: 3D FFT and the network, in Q15 / int8 and f32, each with and without the
     // tracker.
     let table = read("table.csv");
@@ -169,8 +186,8 @@ fn report_on_a_tiny_split_writes_every_file() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .filter(|n| n.ends_with(".svg"))
         .collect();
-    // CDF, distance, a trajectory per method, the ablation.
-    assert_eq!(svgs.len(), 2 + 2 + 1, "{svgs:?}");
+    // CDF, distance, a trajectory per method, the ablation, the multi-drone flight.
+    assert_eq!(svgs.len(), 2 + 2 + 1 + 1, "{svgs:?}");
     assert!(
         svgs.contains(&"trajectory_3d_fft.svg".to_string()),
         "{svgs:?}"

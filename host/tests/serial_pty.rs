@@ -101,6 +101,8 @@ fn reports(n: usize) -> Vec<Report> {
                 estimate_m: [0.25 * i as f32, f32::INFINITY, f32::NAN],
                 snr_db: f(1),
                 estimate_error_m: f(2),
+                // CR and LF as track-id varint bytes too (and 0, single-target).
+                track_id: [0, 0x0D, 0x0A, 0x0D0A][i % 4],
             }
         })
         .collect()

@@ -183,7 +183,7 @@ fn old_track_logs_still_read() {
     assert!(rows[0].estimate_error_m.is_nan());
     let err = parse_log(&format!("{}\n{row}\n", mdrone::output::text::CSV_HEADER)).unwrap_err();
     assert!(
-        err.to_string().contains("line 2: 25 fields, expected 26"),
+        err.to_string().contains("line 2: 25 fields, expected 27"),
         "{err}"
     );
 }

@@ -13,6 +13,7 @@ fn spec() -> DatasetSpec {
         seconds: 1.2,
         radar: RadarConfig::default(),
         condition: mdrone::sim::Condition::Nominal,
+        drones: mdrone::dataset::DroneRange::ONE,
     }
 }
 

@@ -172,9 +172,20 @@ impl<const N: usize> Dbscan<N> {
                 best = Some((c, count));
             }
         }
-        let (label, count) = best?;
+        self.cluster(points, best?.0)
+    }
+
+    /// Clusters of the last run.
+    pub fn clusters(&self) -> usize {
+        self.clusters
+    }
+
+    /// The summary of cluster `label` of the last run over `points`; `None` when it has no
+    /// point.
+    pub fn cluster(&self, points: &[Point], label: i16) -> Option<Cluster> {
         let mut sum = [0.0f32; 3];
         let mut peak = f32::NEG_INFINITY;
+        let mut count = 0usize;
         for (pt, _) in points
             .iter()
             .zip(self.labels())
@@ -184,8 +195,12 @@ impl<const N: usize> Dbscan<N> {
                 *s += v;
             }
             peak = peak.max(pt.snr_db);
+            count += 1;
         }
-        let k = 1.0 / count.max(1) as f32;
+        if count == 0 {
+            return None;
+        }
+        let k = 1.0 / count as f32;
         Some(Cluster {
             label,
             points: count,

@@ -211,6 +211,30 @@ pub const CANDIDATE_SPAN_DB: f32 = 20.0;
 /// Most range bins the candidate search holds.
 pub const MAX_BINS: usize = 256;
 
+/// Each range bin's strongest azimuth × elevation cell of one frame (the 3D FFT's search),
+/// kept by [`FeatureStage::prepare_with`].
+#[derive(Clone, Copy, Debug)]
+pub struct BinPeaks {
+    /// The cell's power, per range bin.
+    pub power: [f32; MAX_BINS],
+    /// The cell (azimuth bin, elevation bin), per range bin.
+    pub cell: [(u16, u16); MAX_BINS],
+    /// Range bins held.
+    pub bins: usize,
+    /// The mean power of every cell.
+    pub mean: f32,
+}
+
+impl BinPeaks {
+    /// Nothing held.
+    pub const EMPTY: BinPeaks = BinPeaks {
+        power: [0.0; MAX_BINS],
+        cell: [(0, 0); MAX_BINS],
+        bins: 0,
+        mean: 0.0,
+    };
+}
+
 /// One frame's features.
 #[derive(Clone, Copy, Debug)]
 pub struct Prepared<'a> {
@@ -253,6 +277,12 @@ impl<S: Sample, B: AsMut<[S]>> FeatureStage<S, B> {
     pub fn processing(&self) -> &ProcessingConfig {
         &self.front.processing
     }
+    /// The estimate of range bin `b`'s cell `(az, el)` with SNR `snr_db` (no refinement).
+    pub fn bin_estimate(&self, b: usize, (k, e): (u16, u16), snr_db: f32) -> Estimate {
+        let f = &self.front;
+        let (u, w) = (f.angle.u_of_bin(k as usize), f.angle.w_of_bin(e as usize));
+        Estimate::from_range_dir(f.range_of_bin(b), u, w, snr_db, f.processing.min_snr_db)
+    }
     /// Forget the background and the past frames.
     pub fn reset(&mut self) {
         self.front.reset();
@@ -276,6 +306,16 @@ impl<S: Sample, B: AsMut<[S]>> FeatureStage<S, B> {
     /// candidates. Either counts as a frame without a candidate in the past frames; otherwise
     /// the strongest candidate joins them.
     pub fn prepare(&mut self, frame: &AdcFrame<'_>) -> Result<Prepared<'_>, Validity> {
+        self.prepare_with(frame, None)
+    }
+
+    /// [`FeatureStage::prepare`], also keeping each range bin's strongest cell in `peaks` when
+    /// given (for the candidates of other drones, [`Estimator::estimate_candidates`]).
+    pub fn prepare_with(
+        &mut self,
+        frame: &AdcFrame<'_>,
+        mut peaks: Option<&mut BinPeaks>,
+    ) -> Result<Prepared<'_>, Validity> {
         let (bin_m, first_bin) = (self.front.range_bin_m(), self.front.range.first_bin());
         let Ok((cube, angle, report)) = self.front.process(frame) else {
             self.push(ABSENT);
@@ -288,12 +328,20 @@ impl<S: Sample, B: AsMut<[S]>> FeatureStage<S, B> {
         let mut az = [0u8; MAX_BINS];
         let mut mean_sum = 0.0f32;
         for b in 0..bins {
-            let (k, _, p, mean) = angle.az_el_peak_at(&cube, b);
+            let (k, e, p, mean) = angle.az_el_peak_at(&cube, b);
             mean_sum += mean;
             power[b] = S::acc_to_f32(p);
             az[b] = k as u8;
+            if let Some(pk) = peaks.as_deref_mut() {
+                pk.cell[b] = (k as u16, e as u16);
+            }
         }
         let mean = mean_sum / bins.max(1) as f32;
+        if let Some(pk) = peaks {
+            pk.power = power;
+            pk.bins = bins;
+            pk.mean = mean;
+        }
         // Candidates: the strongest bin, then the strongest not within the separation of a
         // stronger one, down to the span below the first.
         let mut picked = [(0usize, 0.0f32); CANDIDATES];
@@ -560,6 +608,33 @@ pub fn decide<N: Refiner + ?Sized>(
     min_snr_db: f32,
     rule: Rule<'_>,
 ) -> (Estimate, Option<Track>) {
+    let (est, track, _) = decide_all(
+        net,
+        candidates,
+        inputs,
+        previous,
+        saturated,
+        min_snr_db,
+        rule,
+        &mut [],
+    );
+    (est, track)
+}
+
+/// [`decide`], and the frame's other targets: the kept estimate when valid, then each refined
+/// candidate farther than `rule.combine_m` from it (another drone) and valid, written into
+/// `others`; returns how many were written.
+#[allow(clippy::too_many_arguments)]
+pub fn decide_all<N: Refiner + ?Sized>(
+    net: &N,
+    candidates: &[Candidate],
+    inputs: &[[i8; INPUT_LEN]],
+    previous: Option<&Track>,
+    saturated: bool,
+    min_snr_db: f32,
+    rule: Rule<'_>,
+    others: &mut [Estimate],
+) -> (Estimate, Option<Track>, usize) {
     let n = candidates.len().min(inputs.len()).min(CANDIDATES);
     let mut outs = [[0.0f32; OUTPUTS]; CANDIDATES];
     for ((o, x), c) in outs.iter_mut().zip(inputs).zip(candidates).take(n) {
@@ -567,18 +642,45 @@ pub fn decide<N: Refiner + ?Sized>(
         track_features(&mut x, previous, c);
         match net.refine(&x) {
             Some(r) => *o = r,
-            None => return (Estimate::invalid(Validity::BadFrame), None),
+            None => return (Estimate::invalid(Validity::BadFrame), None, 0),
         }
     }
     if n == 0 {
         let mut none = Estimate::invalid(Validity::NoTarget);
         none.saturated = saturated;
-        return (none, None);
+        return (none, None, 0);
     }
     let best = (rule.pick)(&outs[..n]).min(n - 1);
     let (c, out) = combine(&candidates[..n], &outs[..n], best, rule.combine_m);
     let est = estimate_of(&c, &out, saturated, min_snr_db, net.max_error_cm());
-    (est, track_of(&c, &out, &est))
+    let mut written = 0;
+    if !others.is_empty() {
+        let mut put = |e: Estimate| {
+            if let Some(slot) = others.get_mut(written) {
+                *slot = e;
+                written += 1;
+            }
+        };
+        if est.is_valid() {
+            put(est);
+        }
+        let kept = est.position_m;
+        for (i, (ci, xi)) in candidates[..n].iter().zip(inputs).enumerate() {
+            // Another drone's candidate is judged on its own: the past frames' features are
+            // the kept drone's.
+            let mut x = *xi;
+            track_features(&mut x, None, ci);
+            let Some(oi) = net.refine(&x) else { continue };
+            let e = estimate_of(ci, &oi, saturated, min_snr_db, net.max_error_cm());
+            let d2: f32 = (0..3)
+                .map(|k| (e.position_m[k] - kept[k]) * (e.position_m[k] - kept[k]))
+                .sum();
+            if i != best && e.is_valid() && d2 > rule.combine_m * rule.combine_m {
+                put(e);
+            }
+        }
+    }
+    (est, track_of(&c, &out, &est), written)
 }
 
 /// How a frame's estimate is made of its refined candidates.
@@ -736,14 +838,39 @@ impl<S: Sample, B: AsMut<[S]>, N: Refiner> Estimator for Learned<S, B, N> {
     }
 
     fn estimate(&mut self, frame: &AdcFrame<'_>) -> Estimate {
+        // No per-bin copy: the R4F's stack stays what it was.
+        self.run(frame, &mut [], None).0
+    }
+
+    /// The candidates are the kept estimate, the refined candidates that are not the same
+    /// drone (up to [`CANDIDATES`]; [`decide_all`]) and then the 3D FFT's range peaks
+    /// ([`super::fft3d::range_peaks`], unrefined) of the drones those missed.
+    fn estimate_candidates(
+        &mut self,
+        frame: &AdcFrame<'_>,
+        out: &mut [Estimate],
+    ) -> (Estimate, usize) {
+        let mut peaks = BinPeaks::EMPTY;
+        self.run(frame, out, Some(&mut peaks))
+    }
+}
+
+impl<S: Sample, B: AsMut<[S]>, N: Refiner> Learned<S, B, N> {
+    /// The frame's estimate and its candidates into `out` (with `peaks`, the range peaks too).
+    fn run(
+        &mut self,
+        frame: &AdcFrame<'_>,
+        out: &mut [Estimate],
+        mut peaks: Option<&mut BinPeaks>,
+    ) -> (Estimate, usize) {
         let min_snr_db = self.stage.processing().min_snr_db;
         let bias_m = self
             .stage
             .processing()
             .calibration
             .map_or(0.0, |c| c.range_bias_m);
-        let (est, track) = match self.stage.prepare(frame) {
-            Ok(p) => decide(
+        let (est, track, n) = match self.stage.prepare_with(frame, peaks.as_deref_mut()) {
+            Ok(p) => decide_all(
                 &self.net,
                 p.candidates,
                 p.inputs,
@@ -751,17 +878,39 @@ impl<S: Sample, B: AsMut<[S]>, N: Refiner> Estimator for Learned<S, B, N> {
                 p.saturated,
                 min_snr_db,
                 Rule::ESTIMATOR,
+                out,
             ),
             Err(v) => {
                 self.previous = None;
-                return Estimate::invalid(v);
+                return (Estimate::invalid(v), 0);
             }
         };
         self.previous = track;
         if est.validity == Validity::BadFrame {
-            return est;
+            return (est, 0);
         }
-        self.hold.apply(est).with_range_bias(bias_m)
+        // Then the 3D FFT's peaks (unrefined) for the drones the refined candidates missed.
+        let mut n = n;
+        if let Some(pk) = peaks.filter(|_| !out.is_empty()) {
+            let mut found = [(0.0f32, 0usize); super::MAX_CANDIDATES];
+            let bins = pk.bins.min(MAX_BINS);
+            let m = super::fft3d::range_peaks(&pk.power[..bins], pk.mean, min_snr_db, &mut found);
+            for &(p, b) in &found[..m] {
+                if let Some(slot) = out.get_mut(n) {
+                    let mut c = self
+                        .stage
+                        .bin_estimate(b, pk.cell[b], super::snr_db(p, pk.mean));
+                    c.saturated = est.saturated;
+                    *slot = c;
+                    n += 1;
+                }
+            }
+        }
+        for c in &mut out[..n] {
+            *c = c.with_range_bias(bias_m);
+        }
+        let n = super::suppress_same_target(out, n);
+        (self.hold.apply(est).with_range_bias(bias_m), n)
     }
 }
 

@@ -245,6 +245,53 @@ pub trait Estimator {
     /// `missing_frames` frames were lost before the next one (dropped by the link, or not
     /// recorded): a short gap keeps what was learnt, a long one restarts it.
     fn gap(&mut self, missing_frames: u32);
+    /// Several targets: the frame's estimate, exactly as [`Estimator::estimate`] gives it, and
+    /// the frame's candidates (every target the method sees, strongest first, each a valid
+    /// estimate whose [`Estimate::snr_db`] is its score) written into `out`, at most
+    /// `out.len()` ([`MAX_CANDIDATES`] is what a multi-target tracker reads); returns the
+    /// estimate and how many candidates were written. The default is the estimate alone
+    /// when it is valid: a method that sees one target.
+    fn estimate_candidates(
+        &mut self,
+        frame: &AdcFrame<'_>,
+        out: &mut [Estimate],
+    ) -> (Estimate, usize) {
+        let e = self.estimate(frame);
+        match out.first_mut() {
+            Some(slot) if e.is_valid() => {
+                *slot = e;
+                (e, 1)
+            }
+            _ => (e, 0),
+        }
+    }
+}
+
+/// Most candidates an estimator yields in one frame ([`Estimator::estimate_candidates`]).
+pub const MAX_CANDIDATES: usize = 16;
+
+/// Candidates closer than this to a stronger one are the same drone, m: a drone's rotors and
+/// body span up to about 0.6 m (the largest training class), and the drones of a multi-drone
+/// flight keep at least 1 m apart (`mdrone::sim::swarm`).
+pub const SAME_TARGET_M: f32 = 0.35;
+
+/// Keep the first `n` candidates of `c` that are not within [`SAME_TARGET_M`] of an earlier
+/// (stronger) kept one, in order; returns how many were kept (non-maximum suppression).
+pub fn suppress_same_target(c: &mut [Estimate], n: usize) -> usize {
+    let n = n.min(c.len());
+    let mut kept = 0;
+    for i in 0..n {
+        let p = c[i].position_m;
+        let near = c[..kept].iter().any(|q| {
+            let d = |k: usize| q.position_m[k] - p[k];
+            d(0) * d(0) + d(1) * d(1) + d(2) * d(2) < SAME_TARGET_M * SAME_TARGET_M
+        });
+        if !near {
+            c[kept] = c[i];
+            kept += 1;
+        }
+    }
+    kept
 }
 
 /// Running maximum and mean of a heatmap, for peak picking with an SNR. Cells are summed in

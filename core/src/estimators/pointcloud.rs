@@ -25,8 +25,8 @@
 //! over the columns the second row shares with the first. Then `x = R·u`, `z = R·w`,
 //! `y = R·√(1 − u² − w²)`.
 
-use super::dbscan::{Dbscan, DbscanParams, Point, PointCloud as Cloud, MAX_POINTS};
-use super::{Estimate, Estimator, Method, Validity};
+use super::dbscan::{Cluster, Dbscan, DbscanParams, Point, PointCloud as Cloud, MAX_POINTS};
+use super::{Estimate, Estimator, Method, Validity, MAX_CANDIDATES};
 use crate::dsp::angle::AngleProcessor;
 use crate::dsp::cfar::{Cfar, CfarConfig};
 use crate::dsp::doppler::{DopplerProcessor, MAX_DOPPLER};
@@ -430,33 +430,90 @@ impl<S: Sample, B: AsMut<[S]>> Estimator for PointCloud<S, B> {
     }
 
     fn estimate(&mut self, frame: &AdcFrame<'_>) -> Estimate {
+        self.estimate_candidates(frame, &mut []).0
+    }
+
+    /// The candidates are the clusters' centroids, most points first (then the stronger
+    /// peak), one per cluster: DBSCAN already merged each drone's points.
+    fn estimate_candidates(
+        &mut self,
+        frame: &AdcFrame<'_>,
+        out: &mut [Estimate],
+    ) -> (Estimate, usize) {
         let mut cloud = Cloud::new();
         let Ok(report) = self.cloud(frame, &mut cloud) else {
-            return Estimate::invalid(Validity::BadFrame);
+            return (Estimate::invalid(Validity::BadFrame), 0);
         };
         let mut db = Dbscan::<MAX_POINTS>::new();
         db.run(&cloud, &self.cfg.dbscan);
-        let (centroid_m, snr_db, validity) = match db.largest(&cloud) {
-            Some(c) => (c.centroid_m, c.peak_snr_db, Validity::Valid),
+        let bias_m = self.front.range_bias_m();
+        let at = |centroid_m: [f32; 3], snr_db: f32, validity: Validity| {
+            let [x, y, z] = centroid_m;
+            let r = libm::sqrtf(x * x + y * y + z * z);
+            let (u, w) = if r > 0.0 { (x / r, z / r) } else { (0.0, 0.0) };
+            let mut e = Estimate::from_range_dir(r, u, w, snr_db, f32::NEG_INFINITY);
+            // Keep the exact centroid (from_range_dir re-derives y).
+            e.position_m = centroid_m;
+            e.validity = validity;
+            e.saturated = report.saturated;
+            e.with_range_bias(bias_m)
+        };
+        let est = match db.largest(&cloud) {
+            Some(c) => at(c.centroid_m, c.peak_snr_db, Validity::Valid),
             // No cluster: the strongest point is the best guess, flagged (as the FFT methods
             // flag a peak below their SNR threshold); no point at all, no position.
             None => match cloud.iter().max_by(|a, b| a.snr_db.total_cmp(&b.snr_db)) {
-                Some(p) => (p.position_m, p.snr_db, Validity::NoTarget),
+                Some(p) => at(p.position_m, p.snr_db, Validity::NoTarget),
                 None => {
                     let mut e = Estimate::invalid(Validity::NoTarget);
                     e.saturated = report.saturated;
-                    return e;
+                    return (e, 0);
                 }
             },
         };
-        let [x, y, z] = centroid_m;
-        let r = libm::sqrtf(x * x + y * y + z * z);
-        let (u, w) = if r > 0.0 { (x / r, z / r) } else { (0.0, 0.0) };
-        let mut e = Estimate::from_range_dir(r, u, w, snr_db, f32::NEG_INFINITY);
-        // Keep the exact centroid (from_range_dir re-derives y).
-        e.position_m = centroid_m;
-        e.validity = validity;
-        e.saturated = report.saturated;
-        e.with_range_bias(self.front.range_bias_m())
+        let n = if out.is_empty() {
+            0
+        } else {
+            clusters_into(&db, &cloud, out, |c| {
+                at(c.centroid_m, c.peak_snr_db, Validity::Valid)
+            })
+        };
+        (est, n)
     }
+}
+
+/// The clusters of the last DBSCAN run as candidates into `out`, most points first (then the
+/// stronger peak), at most [`MAX_CANDIDATES`]; returns how many. Its own frame: the R4F's
+/// single-estimate path does not carry this list on its stack.
+#[inline(never)]
+fn clusters_into(
+    db: &Dbscan<MAX_POINTS>,
+    cloud: &Cloud,
+    out: &mut [Estimate],
+    at: impl Fn(&Cluster) -> Estimate,
+) -> usize {
+    let mut found: heapless::Vec<Cluster, MAX_CANDIDATES> = heapless::Vec::new();
+    let key = |c: &Cluster| (c.points, c.peak_snr_db);
+    for label in 0..db.clusters() as i16 {
+        let Some(c) = db.cluster(cloud, label) else {
+            continue;
+        };
+        // The weakest falls off a full list.
+        let pos = found
+            .iter()
+            .position(|f| key(&c).partial_cmp(&key(f)) == Some(core::cmp::Ordering::Greater))
+            .unwrap_or(found.len());
+        if pos < MAX_CANDIDATES {
+            if found.is_full() {
+                found.pop();
+            }
+            let _ = found.insert(pos, c);
+        }
+    }
+    let mut n = 0;
+    for (o, c) in out.iter_mut().zip(&found) {
+        *o = at(c);
+        n += 1;
+    }
+    n
 }

@@ -1,7 +1,9 @@
 //! Outputs: what mdrone tells the world per frame, and how it travels.
 //!
 //! [`Report`] is one frame's result after the estimator and the tracker: the record every
-//! output writes (serial wire format, MAVLink, CSV / JSON lines, logs). [`wire`] is the
+//! output writes (serial wire format, MAVLink, CSV / JSON lines, logs). With a multi-target
+//! tracker a frame gives one report per track, told apart by [`Report::track_id`] (0: the
+//! single-target output, which has no id). [`wire`] is the
 //! serial wire format (COBS-framed postcard with a CRC) with a `no_std` decoder a receiving
 //! MCU can use.
 
@@ -30,7 +32,8 @@ pub mod flags {
     pub const BAD_FRAME: u8 = 1 << 6;
 }
 
-/// One frame's output, radar frame (y forward, x right, z up), SI units.
+/// One frame's output (one track's, in multi-target mode), radar frame (y forward, x right,
+/// z up), SI units.
 ///
 /// `position_m` / `velocity_mps` / `covariance_m2` are the track's when a track exists
 /// ([`flags::TRACK_EXISTS`]), otherwise the raw estimate's position with zero velocity and
@@ -60,6 +63,12 @@ pub struct Report {
     /// learned estimator's confidence, [`Estimate::error_m`]); NaN when the estimator predicts
     /// none (the classical ones). Wire version 2 on; a version-1 message decodes with NaN.
     pub estimate_error_m: f32,
+    /// The track this report is of: 0 for single-target output (one report per frame, no
+    /// id: [`Report::new`]); ≥ 1 for a multi-target tracker's track, whose id stays the same
+    /// for the track's life. In multi-target mode a frame gives one report per track, each
+    /// with its track's id ([`Report::with_track_id`]). Wire version 3 on; an older message
+    /// decodes with 0.
+    pub track_id: u16,
 }
 
 impl Report {
@@ -119,7 +128,20 @@ impl Report {
             estimate_m: estimate.position_m,
             snr_db: estimate.snr_db,
             estimate_error_m: estimate.error_m.unwrap_or(f32::NAN),
+            track_id: 0,
         }
+    }
+    /// The same report as track `id`'s ([`Report::track_id`]; 0: single-target, no id).
+    #[must_use]
+    pub const fn with_track_id(self, id: u16) -> Self {
+        Self {
+            track_id: id,
+            ..self
+        }
+    }
+    /// Whether this report is of a multi-target track (`track_id` ≥ 1).
+    pub const fn is_multi_target(&self) -> bool {
+        self.track_id != 0
     }
     /// Whether a flag bit is set.
     pub const fn has(&self, flag: u8) -> bool {
@@ -135,8 +157,8 @@ impl Report {
     }
     /// Every field as bits (the floats by `to_bits`), in field order: what "the same report"
     /// means for a receiver, NaN payloads and signed zeros included.
-    pub fn bits(&self) -> [u64; 21] {
-        let mut out = [0u64; 21];
+    pub fn bits(&self) -> [u64; 22] {
+        let mut out = [0u64; 22];
         out[0] = u64::from(self.frame);
         out[1] = self.timestamp_us;
         out[2] = u64::from(self.method);
@@ -148,9 +170,10 @@ impl Report {
             .chain(&self.covariance_m2)
             .chain(&self.estimate_m)
             .chain([&self.snr_db, &self.estimate_error_m]);
-        for (o, f) in out[4..].iter_mut().zip(floats) {
+        for (o, f) in out[4..21].iter_mut().zip(floats) {
             *o = u64::from(f.to_bits());
         }
+        out[21] = u64::from(self.track_id);
         out
     }
     /// The full 3 × 3 covariance, row-major.

@@ -12,7 +12,7 @@
 //! | step | bytes | content |
 //! |---|---|---|
 //! | payload | 1 | [`WIRE_VERSION`] (`u8`, raw byte) |
-//! | payload | 72 … 85 | the [`Report`] in postcard (fields below) |
+//! | payload | 73 … 88 | the [`Report`] in postcard (fields below) |
 //! | check | 4 | CRC-32/ISO-HDLC of the payload bytes, little-endian |
 //! | framing | +1 | COBS (Cheshire & Baker): the bytes above with every 0x00 removed, one code byte per block of up to 254 bytes |
 //! | delimiter | 1 | 0x00 |
@@ -38,25 +38,39 @@
 //! | `estimate_m` | `[f32; 3]` | f32 LE | 12 |
 //! | `snr_db` | `f32` | f32 LE | 4 |
 //! | `estimate_error_m` | `f32` | f32 LE (NaN: none; from version 2) | 4 |
+//! | `track_id` | `u16` | varint (0: single-target, no id; ≥ 1: a multi-target track; from version 3) | 1 … 3 |
 //!
 //! Floats travel bit for bit (NaN payloads and ±∞ included).
 //!
 //! # Sizes
 //!
-//! Payload 73 … [`MAX_PAYLOAD_BYTES`] (86) bytes, with the CRC 77 … 90, on the wire 79 …
-//! [`MAX_FRAME_BYTES`] (92) bytes including the delimiter (COBS adds exactly one byte to
-//! anything up to 254 bytes). A typical report (frame 128 … 16383, timestamp 2²⁸ … 2³⁵ µs,
-//! 4.5 min … 9.5 h) takes 84 bytes: at 20 Hz 1.7 kB/s, 15 % of a 115200 baud link (8N1).
+//! Payload 74 … [`MAX_PAYLOAD_BYTES`] (89) bytes, with the CRC 78 … 93, on the wire 80 …
+//! [`MAX_FRAME_BYTES`] (95) bytes including the delimiter (COBS adds exactly one byte to
+//! anything up to 254 bytes). A typical single-target report (frame 128 … 16383, timestamp
+//! 2²⁸ … 2³⁵ µs, 4.5 min … 9.5 h, `track_id` 0) takes 85 bytes: at 20 Hz 1.7 kB/s, 15 % of a
+//! 115200 baud link (8N1). A multi-target tracker sends one report per track and frame (track
+//! ids 1 … 127 cost the same 85 bytes, 128 … 16383 one more): four drones at 20 Hz are 59 % of
+//! 115200 baud, so use 230400 or more for several.
 //!
 //! # Versioning
 //!
 //! [`WIRE_VERSION`] is the first payload byte. A new version only appends fields to the end of
 //! the report (so an old message stays a prefix of the new layout) and raises the version.
-//! A receiver reads every version up to its own: version 1 (without `estimate_error_m`)
-//! decodes with that field NaN. It rejects any later version with [`WireError::Version`]
+//! A receiver reads every version up to its own and completes an older message with each
+//! missing field's "none" value:
+//!
+//! | version | appended | an older message decodes it as |
+//! |---|---|---|
+//! | 1 | (the original report, `frame` … `snr_db`) | |
+//! | 2 | `estimate_error_m` | NaN (no predicted error) |
+//! | 3 | `track_id` | 0 (single-target, no id) |
+//!
+//! It rejects any later version with [`WireError::Version`]
 //! (after the CRC has matched, so line noise never reads as a new version) instead of
 //! guessing at its contents. A newer version's message longer than this version's [`MAX_FRAME_BYTES`] does not
-//! fit the [`Decoder`]'s buffer and counts as [`WireError::TooLong`].
+//! fit the [`Decoder`]'s buffer and counts as [`WireError::TooLong`]. A version-2 receiver
+//! (92-byte buffer) thus reports this version's messages as [`WireError::Version`]`(3)`, or
+//! as [`WireError::TooLong`] for the longest ones: update receivers before senders.
 //!
 //! # Receiving
 //!
@@ -71,7 +85,7 @@
 //! # use mdrone_core::output::Report;
 //! # let report = Report { frame: 7, timestamp_us: 700_000, method: 0, flags: 0b111,
 //! #     position_m: [0.5, 3.0, 1.2], velocity_mps: [0.0; 3], covariance_m2: [0.01; 6],
-//! #     estimate_m: [0.5, 3.0, 1.2], snr_db: 21.0, estimate_error_m: 0.04 };
+//! #     estimate_m: [0.5, 3.0, 1.2], snr_db: 21.0, estimate_error_m: 0.04, track_id: 0 };
 //! # let mut rx = [0u8; MAX_FRAME_BYTES];
 //! # let n = encode(&report, &mut rx).unwrap();
 //! # let received: &[u8] = &rx[..n];
@@ -98,13 +112,39 @@
 use super::Report;
 
 /// The version byte of this layout (the first payload byte). Version 2 appended
-/// [`Report::estimate_error_m`] to version 1.
-pub const WIRE_VERSION: u8 = 2;
+/// [`Report::estimate_error_m`] to version 1, version 3 [`Report::track_id`].
+pub const WIRE_VERSION: u8 = 3;
 
-/// Entry `k`: the bytes version `k + 1` appended to the report (version 1's whole report is a
-/// prefix of every later one). Every appended field so far is an `f32` whose "none" is NaN.
-const APPENDED_BYTES: [usize; WIRE_VERSION as usize] = [0, 4];
+/// Entry `k`: the postcard bytes of the "none" value of the field version `k + 1` appended to
+/// the report (version 1's whole report is a prefix of every later one, so its entry is empty).
+/// A message of version `v` is completed with entries `v ..` in order and then decoded as this
+/// version: the field order is the wire order, so any appended type works (a fixed-size float,
+/// a varint).
+const APPENDED_NONE: [&[u8]; WIRE_VERSION as usize] = [
+    &[],
+    // version 2: `estimate_error_m`, NaN (f32 little-endian)
+    &F32_NAN_LE,
+    // version 3: `track_id`, 0 (a one-byte varint)
+    &[0x00],
+];
 
+/// `f32::NAN` as postcard writes it.
+const F32_NAN_LE: [u8; 4] = f32::NAN.to_le_bytes();
+
+/// The bytes every appended field's "none" value takes together: what an oldest (version 1)
+/// message needs added.
+const APPENDED_NONE_MAX: usize = {
+    let mut n = 0;
+    let mut k = 0;
+    while k < APPENDED_NONE.len() {
+        n += APPENDED_NONE[k].len();
+        k += 1;
+    }
+    n
+};
+
+/// The longest postcard varint of a `u16` (⌈16 / 7⌉ bytes).
+const VARINT_MAX_U16: usize = 3;
 /// The longest postcard varint of a `u32` (⌈32 / 7⌉ bytes).
 const VARINT_MAX_U32: usize = 5;
 /// The longest postcard varint of a `u64` (⌈64 / 7⌉ bytes).
@@ -112,13 +152,15 @@ const VARINT_MAX_U64: usize = 10;
 /// The number of `f32` fields of a [`Report`] (3 + 3 + 6 + 3 + 1 + 1).
 const REPORT_F32S: usize = 17;
 
-/// The longest postcard payload: the version byte and a [`Report`] with the longest varints.
-pub const MAX_PAYLOAD_BYTES: usize = 1 + VARINT_MAX_U32 + VARINT_MAX_U64 + 1 + 1 + 4 * REPORT_F32S;
+/// The longest postcard payload (89): the version byte and a [`Report`] with the longest
+/// varints (`frame`, `timestamp_us`, `track_id`).
+pub const MAX_PAYLOAD_BYTES: usize =
+    1 + VARINT_MAX_U32 + VARINT_MAX_U64 + 1 + 1 + 4 * REPORT_F32S + VARINT_MAX_U16;
 
 /// Bytes of the CRC-32 after the payload.
 pub const CRC_BYTES: usize = 4;
 
-/// The longest encoded message, COBS overhead and the 0x00 delimiter included (92).
+/// The longest encoded message, COBS overhead and the 0x00 delimiter included (95).
 pub const MAX_FRAME_BYTES: usize = cobs_max_encoded_len(MAX_PAYLOAD_BYTES + CRC_BYTES) + 1;
 
 /// Why a message could not be encoded or decoded.
@@ -331,21 +373,30 @@ pub fn decode_frame(frame: &mut [u8]) -> Result<Report, WireError> {
         return Err(WireError::Version(version));
     }
     // An older version is a prefix of this layout: complete it with the later fields' "none"
-    // (NaN for `estimate_error_m`) and decode it as this version.
-    let missing: usize = APPENDED_BYTES[usize::from(version)..].iter().sum();
-    let mut full = [0u8; MAX_PAYLOAD_BYTES];
-    let body = if missing == 0 {
+    // values (APPENDED_NONE) and decode it as this version.
+    let later = &APPENDED_NONE[usize::from(version)..];
+    let mut full = [0u8; MAX_PAYLOAD_BYTES + APPENDED_NONE_MAX];
+    let body = if later.is_empty() {
         body
     } else {
-        let Some(dst) = full.get_mut(..body.len() + missing) else {
+        // Longer than any report: not an older one either.
+        if body.len() > MAX_PAYLOAD_BYTES {
+            return Err(WireError::Malformed);
+        }
+        let Some(old) = full.get_mut(..body.len()) else {
             return Err(WireError::Malformed);
         };
-        let (old, later) = dst.split_at_mut(body.len());
         old.copy_from_slice(body);
-        for chunk in later.chunks_exact_mut(4) {
-            chunk.copy_from_slice(&f32::NAN.to_le_bytes());
+        let mut n = body.len();
+        for none in later {
+            // Never fails: `full` holds the longest body and every "none" value.
+            let Some(dst) = full.get_mut(n..n + none.len()) else {
+                return Err(WireError::Malformed);
+            };
+            dst.copy_from_slice(none);
+            n += none.len();
         }
-        &*dst
+        &full[..n]
     };
     match postcard::take_from_bytes::<Report>(body) {
         Ok((report, [])) => Ok(report),

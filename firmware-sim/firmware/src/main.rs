@@ -22,6 +22,13 @@
 //! a RAM buffer (`log.rs`). A panic records its location in the result block and stops in
 //! `mdrone_halt`.
 //!
+//! ## The multi-target tracker
+//!
+//! `mdrone_entry_multitrack` (`multitrack.rs`) steps a `MultiTracker<4>` on up to 16 candidates
+//! a frame that the host writes into `MDRONE_MT_INPUT`, and writes the live tracks into
+//! `MDRONE_MT_OUTPUT`; same operations and status words as the estimators' entries. It does
+//! not touch the L3 cubes nor the estimator that owns them.
+//!
 //! ## Adding an estimator
 //!
 //! One line in the [`estimators!`] list below: the entry's symbol, the [`Method`] variant, the
@@ -37,6 +44,7 @@
 #![no_main]
 
 mod log;
+mod multitrack;
 mod result;
 mod startup;
 
@@ -202,9 +210,9 @@ macro_rules! estimators {
         /// them by their symbols.
         #[used]
         #[unsafe(link_section = ".mdrone.entries")]
-        static MDRONE_ENTRIES: [extern "C" fn(u32) -> u32; [$(stringify!($entry)),+].len() + 6] =
-            [$($entry,)+ mdrone_check_fft, mdrone_check_dot, mdrone_check_rails,
-                mdrone_check_cross, mdrone_check_clutter, mdrone_check_window];
+        static MDRONE_ENTRIES: [extern "C" fn(u32) -> u32; [$(stringify!($entry)),+].len() + 7] =
+            [$($entry,)+ multitrack::mdrone_entry_multitrack, mdrone_check_fft, mdrone_check_dot,
+                mdrone_check_rails, mdrone_check_cross, mdrone_check_clutter, mdrone_check_window];
     };
 }
 

@@ -3,7 +3,9 @@
 //!
 //! # What is sent, when
 //!
-//! For every [`Report`] given to [`MavlinkSink::write`]:
+//! For every single-target [`Report`] (`track_id` 0) given to [`MavlinkSink::write`] (a
+//! multi-target tracker's reports, `track_id` ≥ 1, are mapped by
+//! [`MavlinkOptions::tracks`]: see [Several drones](#several-drones-multi-target-reports)):
 //!
 //! 1. a `HEARTBEAT` (#0) at the first report and then whenever at least 1 s of *report
 //!    time* (`timestamp_us`) has passed since the last one (also when the report clock
@@ -86,6 +88,70 @@
 //! system), component id 197 = MAV_COMP_ID_VISUAL_INERTIAL_ODOMETRY: the external
 //! position source, distinct from the autopilot (1) and a ground station (190/255).
 //!
+//! # Several drones (multi-target reports)
+//!
+//! A multi-target tracker gives one report per track and frame, `track_id` ≥ 1.
+//! [`MavlinkOptions::tracks`] ([`TrackMapping`]) says what each becomes; reports with
+//! `track_id` 0 are sent as above whatever it is.
+//!
+//! | [`TrackMapping`] | track id `k` ≥ 1 → | receiver |
+//! |---|---|---|
+//! | `None` (default) | nothing (counted in [`MavlinkStats::skipped`]) | |
+//! | `OwnVehicle { track_id }` | `k == track_id`: the single-target message above (#102 / #138, same ids, its own `reset_counter`); any other `k`: nothing | the vehicle at the end of this link (PX4 EKF2 / ArduPilot ExtNav) |
+//! | `Traffic(TrafficOptions)` | `ADSB_VEHICLE` (#246) from this sink's ids: ICAO address `icao_base + k` (mod 2²⁴), callsign `MDR` + `k` in 5 digits, position, course, speeds | PX4 traffic avoidance, ArduPilot ADS-B avoidance, ground stations' traffic display |
+//! | `Follow(FollowOptions)` | `GLOBAL_POSITION_INT` (#33) sent *as system* `system_id_base + k` (not sent when that passes 255) | ArduPilot Follow mode, `FOLL_SYSID` = that system id |
+//!
+//! Only confirmed tracks with a finite position are sent, as for one drone. Positions leave in
+//! NED through [`RadarPose`] as above; `Traffic` and `Follow` are global messages, so
+//! [`GeoOrigin`] places the NED origin on the WGS-84 ellipsoid (a local tangent plane: the
+//! meridian and prime-vertical radii at the origin; 1e-7° is 1.1 cm, and the flat-plane error
+//! is far below that within a room or a field).
+//!
+//! Why this mapping (sources):
+//!
+//! - The own-vehicle messages #102 / #138 / ODOMETRY #331 have no `target_system` field: they
+//!   are broadcasts, which every MAVLink system processes and routers forward to every link
+//!   (mavlink.io "Routing", <https://mavlink.io/en/guide/routing.html>). PX4
+//!   (`MavlinkReceiver::handle_message_vision_position_estimate`, `mavlink_receiver.cpp`) and
+//!   ArduPilot (`GCS_MAVLINK::handle_vision_position_estimate` → `AP_VisualOdom`) fuse them
+//!   from any sender, with no check of its system or component id. So sending every track as
+//!   #102 with a system / component id per track would **not** address vehicles: each
+//!   autopilot on the link would fuse every drone's position. Motion-capture setups for
+//!   several vehicles therefore give each vehicle its own link (its own companion or UDP
+//!   port; PX4 "Flying with Motion Capture",
+//!   <https://docs.px4.io/main/en/tutorials/motion-capture.html>, recommends sending mocap
+//!   data through the vehicle's onboard computer). Here that is one [`MavlinkSink`] per
+//!   vehicle (one `--out mavlink:…` each) with `OwnVehicle { track_id }`. A tracker's ids are
+//!   not vehicle identities: a track lost and found again gets a new id, which this sink
+//!   does not send until it is selected again (telling which track is which vehicle needs
+//!   the vehicles' own telemetry, not done here).
+//! - Other drones (intruders, or one's own seen by another's autopilot) are air traffic:
+//!   `ADSB_VEHICLE` is the message both autopilots take from any MAVLink peer (mavlink.io
+//!   "Traffic Management", <https://mavlink.io/en/services/traffic_management.html>;
+//!   <https://mavlink.io/en/messages/common.html#ADSB_VEHICLE>). PX4
+//!   (`handle_message_adsb_vehicle`) maps it to `transponder_report`, and in missions its
+//!   navigator warns, returns or lands on a predicted conflict as `NAV_TRAFF_AVOID` says
+//!   (<https://docs.px4.io/main/en/peripherals/adsb_flarm.html>; trigger distances
+//!   `NAV_TRAFF_A_RADU` / `_RADM` in
+//!   <https://docs.px4.io/v1.12/en/advanced_features/traffic_avoidance_adsb.html>). ArduPilot
+//!   (`AP_ADSB::handle_adsb_vehicle`, `ADSB_TYPE` = 1 MAVLink,
+//!   <https://ardupilot.org/copter/docs/common-ads-b-receiver.html>) keeps a vehicle list by
+//!   ICAO address (entries need `ADSB_FLAGS_VALID_COORDS | VALID_ALTITUDE`, both set here;
+//!   farther than `ADSB_LIST_RADIUS` is dropped) that `AP_Avoidance` (`AVD_ENABLE` = 1,
+//!   `AVD_F_ACTION`) acts on, and forwards it to the ground station. The address keeps the
+//!   tracks apart; it is made up and exists on this link only, so pick an `icao_base` no
+//!   aircraft near by uses. Heading is the course over ground from the track velocity (the
+//!   radar sees no yaw); emitter type UAV, altitude geometric (WGS-84 height as AMSL: give
+//!   the origin's altitude on the autopilot's datum).
+//! - Following one of several targets: ArduPilot's Follow mode takes `GLOBAL_POSITION_INT`
+//!   (and newer versions `FOLLOW_TARGET`) only from the system `FOLL_SYSID`
+//!   (`AP_Follow::handle_msg`; <https://ardupilot.org/copter/docs/follow-mode.html>), so a
+//!   system id per track selects the target. `relative_alt` is the height above the NED
+//!   origin (`FOLL_ALT_TYPE` = 1 reads it as above home: put home at the origin, or use 0,
+//!   absolute); `hdg` is unknown (UINT16_MAX), so `FOLL_YAW_BEHAVE` = 2 does not apply. PX4's
+//!   Follow-Me takes `FOLLOW_TARGET` from any sender, so it cannot tell several targets
+//!   apart and is not offered.
+//!
 //! # Connect a PX4
 //!
 //! Output address e.g. `udp:AUTOPILOT_IP:14540` (a PX4 MAVLink UDP instance; or
@@ -110,9 +176,11 @@
 use std::fmt;
 
 use ::mavlink::dialects::common::{
-    MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, ATT_POS_MOCAP_DATA, HEARTBEAT_DATA,
+    AdsbAltitudeType, AdsbEmitterType, AdsbFlags, MavAutopilot, MavMessage, MavModeFlag, MavState,
+    MavType, ADSB_VEHICLE_DATA, ATT_POS_MOCAP_DATA, GLOBAL_POSITION_INT_DATA, HEARTBEAT_DATA,
     VISION_POSITION_ESTIMATE_DATA,
 };
+use ::mavlink::types::CharArray;
 use ::mavlink::{MavConnection, MavHeader, MavlinkVersion};
 use anyhow::{anyhow, bail, Context};
 
@@ -171,6 +239,214 @@ impl fmt::Display for MocapMessage {
     }
 }
 
+/// WGS-84 semi-major axis, m.
+const WGS84_A_M: f64 = 6_378_137.0;
+/// WGS-84 flattening.
+const WGS84_F: f64 = 1.0 / 298.257_223_563;
+
+/// Where the NED world origin lies on the WGS-84 ellipsoid: what turns the local positions into
+/// the latitude / longitude of `ADSB_VEHICLE` and `GLOBAL_POSITION_INT` ([`TrackMapping`]).
+/// Set it to the autopilot's EKF origin (indoors: the origin set from the ground station before
+/// arming) so that both agree where a track is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GeoOrigin {
+    /// Latitude, degrees north, −89.9 … 89.9 (the local plane needs a non-zero east scale).
+    pub lat_deg: f64,
+    /// Longitude, degrees east, −180 … 180.
+    pub lon_deg: f64,
+    /// Altitude of the origin above mean sea level, m (as the autopilot's origin has it).
+    pub alt_m: f64,
+}
+
+impl GeoOrigin {
+    /// A checked origin: finite, latitude within ±89.9°, longitude within ±180°.
+    pub fn new(lat_deg: f64, lon_deg: f64, alt_m: f64) -> anyhow::Result<Self> {
+        if !(lat_deg.is_finite() && lon_deg.is_finite() && alt_m.is_finite()) {
+            bail!("geodetic origin {lat_deg},{lon_deg},{alt_m}: not finite");
+        }
+        if lat_deg.abs() > 89.9 {
+            bail!("geodetic origin latitude {lat_deg}: outside -89.9 … 89.9 degrees");
+        }
+        if lon_deg.abs() > 180.0 {
+            bail!("geodetic origin longitude {lon_deg}: outside -180 … 180 degrees");
+        }
+        Ok(Self {
+            lat_deg,
+            lon_deg,
+            alt_m,
+        })
+    }
+
+    /// Parse `LAT,LON,ALT` (degrees, degrees, m AMSL).
+    pub fn parse(s: &str) -> anyhow::Result<Self> {
+        let v: Vec<&str> = s.split(',').map(str::trim).collect();
+        let [lat, lon, alt] = v[..] else {
+            bail!("geodetic origin {s:?}: expected LAT,LON,ALT");
+        };
+        let num = |name: &str, t: &str| -> anyhow::Result<f64> {
+            t.parse()
+                .map_err(|_| anyhow!("geodetic origin {s:?}: {name} {t:?} is not a number"))
+        };
+        Self::new(
+            num("latitude", lat)?,
+            num("longitude", lon)?,
+            num("altitude", alt)?,
+        )
+    }
+
+    /// A NED offset from the origin (m) as `[latitude °, longitude °, altitude m AMSL]`, on the
+    /// plane tangent at the origin with the ellipsoid's meridian and prime-vertical radii of
+    /// curvature there (longitude wrapped to −180 … 180).
+    pub fn geodetic(&self, ned: [f64; 3]) -> [f64; 3] {
+        let e2 = WGS84_F * (2.0 - WGS84_F);
+        let (s, c) = self.lat_deg.to_radians().sin_cos();
+        let w = (1.0 - e2 * s * s).sqrt();
+        let meridian = WGS84_A_M * (1.0 - e2) / (w * w * w) + self.alt_m;
+        let prime_vertical = WGS84_A_M / w + self.alt_m;
+        let lat = self.lat_deg + (ned[0] / meridian).to_degrees();
+        let mut lon = self.lon_deg + (ned[1] / (prime_vertical * c)).to_degrees();
+        if lon >= 180.0 {
+            lon -= 360.0;
+        } else if lon < -180.0 {
+            lon += 360.0;
+        }
+        [lat, lon, self.alt_m - ned[2]]
+    }
+}
+
+impl fmt::Display for GeoOrigin {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{},{},{}", self.lat_deg, self.lon_deg, self.alt_m)
+    }
+}
+
+/// Default [`TrafficOptions::icao_base`]: track `k` is ICAO address `0xF00000 + k`.
+pub const DEFAULT_ICAO_BASE: u32 = 0xF0_0000;
+/// Default [`FollowOptions::system_id_base`]: track `k` is sent as system `100 + k`.
+pub const DEFAULT_FOLLOW_SYSTEM_ID_BASE: u8 = 100;
+
+/// [`TrackMapping::Traffic`]: every track as `ADSB_VEHICLE` traffic.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrafficOptions {
+    /// Where the NED origin is.
+    pub origin: GeoOrigin,
+    /// Track `k`'s ICAO address is `(icao_base + k) mod 2²⁴` (default [`DEFAULT_ICAO_BASE`]).
+    pub icao_base: u32,
+}
+
+/// [`TrackMapping::Follow`]: every track as a system to follow (`GLOBAL_POSITION_INT`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FollowOptions {
+    /// Where the NED origin is.
+    pub origin: GeoOrigin,
+    /// Track `k` is sent as system `system_id_base + k`; not sent past 255 (default
+    /// [`DEFAULT_FOLLOW_SYSTEM_ID_BASE`]).
+    pub system_id_base: u8,
+}
+
+/// What multi-target reports (`track_id` ≥ 1) become; reports with `track_id` 0 are sent as
+/// single-target whatever this is. See the module docs ("Several drones") for why.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum TrackMapping {
+    /// Not sent (default): a position message reaches every autopilot on the link.
+    #[default]
+    None,
+    /// Track `track_id` (≥ 1) is this link's vehicle: sent as the single-target message
+    /// (#102 / #138); every other track is not sent.
+    OwnVehicle {
+        /// The track whose reports are the vehicle's position.
+        track_id: u16,
+    },
+    /// Every track as `ADSB_VEHICLE` (#246) traffic.
+    Traffic(TrafficOptions),
+    /// Every track as `GLOBAL_POSITION_INT` (#33) from a system id of its own.
+    Follow(FollowOptions),
+}
+
+impl core::str::FromStr for TrackMapping {
+    type Err = anyhow::Error;
+    /// `none`, `own:ID`, `traffic:LAT,LON,ALT[,ICAO_BASE]` (the base decimal or `0x` hex) or
+    /// `follow:LAT,LON,ALT[,SYSID_BASE]`.
+    fn from_str(s: &str) -> anyhow::Result<Self> {
+        let t = s.trim();
+        let bad = |why: String| {
+            anyhow!(
+                "MAVLink track mapping {s:?}: {why} (expected none, own:ID, \
+                 traffic:LAT,LON,ALT[,ICAO_BASE] or follow:LAT,LON,ALT[,SYSID_BASE])"
+            )
+        };
+        let (kind, rest) = t.split_once(':').unwrap_or((t, ""));
+        let origin_and = |rest: &str| -> anyhow::Result<(GeoOrigin, Option<String>)> {
+            let v: Vec<&str> = rest.split(',').collect();
+            match v.len() {
+                3 => Ok((GeoOrigin::parse(rest)?, None)),
+                4 => Ok((
+                    GeoOrigin::parse(&v[..3].join(","))?,
+                    Some(v[3].trim().to_string()),
+                )),
+                _ => Err(bad("expected LAT,LON,ALT and an optional base".into())),
+            }
+        };
+        match kind.to_ascii_lowercase().as_str() {
+            "none" if rest.is_empty() => Ok(Self::None),
+            "own" => {
+                let track_id: u16 = rest
+                    .trim()
+                    .parse()
+                    .map_err(|_| bad(format!("track id {rest:?} is not 1 … 65535")))?;
+                if track_id == 0 {
+                    return Err(bad("track id 0 is the single-target output".into()));
+                }
+                Ok(Self::OwnVehicle { track_id })
+            }
+            "traffic" => {
+                let (origin, base) = origin_and(rest)?;
+                let icao_base = match base {
+                    None => DEFAULT_ICAO_BASE,
+                    Some(b) => {
+                        let v = match b.strip_prefix("0x").or_else(|| b.strip_prefix("0X")) {
+                            Some(hex) => u32::from_str_radix(hex, 16),
+                            None => b.parse(),
+                        };
+                        v.ok()
+                            .filter(|&v| v <= 0xFF_FFFF)
+                            .ok_or_else(|| bad(format!("ICAO base {b:?} is not 0 … 0xFFFFFF")))?
+                    }
+                };
+                Ok(Self::Traffic(TrafficOptions { origin, icao_base }))
+            }
+            "follow" => {
+                let (origin, base) = origin_and(rest)?;
+                let system_id_base = match base {
+                    None => DEFAULT_FOLLOW_SYSTEM_ID_BASE,
+                    Some(b) => b
+                        .parse()
+                        .map_err(|_| bad(format!("system id base {b:?} is not 0 … 254")))?,
+                };
+                if system_id_base == u8::MAX {
+                    return Err(bad("system id base 255 leaves no id for a track".into()));
+                }
+                Ok(Self::Follow(FollowOptions {
+                    origin,
+                    system_id_base,
+                }))
+            }
+            _ => Err(bad("unknown mapping".into())),
+        }
+    }
+}
+
+impl fmt::Display for TrackMapping {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::None => f.write_str("none"),
+            Self::OwnVehicle { track_id } => write!(f, "own:{track_id}"),
+            Self::Traffic(t) => write!(f, "traffic:{},{:#08X}", t.origin, t.icao_base),
+            Self::Follow(o) => write!(f, "follow:{},{}", o.origin, o.system_id_base),
+        }
+    }
+}
+
 /// How the MAVLink output identifies itself and what it sends.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MavlinkOptions {
@@ -186,6 +462,8 @@ pub struct MavlinkOptions {
     pub heartbeat: bool,
     /// Attitude fields NaN instead of zero (default off; see the module docs).
     pub nan_attitude: bool,
+    /// What multi-target reports (`track_id` ≥ 1) become (default: not sent).
+    pub tracks: TrackMapping,
 }
 
 impl Default for MavlinkOptions {
@@ -197,6 +475,7 @@ impl Default for MavlinkOptions {
             pose: RadarPose::default(),
             heartbeat: true,
             nan_attitude: false,
+            tracks: TrackMapping::None,
         }
     }
 }
@@ -293,11 +572,14 @@ pub type Connection = Box<dyn MavConnection<MavMessage> + Send + Sync>;
 /// Counts of what a [`MavlinkSink`] has sent.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct MavlinkStats {
-    /// Position messages sent.
+    /// Own-vehicle position messages sent (#102 / #138).
     pub positions: u64,
+    /// Other-target messages sent (`ADSB_VEHICLE` / `GLOBAL_POSITION_INT`, [`TrackMapping`]).
+    pub targets: u64,
     /// Heartbeats sent.
     pub heartbeats: u64,
-    /// Reports not sent (not a confirmed track, or a non-finite position).
+    /// Reports not sent (not a confirmed track, a non-finite position, or a track the
+    /// [`TrackMapping`] sends nothing for).
     pub skipped: u64,
 }
 
@@ -359,10 +641,67 @@ impl MavlinkSink {
     }
 
     fn send(&self, msg: &MavMessage) -> anyhow::Result<()> {
+        self.send_as(&self.header(), msg)
+    }
+
+    fn send_as(&self, header: &MavHeader, msg: &MavMessage) -> anyhow::Result<()> {
         self.conn
-            .send(&self.header(), msg)
+            .send(header, msg)
             .map_err(|e| anyhow!("MAVLink send: {e}"))?;
         Ok(())
+    }
+
+    /// Whether `report` is this link's own vehicle: single-target (`track_id` 0), or the
+    /// track [`TrackMapping::OwnVehicle`] selects.
+    fn is_own_vehicle(&self, report: &Report) -> bool {
+        match (report.track_id, self.opts.tracks) {
+            (0, _) => true,
+            (id, TrackMapping::OwnVehicle { track_id }) => id == track_id,
+            _ => false,
+        }
+    }
+
+    /// What this sink sends for `report` besides heartbeats, with the header it goes out with
+    /// (the sequence number is the connection's): [`Self::position_message`] for this link's
+    /// own vehicle (single-target reports, [`TrackMapping::OwnVehicle`]'s track), else what
+    /// [`TrackMapping`] says. None: nothing.
+    pub fn message_for(&self, report: &Report) -> Option<(MavHeader, MavMessage)> {
+        if self.is_own_vehicle(report) {
+            return self.position_message(report).map(|m| (self.header(), m));
+        }
+        match self.opts.tracks {
+            TrackMapping::None | TrackMapping::OwnVehicle { .. } => None,
+            TrackMapping::Traffic(t) => self.target_ned(report).map(|(p, v)| {
+                (
+                    self.header(),
+                    adsb_vehicle_message(&t, report.track_id, p, v),
+                )
+            }),
+            TrackMapping::Follow(f) => {
+                let system = u8::try_from(u16::from(f.system_id_base) + report.track_id).ok()?;
+                let (p, v) = self.target_ned(report)?;
+                let header = MavHeader {
+                    system_id: u32::from(system),
+                    ..self.header()
+                };
+                Some((header, follow_message(&f, report.timestamp_us, p, v)))
+            }
+        }
+    }
+
+    /// A confirmed track's NED position and velocity (None: not confirmed, or a position
+    /// that is not finite; the velocity None when not finite).
+    fn target_ned(&self, report: &Report) -> Option<([f64; 3], Option<[f64; 3]>)> {
+        if !report.is_valid() {
+            return None;
+        }
+        let pose = &self.opts.pose;
+        let p = pose.to_ned(pose.world_from_radar(report.position_m));
+        if !p.iter().all(|v| v.is_finite() && v.abs() < 1e7) {
+            return None;
+        }
+        let v = pose.to_ned(pose.rotate(report.velocity_mps));
+        Some((p, v.iter().all(|x| x.is_finite()).then_some(v)))
     }
 
     /// The position message for a report (None: not sent). Also what the tests decode
@@ -462,26 +801,114 @@ pub fn pose_covariance(c: &[f64; 9]) -> [f32; 21] {
     out
 }
 
+/// `x` rounded into an `i16` (saturating).
+fn sat_i16(x: f64) -> i16 {
+    x.round().clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i16
+}
+
+/// The callsign of track `k`: `MDR` and `k` in five digits (8 characters and the NUL).
+pub fn track_callsign(track_id: u16) -> [u8; 9] {
+    let mut out = [0u8; 9];
+    out[..3].copy_from_slice(b"MDR");
+    let mut k = track_id;
+    for slot in out[3..8].iter_mut().rev() {
+        *slot = b'0' + (k % 10) as u8;
+        k /= 10;
+    }
+    out
+}
+
+/// The `ADSB_VEHICLE` of track `track_id` at NED position `p` with NED velocity `v`.
+pub fn adsb_vehicle_message(
+    t: &TrafficOptions,
+    track_id: u16,
+    p: [f64; 3],
+    v: Option<[f64; 3]>,
+) -> MavMessage {
+    let [lat, lon, alt] = t.origin.geodetic(p);
+    let mut flags = AdsbFlags::ADSB_FLAGS_VALID_COORDS
+        | AdsbFlags::ADSB_FLAGS_VALID_ALTITUDE
+        | AdsbFlags::ADSB_FLAGS_VALID_CALLSIGN;
+    let (mut heading, mut hor, mut ver) = (0u16, 0u16, 0i16);
+    if let Some([vn, ve, vd]) = v {
+        flags |= AdsbFlags::ADSB_FLAGS_VALID_HEADING
+            | AdsbFlags::ADSB_FLAGS_VALID_VELOCITY
+            | AdsbFlags::ADSB_FLAGS_VERTICAL_VELOCITY_VALID;
+        let course = ve.atan2(vn).to_degrees().rem_euclid(360.0);
+        heading = ((course * 100.0).round() as u32 % 36_000) as u16;
+        hor = (vn.hypot(ve) * 100.0).round().min(f64::from(u16::MAX)) as u16;
+        ver = sat_i16(-vd * 100.0);
+    }
+    MavMessage::ADSB_VEHICLE(ADSB_VEHICLE_DATA {
+        ICAO_address: t.icao_base.wrapping_add(u32::from(track_id)) & 0xFF_FFFF,
+        lat: (lat * 1e7).round() as i32,
+        lon: (lon * 1e7).round() as i32,
+        altitude: (alt * 1e3).round() as i32,
+        heading,
+        hor_velocity: hor,
+        ver_velocity: ver,
+        flags,
+        squawk: 0,
+        altitude_type: AdsbAltitudeType::ADSB_ALTITUDE_TYPE_GEOMETRIC,
+        callsign: CharArray::new(track_callsign(track_id)),
+        emitter_type: AdsbEmitterType::ADSB_EMITTER_TYPE_UAV,
+        tslc: 0,
+    })
+}
+
+/// The `GLOBAL_POSITION_INT` of a track at NED position `p` with NED velocity `v` (zero when
+/// unknown), at report time `timestamp_us`.
+pub fn follow_message(
+    f: &FollowOptions,
+    timestamp_us: u64,
+    p: [f64; 3],
+    v: Option<[f64; 3]>,
+) -> MavMessage {
+    let [lat, lon, alt] = f.origin.geodetic(p);
+    let [vn, ve, vd] = v.unwrap_or([0.0; 3]);
+    MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
+        // ms since the stream started, wrapping like a 49-day boot clock
+        time_boot_ms: (timestamp_us / 1000) as u32,
+        lat: (lat * 1e7).round() as i32,
+        lon: (lon * 1e7).round() as i32,
+        alt: (alt * 1e3).round() as i32,
+        relative_alt: (-p[2] * 1e3).round() as i32,
+        vx: sat_i16(vn * 100.0),
+        vy: sat_i16(ve * 100.0),
+        vz: sat_i16(vd * 100.0),
+        hdg: u16::MAX,
+    })
+}
+
 impl Sink for MavlinkSink {
     fn write(&mut self, report: &Report) -> anyhow::Result<()> {
-        let exists = report.has(flags::TRACK_EXISTS);
-        if exists && !self.track_existed {
-            self.track_starts += 1;
-            if self.track_starts > 1 {
-                self.reset_counter = self.reset_counter.wrapping_add(1);
+        // Only this link's own vehicle drives the reset counter: other tracks are not its
+        // estimate.
+        if self.is_own_vehicle(report) {
+            let exists = report.has(flags::TRACK_EXISTS);
+            if exists && !self.track_existed {
+                self.track_starts += 1;
+                if self.track_starts > 1 {
+                    self.reset_counter = self.reset_counter.wrapping_add(1);
+                }
             }
+            self.track_existed = exists;
         }
-        self.track_existed = exists;
 
         if self.opts.heartbeat && self.heartbeat_due(report.timestamp_us) {
             self.send(&heartbeat_message())?;
             self.last_heartbeat_us = Some(report.timestamp_us);
             self.stats.heartbeats += 1;
         }
-        match self.position_message(report) {
-            Some(msg) => {
-                self.send(&msg)?;
-                self.stats.positions += 1;
+        let own = self.is_own_vehicle(report);
+        match self.message_for(report) {
+            Some((header, msg)) => {
+                self.send_as(&header, &msg)?;
+                if own {
+                    self.stats.positions += 1;
+                } else {
+                    self.stats.targets += 1;
+                }
             }
             None => self.stats.skipped += 1,
         }
@@ -558,6 +985,103 @@ mod tests {
         assert!(pose_covariance(&bad)[0].is_nan());
         bad[4] = f64::NAN;
         assert!(pose_covariance(&bad)[0].is_nan());
+    }
+
+    #[test]
+    fn geodetic_origin_scales_and_wraps() {
+        // WGS-84 at 45° N: meridian radius of curvature 6 367 381.82 m, prime vertical
+        // 6 388 838.29 m; 300 m up, one degree on the tangent plane is 111 137.01 m north and
+        // (6 389 138.29 m · cos 45°) π / 180 = 78 850.54 m east.
+        let o = GeoOrigin::new(45.0, 7.0, 300.0).unwrap();
+        let [lat, lon, alt] = o.geodetic([111_137.01, 0.0, -2.5]);
+        assert!((lat - 46.0).abs() < 1e-7, "{lat}");
+        assert!((lon - 7.0).abs() < 1e-12);
+        assert!((alt - 302.5).abs() < 1e-9);
+        let [_, lon, _] = o.geodetic([0.0, 78_850.54, 0.0]);
+        assert!((lon - 8.0).abs() < 1e-7, "{lon}");
+        // At the equator the east scale is the semi-major axis (plus the origin's height).
+        let eq = GeoOrigin::new(0.0, 179.9999, 0.0).unwrap();
+        let [lat, lon, _] = eq.geodetic([0.0, 100.0, 0.0]);
+        assert_eq!(lat, 0.0);
+        let want = 179.9999 + (100.0 / WGS84_A_M).to_degrees() - 360.0;
+        assert!((lon - want).abs() < 1e-9, "{lon} vs {want}");
+        // A room: 1 cm is about 0.9e-7 degrees, the int32 resolution.
+        let [lat, _, _] = o.geodetic([0.01, 0.0, 0.0]);
+        assert!(((lat - 45.0) * 1e7 - 0.8998).abs() < 1e-3, "{lat}");
+        for bad in [
+            "", "1,2", "a,2,3", "95,0,0", "0,181,0", "0,0,inf", "1,2,3,4",
+        ] {
+            assert!(GeoOrigin::parse(bad).is_err(), "{bad}");
+        }
+        assert_eq!(GeoOrigin::parse(" 47.4, 8.5 ,410").unwrap().alt_m, 410.0);
+    }
+
+    #[test]
+    fn track_mappings_parse_and_print() {
+        let o = GeoOrigin::new(47.5, 8.5, 400.0).unwrap();
+        let cases = [
+            ("none", TrackMapping::None),
+            ("own:3", TrackMapping::OwnVehicle { track_id: 3 }),
+            (
+                "traffic:47.5,8.5,400",
+                TrackMapping::Traffic(TrafficOptions {
+                    origin: o,
+                    icao_base: DEFAULT_ICAO_BASE,
+                }),
+            ),
+            (
+                "traffic:47.5,8.5,400,0xABC000",
+                TrackMapping::Traffic(TrafficOptions {
+                    origin: o,
+                    icao_base: 0xAB_C000,
+                }),
+            ),
+            (
+                "follow:47.5,8.5,400",
+                TrackMapping::Follow(FollowOptions {
+                    origin: o,
+                    system_id_base: DEFAULT_FOLLOW_SYSTEM_ID_BASE,
+                }),
+            ),
+            (
+                "FOLLOW:47.5,8.5,400,20",
+                TrackMapping::Follow(FollowOptions {
+                    origin: o,
+                    system_id_base: 20,
+                }),
+            ),
+        ];
+        for (text, want) in cases {
+            let got: TrackMapping = text.parse().unwrap();
+            assert_eq!(got, want, "{text}");
+            assert_eq!(got.to_string().parse::<TrackMapping>().unwrap(), want);
+        }
+        assert_eq!(TrackMapping::default(), TrackMapping::None);
+        for bad in [
+            "",
+            "all",
+            "own",
+            "own:0",
+            "own:70000",
+            "traffic",
+            "traffic:1,2",
+            "traffic:1,2,3,0x1000000",
+            "follow:1,2,3,255",
+            "follow:1,2,3,x",
+            "none:1",
+        ] {
+            let e = bad.parse::<TrackMapping>().unwrap_err().to_string();
+            assert!(
+                e.contains("MAVLink track mapping") || e.contains("origin"),
+                "{bad}: {e}"
+            );
+        }
+    }
+
+    #[test]
+    fn callsigns_are_eight_characters() {
+        assert_eq!(&track_callsign(3), b"MDR00003\0");
+        assert_eq!(&track_callsign(u16::MAX), b"MDR65535\0");
     }
 
     #[test]

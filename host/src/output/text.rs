@@ -10,8 +10,14 @@
 //! link), `saturated`, `x_m,y_m,z_m` (track, or the estimate without a track),
 //! `vx_mps,vy_mps,vz_mps`, `cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2`,
 //! `est_valid`, `est_x_m,est_y_m,est_z_m`, `snr_db`, `est_error_m` (the estimator's predicted
-//! error of its estimate, `NaN` when it predicts none). Flags are 0 / 1. [`parse_log`] also
-//! reads logs written before `est_error_m` was added ([`CSV_HEADER_V1`]).
+//! error of its estimate, `NaN` when it predicts none), `track_id` (0: single-target output,
+//! one line per frame; ≥ 1: a multi-target tracker's track, one line per track and frame).
+//! Flags are 0 / 1. Columns are only ever appended, so a reader that takes the columns it
+//! knows by position keeps working. [`parse_log`] also reads logs written before `est_error_m`
+//! ([`CSV_HEADER_V1`]) and before `track_id` ([`CSV_HEADER_V2`]) were added; their rows read
+//! with `track_id` 0.
+//!
+//! JSON lines carry the same fields by name, `track_id` included.
 
 use std::io::Write;
 
@@ -22,9 +28,12 @@ use mdrone_core::Method;
 use super::{Report, Sink};
 
 /// The CSV header line (without the line break).
-pub const CSV_HEADER: &str = "frame,t_s,method,valid,track,updated,lossy,saturated,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2,est_valid,est_x_m,est_y_m,est_z_m,snr_db,est_error_m";
+pub const CSV_HEADER: &str = "frame,t_s,method,valid,track,updated,lossy,saturated,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2,est_valid,est_x_m,est_y_m,est_z_m,snr_db,est_error_m,track_id";
 
-/// The header of logs written before the `est_error_m` column: [`CSV_HEADER`] without it.
+/// The header of logs written before the `track_id` column: [`CSV_HEADER`] without it.
+pub const CSV_HEADER_V2: &str = "frame,t_s,method,valid,track,updated,lossy,saturated,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2,est_valid,est_x_m,est_y_m,est_z_m,snr_db,est_error_m";
+
+/// The header of logs written before the `est_error_m` column: [`CSV_HEADER_V2`] without it.
 pub const CSV_HEADER_V1: &str = "frame,t_s,method,valid,track,updated,lossy,saturated,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2,est_valid,est_x_m,est_y_m,est_z_m,snr_db";
 
 fn track_name(r: &Report) -> &'static str {
@@ -82,7 +91,7 @@ impl<W: Write + Send> TextSink<W> {
                 let c = r.covariance_m2;
                 let [ex, ey, ez] = r.estimate_m;
                 format!(
-                    "{},{t_s:.4},{},{},{},{},{},{},{x:.4},{y:.4},{z:.4},{vx:.4},{vy:.4},{vz:.4},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{ex:.4},{ey:.4},{ez:.4},{:.2},{:.4}",
+                    "{},{t_s:.4},{},{},{},{},{},{},{x:.4},{y:.4},{z:.4},{vx:.4},{vy:.4},{vz:.4},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{ex:.4},{ey:.4},{ez:.4},{:.2},{:.4},{}",
                     r.frame,
                     method_name(r),
                     b(flags::TRACK_CONFIRMED),
@@ -99,6 +108,7 @@ impl<W: Write + Send> TextSink<W> {
                     b(flags::ESTIMATE_VALID),
                     r.snr_db,
                     r.estimate_error_m,
+                    r.track_id,
                 )
             }
             TextFormat::JsonLines => {
@@ -127,6 +137,7 @@ impl<W: Write + Send> TextSink<W> {
                     "estimate_m": arr(&r.estimate_m),
                     "snr_db": num(r.snr_db),
                     "estimate_error_m": num(r.estimate_error_m),
+                    "track_id": r.track_id,
                 })
                 .to_string()
             }
@@ -170,14 +181,23 @@ pub struct LogRow {
     pub estimate_m: [f32; 3],
     /// The estimator's predicted error of the estimate, m; NaN when none (and in old logs).
     pub estimate_error_m: f32,
+    /// The track ([`Report::track_id`]): 0 for single-target output (and in logs written
+    /// before the column), ≥ 1 a multi-target track.
+    pub track_id: u16,
 }
 
-/// Read a CSV track log written by [`TextSink`]; errors name the line.
+/// Read a CSV track log written by [`TextSink`] (this version's [`CSV_HEADER`] or an older
+/// [`CSV_HEADER_V2`] / [`CSV_HEADER_V1`] log); errors name the line.
 pub fn parse_log(text: &str) -> Result<Vec<LogRow>> {
     let mut lines = text.lines().enumerate();
     let n_cols = match lines.next() {
-        Some((_, h)) if h.trim() == CSV_HEADER => CSV_HEADER.split(',').count(),
-        Some((_, h)) if h.trim() == CSV_HEADER_V1 => CSV_HEADER_V1.split(',').count(),
+        Some((_, h))
+            if [CSV_HEADER, CSV_HEADER_V2, CSV_HEADER_V1]
+                .iter()
+                .any(|k| h.trim() == *k) =>
+        {
+            h.trim().split(',').count()
+        }
         _ => anyhow::bail!("not an mdrone track log: the first line must be `{CSV_HEADER}`"),
     };
     let mut rows = Vec::new();
@@ -218,7 +238,107 @@ pub fn parse_log(text: &str) -> Result<Vec<LogRow>> {
             estimate_valid: flag(20),
             estimate_m: [num(21)?, num(22)?, num(23)?],
             estimate_error_m: if n_cols > 25 { num(25)? } else { f32::NAN },
+            track_id: if n_cols > 26 {
+                f[26].parse().with_context(|| {
+                    format!(
+                        "line {}: field 27 ({:?}) is not a track id (0 … 65535)",
+                        i + 1,
+                        f[26]
+                    )
+                })?
+            } else {
+                0
+            },
         });
     }
     Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn report(frame: u32, track_id: u16) -> Report {
+        Report {
+            frame,
+            timestamp_us: u64::from(frame) * 100_000,
+            method: Method::Fft3d.code(),
+            flags: flags::ESTIMATE_VALID | flags::TRACK_EXISTS | flags::TRACK_CONFIRMED,
+            position_m: [0.1, 2.0, 0.3],
+            velocity_mps: [0.0; 3],
+            covariance_m2: [0.01, 0.0, 0.0, 0.01, 0.0, 0.01],
+            estimate_m: [0.11, 2.01, 0.31],
+            snr_db: 21.5,
+            estimate_error_m: f32::NAN,
+            track_id,
+        }
+    }
+
+    fn write_all(format: TextFormat, reports: &[Report]) -> String {
+        let mut sink = TextSink::new(Vec::new(), format);
+        for r in reports {
+            sink.write(r).unwrap();
+        }
+        String::from_utf8(sink.into_inner()).unwrap()
+    }
+
+    #[test]
+    fn csv_carries_the_track_id_last_and_reads_back() {
+        // A multi-target frame: two tracks, then a single-target report.
+        let reports = [report(7, 1), report(7, 300), report(8, 0)];
+        let csv = write_all(TextFormat::Csv, &reports);
+        let mut lines = csv.lines();
+        assert_eq!(lines.next(), Some(CSV_HEADER));
+        assert!(CSV_HEADER.starts_with(CSV_HEADER_V2));
+        assert!(CSV_HEADER_V2.starts_with(CSV_HEADER_V1));
+        for (line, r) in lines.zip(&reports) {
+            let f: Vec<&str> = line.split(',').collect();
+            assert_eq!(f.len(), CSV_HEADER.split(',').count());
+            assert_eq!(f.last().unwrap().parse::<u16>().unwrap(), r.track_id);
+            // An old reader taking the first 26 columns sees what it always saw.
+            assert_eq!(f[25], "NaN");
+        }
+        let rows = parse_log(&csv).unwrap();
+        let ids: Vec<(u64, u16)> = rows.iter().map(|r| (r.frame, r.track_id)).collect();
+        assert_eq!(ids, [(7, 1), (7, 300), (8, 0)]);
+        assert_eq!(rows[1].estimate_m, [0.11, 2.01, 0.31]);
+    }
+
+    #[test]
+    fn logs_before_the_track_id_column_read_as_single_target() {
+        let csv = write_all(TextFormat::Csv, &[report(3, 5)]);
+        let row = csv.lines().nth(1).unwrap();
+        let (v2_row, id) = row.rsplit_once(',').unwrap();
+        assert_eq!(id, "5");
+        let rows = parse_log(&format!("{CSV_HEADER_V2}\n{v2_row}\n")).unwrap();
+        assert_eq!(rows.len(), 1);
+        assert_eq!(rows[0].track_id, 0);
+        assert_eq!(rows[0].position_m, [0.1, 2.0, 0.3]);
+        let (v1_row, _) = v2_row.rsplit_once(',').unwrap();
+        let rows = parse_log(&format!("{CSV_HEADER_V1}\n{v1_row}\n")).unwrap();
+        assert_eq!(rows[0].track_id, 0);
+        assert!(rows[0].estimate_error_m.is_nan());
+        // A row of the wrong layout for its header, and a bad track id, are refused by line.
+        let e = parse_log(&format!("{CSV_HEADER}\n{v2_row}\n")).unwrap_err();
+        assert!(
+            e.to_string().contains("line 2: 26 fields, expected 27"),
+            "{e}"
+        );
+        let e = parse_log(&format!("{CSV_HEADER}\n{v2_row},70000\n")).unwrap_err();
+        assert!(format!("{e:#}").contains("line 2: field 27"), "{e:#}");
+    }
+
+    #[test]
+    fn json_lines_carry_the_track_id() {
+        let json = write_all(TextFormat::JsonLines, &[report(1, 0), report(1, 42)]);
+        let ids: Vec<u64> = json
+            .lines()
+            .map(|l| {
+                let v: serde_json::Value = serde_json::from_str(l).unwrap();
+                assert_eq!(v["frame"], 1);
+                v["track_id"].as_u64().unwrap()
+            })
+            .collect();
+        assert_eq!(ids, [0, 42]);
+    }
 }

@@ -21,7 +21,7 @@ use crate::eval::{self, FrameResult, Variant};
 
 pub mod generalisation;
 pub mod html;
-mod plots;
+pub(crate) mod plots;
 pub mod timing;
 
 /// Table III's inputs.
@@ -67,6 +67,9 @@ pub struct Inputs<'a> {
     /// What the boards' boresight offsets cost each row (Markdown, `board.md` of `mdrone
     /// eval`); simulated splits only.
     pub board: Option<&'a str>,
+    /// The multi-drone section (Markdown; its figure already written beside it by
+    /// [`crate::multi::plot_trajectories`]).
+    pub multi: Option<&'a str>,
 }
 
 /// The commit of the source tree this binary was built from (`git describe --always
@@ -178,6 +181,10 @@ pub fn write(dir: &Path, inputs: &Inputs<'_>) -> Result<Vec<PathBuf>> {
             md += &format!("{text}\n{}\n", g.provenance);
         }
         None => md += "Not included in this report.\n",
+    }
+    if let Some(multi) = inputs.multi {
+        put("multi.md", multi.to_string(), &mut files)?;
+        md += &format!("\n## Several drones at once\n\n{multi}\n");
     }
     put(
         "index.html",

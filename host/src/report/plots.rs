@@ -9,7 +9,7 @@ use plotters::prelude::*;
 use crate::eval::{self, FrameResult, Variant};
 
 /// Colours for up to 12 rows (repeating after).
-const PALETTE: [RGBColor; 12] = [
+pub(crate) const PALETTE: [RGBColor; 12] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),

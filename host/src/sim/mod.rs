@@ -82,6 +82,7 @@ pub mod registration;
 pub mod rng;
 pub mod scenario;
 mod simulator;
+pub mod swarm;
 pub mod synth;
 pub mod trajectory;
 pub mod truth;
@@ -102,8 +103,9 @@ pub use person::Walker;
 pub use registration::{RegistrationScene, SurveyPoint};
 pub use scenario::{Mocap, Mount, Multipath, PointScatterer, Scenario};
 pub use simulator::{SimError, Simulator};
+pub use swarm::{Flyer, MAX_DRONES, MIN_SEPARATION_M};
 pub use trajectory::Trajectory;
-pub use truth::{FrameTruth, TruthSample};
+pub use truth::{DroneTruth, FrameTruth, TruthSample};
 
 #[doc(no_inline)]
 pub use mdrone_core::{Cq15, RadarConfig};

@@ -132,6 +132,8 @@ impl Scenario {
             // Its own recording: its own noise, fluctuation and breathing streams.
             scenario.seed = self.seed ^ 0x7265_6769_7374_6572 ^ (k as u64) << 56; // "register"
             scenario.duration_s = HOLD_S;
+            // The drone on the stand alone: the other drones of a multi-drone flight wait.
+            scenario.extra_drones.clear();
             // Recorded before the flight: the drifts' clock that much earlier.
             scenario.drift = self
                 .drift

@@ -55,6 +55,13 @@ pub enum Purpose {
     /// Survey points and survey error of the registration capture
     /// ([`super::registration`]).
     Registration = 14,
+    /// The extra drones of a multi-drone sequence: class, parameters and flight (index = drone
+    /// id × 1000 + attempt, [`super::swarm`]).
+    Swarm = 15,
+    /// Per-frame RCS fluctuation of an extra drone (index = frame × 8 + drone id).
+    SwarmFluctuation = 16,
+    /// Per-sample mocap noise of an extra drone (index = 100 Hz sample × 8 + drone id).
+    SwarmMocapNoise = 17,
 }
 
 /// The stream for `(seed, purpose, index)`.

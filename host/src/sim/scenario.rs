@@ -13,6 +13,7 @@ use super::frontend::{
 use super::geom::{self, Mat3, Vec3};
 use super::person::Walker;
 use super::rng::{stream, Purpose, SimRng};
+use super::swarm::Flyer;
 use super::trajectory::{self, FlightLimits, Trajectory};
 use mdrone_core::RadarConfig;
 use rand::Rng;
@@ -137,6 +138,9 @@ pub struct Scenario {
     pub drone: Option<Drone>,
     /// The drone centre's flight, room frame.
     pub trajectory: Trajectory,
+    /// The other drones of a multi-drone sequence (ids 2, 3, …; the drone above is id 1),
+    /// each on its own flight ([`super::swarm`]).
+    pub extra_drones: Vec<Flyer>,
     /// Extra point scatterers, radar frame.
     pub points: Vec<PointScatterer>,
     /// People walking in the room (room frame; only the `person` evaluation condition).
@@ -180,6 +184,7 @@ impl Scenario {
             drift: Drift::NONE,
             drone: None,
             trajectory: Trajectory::hover([0.0, 2.0, 0.0], 0.0),
+            extra_drones: Vec::new(),
             points: Vec::new(),
             people: Vec::new(),
             antenna: AntennaModel::nominal(radar.array),
@@ -499,8 +504,22 @@ impl Scenario {
     /// duration, from the seed's [`Purpose::Trajectory`] stream (the drone's half-span sets
     /// the wall clearance); `None` without a room.
     pub(crate) fn random_flight(&self, drone: &Drone) -> Option<Trajectory> {
+        self.random_flight_clear_of(
+            drone,
+            &mut stream(self.seed, Purpose::Trajectory, 0),
+            FlightLimits::ALWAYS_CLEAR,
+        )
+    }
+
+    /// [`Scenario::random_flight`] from the stream `rt`, kept where `clear(t, p_room)` holds
+    /// (away from the other drones of a multi-drone sequence).
+    pub(crate) fn random_flight_clear_of(
+        &self,
+        drone: &Drone,
+        rt: &mut SimRng,
+        clear: &dyn Fn(f64, Vec3) -> bool,
+    ) -> Option<Trajectory> {
         let room = self.room?;
-        let mut rt = stream(self.seed, Purpose::Trajectory, 0);
         let mount = self.mount;
         let sample = move |rng: &mut SimRng| {
             let r = rng.random_range(FLIGHT_RANGE_M.0..FLIGHT_RANGE_M.1);
@@ -533,8 +552,9 @@ impl Scenario {
             hover_s: (0.5, 2.0),
             sample: &sample,
             allowed: &allowed,
+            clear,
         };
-        Some(trajectory::random_flight(&mut rt, self.duration_s, &lim))
+        Some(trajectory::random_flight(rt, self.duration_s, &lim))
     }
 
     /// The physical element positions of this scenario's board.

@@ -27,7 +27,8 @@ use super::person::Walker;
 use super::rng::{stream, Purpose};
 use super::scenario::Scenario;
 use super::synth::{ChirpAcc, Tone, C32};
-use super::truth::{lerp_angle_deg, FrameTruth, TruthSample};
+use super::trajectory::Trajectory;
+use super::truth::{lerp_angle_deg, DroneTruth, FrameTruth, TruthSample};
 use mdrone_core::radar::{ConfigError, SPEED_OF_LIGHT_M_S};
 use mdrone_core::{Cq15, RadarConfig};
 use rand::Rng;
@@ -68,10 +69,9 @@ struct RotorTable {
 }
 
 impl RotorTable {
-    fn build(drone: &Drone, scenario: &Scenario, end_s: f64) -> RotorTable {
+    fn build(drone: &Drone, traj: &Trajectory, end_s: f64) -> RotorTable {
         let dt = 1e-3;
         let n = (end_s.max(0.0) / dt).ceil() as usize + 2;
-        let traj = &scenario.trajectory;
         // Rotations at grid points −1 … n (one extra on each side for the derivatives).
         let rot: Vec<Mat3> = (0..n + 2)
             .map(|j| traj.state((j as f64 - 1.0) * dt).rotation)
@@ -208,6 +208,50 @@ struct Leg {
     gain: C64,
 }
 
+/// One drone's per-sequence constants: the scenario's own (id 1) or an extra one.
+#[derive(Clone, Debug)]
+struct Flight {
+    drone: Drone,
+    trajectory: Trajectory,
+    /// √σ of the body scatterers; of a blade segment, a tip, a hub; the occlusion amplitude.
+    body_amp: Vec<f64>,
+    rotor_amp: [f64; 3],
+    occlusion_amp: f64,
+    rotor: RotorTable,
+    /// `None` for the scenario's own drone, else its id (2, 3, …): which random streams it
+    /// draws its per-frame fluctuation and mocap noise from.
+    extra_id: Option<u64>,
+}
+
+impl Flight {
+    fn new(
+        drone: &Drone,
+        trajectory: &Trajectory,
+        end_s: Option<f64>,
+        extra_id: Option<u64>,
+    ) -> Self {
+        Flight {
+            body_amp: drone
+                .body
+                .iter()
+                .map(|b| geom::db_amp(b.rcs_dbsm))
+                .collect(),
+            rotor_amp: [
+                geom::db_amp(drone.blade_rcs_dbsm) / drone.segments_per_blade.max(1) as f64,
+                geom::db_amp(drone.tip_rcs_dbsm),
+                geom::db_amp(drone.hub_rcs_dbsm),
+            ],
+            occlusion_amp: geom::db_amp(-drone.occlusion_loss_db),
+            rotor: end_s
+                .map(|end| RotorTable::build(drone, trajectory, end))
+                .unwrap_or_default(),
+            drone: drone.clone(),
+            trajectory: trajectory.clone(),
+            extra_id,
+        }
+    }
+}
+
 /// Per-frame draws for the drone.
 struct Fluctuation {
     common: f64,
@@ -230,16 +274,12 @@ pub struct Simulator {
     mirrors: Vec<Vec3>,
     reflector_eps: Vec<C64>,
     reflector_loss: Vec<f64>,
-    /// √σ of the drone's body scatterers, blade segments, tips and hubs, and the occlusion
-    /// amplitude (per-sequence constants).
-    body_amp: Vec<f64>,
-    rotor_amp: [f64; 3],
-    occlusion_amp: f64,
+    /// The drones: the scenario's own first (when it has one), then the extra ones.
+    flights: Vec<Flight>,
     /// Cached static returns `[group][slot][rx][sample]`.
     clutter_re: Vec<f32>,
     clutter_im: Vec<f32>,
     clutter_present: [bool; CLUTTER_GROUPS],
-    rotor: RotorTable,
     samples: usize,
     slots: usize,
     loops: usize,
@@ -301,15 +341,24 @@ impl Simulator {
         } else {
             0
         };
-        let rotor = match (&scenario.drone, config.is_ok()) {
-            (Some(d), true) => {
-                let end = scenario.frame_offset_s.max(0.0)
-                    + frames as f64 * radar.frame_period_s()
-                    + 0.01;
-                RotorTable::build(d, &scenario, end)
+        let end_s = config.is_ok().then(|| {
+            scenario.frame_offset_s.max(0.0) + frames as f64 * radar.frame_period_s() + 0.01
+        });
+        let mut flights: Vec<Flight> = scenario
+            .drone
+            .iter()
+            .map(|d| Flight::new(d, &scenario.trajectory, end_s, None))
+            .collect();
+        if scenario.drone.is_some() {
+            for (k, f) in scenario.extra_drones.iter().enumerate() {
+                flights.push(Flight::new(
+                    &f.drone,
+                    &f.trajectory,
+                    end_s,
+                    Some(k as u64 + 2),
+                ));
             }
-            _ => RotorTable::default(),
-        };
+        }
         let f_mid = f_mid_hz;
         let reflector_eps = reflectors
             .iter()
@@ -319,25 +368,11 @@ impl Simulator {
             .iter()
             .map(|r: &Reflector| geom::db_amp(-r.extra_loss_db))
             .collect();
-        let (body_amp, rotor_amp, occlusion_amp) = match &scenario.drone {
-            Some(d) => (
-                d.body.iter().map(|b| geom::db_amp(b.rcs_dbsm)).collect(),
-                [
-                    geom::db_amp(d.blade_rcs_dbsm) / d.segments_per_blade.max(1) as f64,
-                    geom::db_amp(d.tip_rcs_dbsm),
-                    geom::db_amp(d.hub_rcs_dbsm),
-                ],
-                geom::db_amp(-d.occlusion_loss_db),
-            ),
-            None => (Vec::new(), [0.0; 3], 1.0),
-        };
         let drift_on = !scenario.drift.is_none();
         let mut sim = Simulator {
             reflector_eps,
             reflector_loss,
-            body_amp,
-            rotor_amp,
-            occlusion_amp,
+            flights,
             amp_scale: scenario
                 .receiver
                 .amplitude_scale(&radar, scenario.antenna.peak_gain_dbi),
@@ -355,7 +390,6 @@ impl Simulator {
             clutter_re: Vec::new(),
             clutter_im: Vec::new(),
             clutter_present: [false; CLUTTER_GROUPS],
-            rotor,
             samples,
             slots: radar.tx_slots(),
             loops: radar.loops(),
@@ -562,9 +596,8 @@ impl Simulator {
         }
     }
 
-    /// The drone's state at `t_s`, radar frame.
-    fn drone_state(&self, t_s: f64) -> DroneState {
-        let traj = &self.scenario.trajectory;
+    /// A drone's state on flight `traj` at `t_s`, radar frame.
+    fn drone_state(&self, traj: &Trajectory, t_s: f64) -> DroneState {
         let k = traj.state(t_s);
         let dt = 1e-3;
         let w_room = geom::angular_velocity(
@@ -582,10 +615,10 @@ impl Simulator {
         }
     }
 
-    /// The drone's scatterers at `t_s` (state `s`), appended to `out`.
+    /// A drone's scatterers at `t_s` (state `s`), appended to `out`.
     fn drone_emitters(
         &self,
-        drone: &Drone,
+        flight: &Flight,
         s: &DroneState,
         t_s: f64,
         fl: &Fluctuation,
@@ -595,7 +628,8 @@ impl Simulator {
             let r = geom::mat_vec(&s.rot, pos_b);
             (geom::add(s.p, r), geom::add(s.v, geom::cross(s.w, r)))
         };
-        let (psi, omega) = self.rotor.at(t_s);
+        let drone = &flight.drone;
+        let (psi, omega) = flight.rotor.at(t_s);
         // Rigid airframe vibration along body z, locked to motor 1's rotation.
         let up = geom::column(&s.rot, 2);
         let theta = drone.spin[0] * psi[0] + drone.vibration_phase_rad;
@@ -610,7 +644,7 @@ impl Simulator {
                 p: geom::add(p, vib_p),
                 v: geom::add(v, vib_v),
                 a: geom::add(s.a, vib_a),
-                amp_m: self.body_amp.get(i).copied().unwrap_or(0.0)
+                amp_m: flight.body_amp.get(i).copied().unwrap_or(0.0)
                     * fl.common
                     * fl.body.get(i).copied().unwrap_or(1.0),
                 kind: Kind::Body(b.aspect),
@@ -623,9 +657,9 @@ impl Simulator {
         let radius = drone.prop_radius_m;
         let root = drone.blade_root_fraction.clamp(0.0, 0.9) * radius;
         let seg_len = (radius - root) / nseg as f64;
-        let blade_amp = self.rotor_amp[0] * fl.common;
-        let tip_amp = self.rotor_amp[1] * fl.common;
-        let hub_amp = self.rotor_amp[2] * fl.common;
+        let blade_amp = flight.rotor_amp[0] * fl.common;
+        let tip_amp = flight.rotor_amp[1] * fl.common;
+        let hub_amp = flight.rotor_amp[2] * fl.common;
         for m in 0..4 {
             let centre = drone.rotor_centre(m);
             let rotating =
@@ -695,16 +729,16 @@ impl Simulator {
     }
 
     /// The legs of an emitter: direct, then one per reflector (None where not reachable).
-    fn legs(&self, e: &Emitter, s: Option<&DroneState>, legs: &mut Vec<Option<Leg>>) {
+    fn legs(&self, e: &Emitter, s: Option<(&DroneState, &Flight)>, legs: &mut Vec<Option<Leg>>) {
         legs.clear();
-        let drone = self.scenario.drone.as_ref();
         let occlusion = |w: Vec3| -> f64 {
-            match (e.occludable, s, drone) {
-                (true, Some(s), Some(d)) => {
+            match (e.occludable, s) {
+                (true, Some((s, f))) => {
+                    let d = &f.drone;
                     let o = geom::mat_t_vec(&s.rot, geom::sub(e.p, s.p));
                     let dir = geom::mat_t_vec(&s.rot, w);
                     if geom::ray_hits_box(o, dir, 2.0, d.fuselage_centre_m, d.fuselage_half_m) {
-                        self.occlusion_amp
+                        f.occlusion_amp
                     } else {
                         1.0
                     }
@@ -758,27 +792,27 @@ impl Simulator {
         }
     }
 
-    /// Per-frame fluctuation draws.
-    fn fluctuation(&self, index: usize) -> Fluctuation {
-        let mut rng = stream(self.scenario.seed, Purpose::FrameFluctuation, index as u64);
-        match &self.scenario.drone {
-            Some(d) => {
-                let n = Normal::<f64>::new(0.0, d.fluctuation_db.max(0.0)).expect("valid normal");
-                let common = geom::db_amp(n.sample(&mut rng));
-                let ns = Normal::<f64>::new(0.0, d.scatterer_fluctuation_db.max(0.0))
-                    .expect("valid normal");
-                let body = d
-                    .body
-                    .iter()
-                    .map(|_| geom::db_amp(ns.sample(&mut rng)))
-                    .collect();
-                Fluctuation { common, body }
-            }
-            None => Fluctuation {
-                common: 1.0,
-                body: Vec::new(),
-            },
-        }
+    /// Per-frame fluctuation draws of one drone.
+    fn fluctuation(&self, flight: &Flight, index: usize) -> Fluctuation {
+        let mut rng = match flight.extra_id {
+            None => stream(self.scenario.seed, Purpose::FrameFluctuation, index as u64),
+            Some(id) => stream(
+                self.scenario.seed,
+                Purpose::SwarmFluctuation,
+                index as u64 * 8 + id,
+            ),
+        };
+        let d = &flight.drone;
+        let n = Normal::<f64>::new(0.0, d.fluctuation_db.max(0.0)).expect("valid normal");
+        let common = geom::db_amp(n.sample(&mut rng));
+        let ns =
+            Normal::<f64>::new(0.0, d.scatterer_fluctuation_db.max(0.0)).expect("valid normal");
+        let body = d
+            .body
+            .iter()
+            .map(|_| geom::db_amp(ns.sample(&mut rng)))
+            .collect();
+        Fluctuation { common, body }
     }
 
     /// Make frame `index` into `out` (`radar.frame_samples()` long, `[loop][slot][rx][sample]`).
@@ -801,7 +835,13 @@ impl Simulator {
         let n = self.samples;
         let t_frame = self.frame_start_s(index);
         let tc = sc.radar.chirp_period_s();
-        let fl = self.fluctuation(index);
+        let fl: Vec<Fluctuation> = self
+            .flights
+            .iter()
+            .map(|f| self.fluctuation(f, index))
+            .collect();
+        // Per drone: its state this chirp and the end of its emitters in `emitters`.
+        let mut owners: Vec<(DroneState, usize)> = Vec::with_capacity(self.flights.len());
         let mut noise_rng = stream(sc.seed, Purpose::FrameNoise, index as u64);
         let mut breath_rng = stream(sc.seed, Purpose::FrameBreathing, index as u64);
         let sigma_iq = self.noise_rms_lsb / std::f64::consts::SQRT_2;
@@ -820,12 +860,12 @@ impl Simulator {
                 lin.clear();
                 quad.clear();
                 emitters.clear();
-                let state = sc.drone.as_ref().map(|d| {
-                    let s = self.drone_state(t_c);
-                    self.drone_emitters(d, &s, t_c, &fl, &mut emitters);
-                    s
-                });
-                let n_drone = emitters.len();
+                owners.clear();
+                for (f, fl) in self.flights.iter().zip(&fl) {
+                    let s = self.drone_state(&f.trajectory, t_c);
+                    self.drone_emitters(f, &s, t_c, fl, &mut emitters);
+                    owners.push((s, emitters.len()));
+                }
                 for p in &sc.points {
                     emitters.push(Emitter {
                         p: geom::axpy(p.position_m, t_c, p.velocity_m_s),
@@ -839,13 +879,16 @@ impl Simulator {
                 }
                 self.walker_emitters(t_c, &mut emitters);
                 for (ei, e) in emitters.iter().enumerate() {
-                    let s = if ei < n_drone { state.as_ref() } else { None };
+                    // The drone this emitter belongs to (none for points and people).
+                    let owner = owners.iter().position(|o| ei < o.1);
+                    let s_f = owner.map(|k| (&owners[k].0, &self.flights[k]));
+                    let s = s_f.map(|x| x.0);
                     // Cheap bound before any path work: the direct path is the strongest.
                     let r = geom::norm(e.p).max(1e-6);
                     if e.amp_m * self.amp_scale * 1.5 / (r * r) < self.prune_lsb {
                         continue;
                     }
-                    self.legs(e, s, &mut legs);
+                    self.legs(e, s_f, &mut legs);
                     let mut emit = |a: &Leg, b: &Leg| {
                         let asp = self.aspect(e, s, a, b);
                         let amp = (a.gain * b.gain).scale(e.amp_m * asp);
@@ -946,23 +989,37 @@ impl Simulator {
 
     /// True drone centre (radar frame) and body-to-radar rotation at `t_s`.
     pub fn true_pose(&self, t_s: f64) -> (Vec3, Mat3) {
-        let k = self.scenario.trajectory.state(t_s);
+        self.pose_on(&self.scenario.trajectory, t_s)
+    }
+
+    /// True centre (radar frame) and body-to-radar rotation on flight `traj` at `t_s`.
+    fn pose_on(&self, traj: &Trajectory, t_s: f64) -> (Vec3, Mat3) {
+        let k = traj.state(t_s);
         (
             geom::mat_vec(&self.to_radar, geom::sub(k.position_m, self.radar_pos)),
             geom::mat_mul(&self.to_radar, &k.rotation),
         )
     }
 
-    /// Mocap sample `i` (at i / rate).
+    /// Mocap sample `i` (at i / rate) of the scenario's own drone.
     fn truth_sample(&self, i: u64) -> TruthSample {
+        self.truth_sample_on(&self.scenario.trajectory, None, i)
+    }
+
+    /// Mocap sample `i` of the drone on `traj` (`extra_id` as [`Flight::extra_id`]: the mocap
+    /// noise of each drone is its own stream; the extrinsic error is the room's, shared).
+    fn truth_sample_on(&self, traj: &Trajectory, extra_id: Option<u64>, i: u64) -> TruthSample {
         let mc = &self.scenario.mocap;
         let rate = if mc.rate_hz > 0.0 { mc.rate_hz } else { 100.0 };
         let t = i as f64 / rate;
-        let (p, rot) = self.true_pose(t);
+        let (p, rot) = self.pose_on(traj, t);
         let er = mc.extrinsic_rotation_deg.map(f64::to_radians);
         let re = geom::from_rpy(er[0], er[1], er[2]);
         let et = mc.extrinsic_translation_mm.map(|x| x * 1e-3);
-        let mut rng = stream(self.scenario.seed, Purpose::MocapNoise, i);
+        let mut rng = match extra_id {
+            None => stream(self.scenario.seed, Purpose::MocapNoise, i),
+            Some(id) => stream(self.scenario.seed, Purpose::SwarmMocapNoise, i * 8 + id),
+        };
         let mut pos = geom::add(geom::mat_vec(&re, p), et);
         let mut rpy = geom::to_rpy(&geom::mat_mul(&re, &rot)).map(f64::to_degrees);
         if mc.noise_mm > 0.0 || mc.angle_noise_deg > 0.0 {
@@ -998,8 +1055,34 @@ impl Simulator {
         (0..=last).map(|i| self.truth_sample(i)).collect()
     }
 
-    /// The truth of frame `index` (no ADC data is made).
-    pub fn frame_truth(&self, index: usize) -> FrameTruth {
+    /// Every drone's truth at frame `index`, id 1 first (one entry per drone of the scenario;
+    /// empty without a drone). Drone 1's position is [`Simulator::frame_truth`]'s.
+    pub fn drones_truth(&self, index: usize) -> Vec<DroneTruth> {
+        let t = self.frame_time_s(index);
+        self.flights
+            .iter()
+            .enumerate()
+            .map(|(k, f)| {
+                let (a, b, frac) = self.truth_pair(index, &f.trajectory, f.extra_id);
+                let pos: [f64; 3] = std::array::from_fn(|i| {
+                    a.position_m[i] + frac * (b.position_m[i] - a.position_m[i])
+                });
+                DroneTruth {
+                    id: k as u32 + 1,
+                    position_m: pos,
+                    in_view: self.scenario.in_view(self.pose_on(&f.trajectory, t).0),
+                }
+            })
+            .collect()
+    }
+
+    /// The two mocap samples around frame `index`'s time and the fraction between them.
+    fn truth_pair(
+        &self,
+        index: usize,
+        traj: &Trajectory,
+        extra_id: Option<u64>,
+    ) -> (TruthSample, TruthSample, f64) {
         let t = self.frame_time_s(index);
         let rate = if self.scenario.mocap.rate_hz > 0.0 {
             self.scenario.mocap.rate_hz
@@ -1008,9 +1091,17 @@ impl Simulator {
         };
         let x = (t * rate).max(0.0);
         let i0 = x.floor() as u64;
-        let f = x - i0 as f64;
-        let a = self.truth_sample(i0);
-        let b = self.truth_sample(i0 + 1);
+        (
+            self.truth_sample_on(traj, extra_id, i0),
+            self.truth_sample_on(traj, extra_id, i0 + 1),
+            x - i0 as f64,
+        )
+    }
+
+    /// The truth of frame `index` (no ADC data is made).
+    pub fn frame_truth(&self, index: usize) -> FrameTruth {
+        let t = self.frame_time_s(index);
+        let (a, b, f) = self.truth_pair(index, &self.scenario.trajectory, None);
         let mut pos = [0.0; 3];
         let mut rpy = [0.0; 3];
         for k in 0..3 {

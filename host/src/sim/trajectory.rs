@@ -253,6 +253,29 @@ pub struct FlightLimits<'a> {
     pub sample: &'a dyn Fn(&mut SimRng) -> Vec3,
     /// Whether a room-frame point is allowed (field of view, range, room clearance).
     pub allowed: &'a dyn Fn(Vec3) -> bool,
+    /// Whether the drone may be at a room-frame point at a time (s): clear of the other drones
+    /// of a multi-drone sequence ([`FlightLimits::ALWAYS_CLEAR`] for a drone alone).
+    pub clear: &'a dyn Fn(f64, Vec3) -> bool,
+}
+
+impl FlightLimits<'_> {
+    /// The `clear` of a drone alone: nothing to keep clear of.
+    pub const ALWAYS_CLEAR: &'static dyn Fn(f64, Vec3) -> bool = &|_, _| true;
+}
+
+/// Whether `seg`, flown from time `t0_s`, and a hold of `hold_s` at its end stay clear of the
+/// other drones (`lim.clear`), sampled every ≤ 50 ms.
+fn segment_clear(seg: &Segment, t0_s: f64, hold_s: f64, lim: &FlightLimits<'_>) -> bool {
+    let n = ((seg.duration_s / 0.05).ceil() as usize).max(1);
+    for k in 0..=n {
+        let tau = seg.duration_s * k as f64 / n as f64;
+        if !(lim.clear)(t0_s + tau, seg.eval(tau).0) {
+            return false;
+        }
+    }
+    let end = seg.eval(seg.duration_s).0;
+    let m = ((hold_s / 0.05).ceil() as usize).max(1);
+    (0..=m).all(|k| (lim.clear)(t0_s + seg.duration_s + hold_s * k as f64 / m as f64, end))
 }
 
 fn segment_ok(seg: &Segment, lim: &FlightLimits<'_>, check_limits: bool) -> bool {
@@ -284,8 +307,10 @@ pub fn random_flight(rng: &mut SimRng, duration_s: f64, lim: &FlightLimits<'_>) 
     let end = duration_s.max(0.0) + 1.0;
     // Waypoints: the straight line between consecutive ones must stay allowed.
     let mut start = (lim.sample)(rng);
+    // Clear of the others for the longest first dwell.
+    let start_clear = |p: Vec3| (0..=40).all(|k| (lim.clear)(lim.hover_s.1 * k as f64 / 40.0, p));
     for _ in 0..1000 {
-        if (lim.allowed)(start) {
+        if (lim.allowed)(start) && start_clear(start) {
             break;
         }
         start = (lim.sample)(rng);
@@ -304,7 +329,8 @@ pub fn random_flight(rng: &mut SimRng, duration_s: f64, lim: &FlightLimits<'_>) 
                 continue;
             }
             let seg = Segment::quintic(0.0, move_duration(d, lim), p, [0.0; 3], q, [0.0; 3]);
-            if segment_ok(&seg, lim, false) {
+            // Clear of the others while moving and for the longest dwell after arriving.
+            if segment_ok(&seg, lim, false) && segment_clear(&seg, t, lim.hover_s.1, lim) {
                 next = Some(q);
                 break;
             }
@@ -323,6 +349,11 @@ pub fn random_flight(rng: &mut SimRng, duration_s: f64, lim: &FlightLimits<'_>) 
     let durations: Vec<f64> = (1..n)
         .map(|i| move_duration(geom::norm(geom::sub(points[i].0, points[i - 1].0)), lim))
         .collect();
+    // When each waypoint is left: its arrival plus its dwell.
+    let mut depart = vec![points[0].1; n];
+    for i in 1..n {
+        depart[i] = depart[i - 1] + durations[i - 1] + points[i].1;
+    }
     let mut vel = vec![[0.0; 3]; n];
     for i in 1..n.saturating_sub(1) {
         if points[i].1 > 0.0 {
@@ -340,7 +371,11 @@ pub fn random_flight(rng: &mut SimRng, duration_s: f64, lim: &FlightLimits<'_>) 
             v,
         );
         let after = Segment::quintic(0.0, durations[i], points[i].0, v, points[i + 1].0, [0.0; 3]);
-        if segment_ok(&before, lim, true) && segment_ok(&after, lim, true) {
+        if segment_ok(&before, lim, true)
+            && segment_ok(&after, lim, true)
+            && segment_clear(&before, depart[i - 1], 0.0, lim)
+            && segment_clear(&after, depart[i], 0.0, lim)
+        {
             vel[i] = v;
         }
     }
@@ -462,6 +497,7 @@ mod tests {
             hover_s: (0.5, 3.0),
             sample: &sample,
             allowed: &allowed,
+            clear: FlightLimits::ALWAYS_CLEAR,
         };
         let traj = random_flight(&mut stream(3, Purpose::Trajectory, 0), 60.0, &lim);
         assert!(traj.end_s() >= 60.0);

@@ -12,6 +12,18 @@ pub struct TruthSample {
     pub rpy_deg: [f64; 3],
 }
 
+/// One drone's truth at one radar frame of a multi-drone sequence
+/// ([`super::Simulator::drones_truth`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DroneTruth {
+    /// The drone's id: 1 for the scenario's own drone, 2, 3, … for the extra ones.
+    pub id: u32,
+    /// Drone centre at the frame's time, radar frame, m (as [`FrameTruth::position_m`]).
+    pub position_m: [f64; 3],
+    /// Inside the field of view and at 1–4.5 m range.
+    pub in_view: bool,
+}
+
 /// The truth attached to one radar frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FrameTruth {
