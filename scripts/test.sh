@@ -7,8 +7,13 @@
 #   2b. the default build (no training stack) and its CLI's training-command message
 #   3. the no_std proof: the core linked into a C program with no Rust std and no allocator
 #   4. the core cross-compiled for the IWR6843's Cortex-R4F (armv7r-none-eabihf)
+# First: formatting and clippy with warnings as errors, so style drift fails like a test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+echo "== cargo fmt --check and clippy -D warnings (the workspace, with the training stack)"
+cargo fmt --all --check
+cargo clippy --workspace --all-targets --features mdrone/train -- -D warnings
 
 echo "== firmware for armv7r-none-eabihf (Cortex-R4F)"
 firmware-sim/build-firmware.sh

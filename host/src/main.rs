@@ -63,7 +63,7 @@ enum Cmd {
     /// [needs the `train` feature]
     Learn(learn_cmd::LearnArgs),
     /// The paper's evaluation as a folder: Table II with and without the tracker, the error CDF,
-    /// error against distance, sample trajectories (issue 8, first part).
+    /// error against distance, sample trajectories.
     Report(ReportArgs),
     /// Track the drone live (DCA1000, UART point clouds, or a replay) and stream its position.
     Track(track_cmd::TrackArgs),

@@ -113,6 +113,19 @@ fn report_on_a_tiny_split_writes_every_file() {
         assert_eq!(e.len(), 101);
         assert!(e.windows(2).all(|w| w[0] <= w[1]), "{row}: {e:?}");
     }
+    // The figure draws the product rows, the tracker's dashed: four curves, no f32 one (the
+    // f32 rows are in the CSV).
+    assert!(cdf.contains("Network (f32),"));
+    let svg = read("cdf.svg");
+    assert!(!svg.contains("(f32)"), "an f32 curve in the CDF figure");
+    for row in [
+        "3D FFT (p90",
+        "3D FFT + tracker (p90",
+        "Network (p90",
+        "Network + tracker (p90",
+    ] {
+        assert!(svg.contains(row), "{row} missing from the CDF figure");
+    }
     // Distance bins of 0.1 m whose frame counts add up to the table's.
     let dist = read("distance.csv");
     let n3d: usize = dist

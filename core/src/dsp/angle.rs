@@ -62,6 +62,14 @@ const fn pair(r1: usize, r2: usize) -> usize {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct AngleGridError;
 
+impl core::fmt::Display for AngleGridError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("angle FFT sizes must be powers of two in 8..=128")
+    }
+}
+
+impl core::error::Error for AngleGridError {}
+
 /// One product a loop contributes: `x[ch1]·conj(x[ch2])` into lag `slot` of row pair `pair`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 struct Term {

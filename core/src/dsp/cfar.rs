@@ -57,6 +57,14 @@ pub struct CfarConfig {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct CfarConfigError;
 
+impl core::fmt::Display for CfarConfigError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("CFAR: 1..=16 training cells, 0..=8 guard cells and a finite threshold")
+    }
+}
+
+impl core::error::Error for CfarConfigError {}
+
 impl CfarConfig {
     /// TI's out-of-box demo in range: CASO, 8 training and 4 guard cells, 15 dB, clipped.
     pub const TI_RANGE: Self = Self {

@@ -23,6 +23,18 @@ use crate::num::Sample;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct DopplerSizeError(pub usize);
 
+impl core::fmt::Display for DopplerSizeError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "{} loops: the Doppler FFT needs a power of two in 2..={MAX_DOPPLER}",
+            self.0
+        )
+    }
+}
+
+impl core::error::Error for DopplerSizeError {}
+
 /// Largest Doppler FFT (loops per frame).
 pub const MAX_DOPPLER: usize = 128;
 

@@ -119,6 +119,8 @@ impl core::fmt::Display for FftSizeError {
     }
 }
 
+impl core::error::Error for FftSizeError {}
+
 /// Forward FFT of `buf` in place (natural order in and out), `X[k] = Σ x[n] e^{-j2πkn/N}`
 /// scaled by `scaling`.
 pub fn fft<S: Sample>(buf: &mut [S], scaling: Scaling) -> Result<FftReport, FftSizeError> {

@@ -9,7 +9,8 @@
 //! clutter-removal mean, the angle stage's cross-correlation sums and the network's int8 dot
 //! product (`nn::conv`). Each replaces a
 //! [`Sample`] method of [`crate::num::Cq15`] whose portable body is the reference, with the
-//! same integer results; that module is the crate's only `unsafe` code.
+//! same integer results; with `nn/blob.rs`'s view of a blob's weights it is the crate's
+//! `unsafe` code (the crate docs, "Unsafe code").
 
 pub mod angle;
 pub mod background;
@@ -151,6 +152,17 @@ impl core::fmt::Display for SetupError {
                 "kept loops: 1 to 32 of the frame's loops (range::MAX_KEPT_LOOPS)",
             ),
             Self::Calibration(e) => write!(f, "board calibration: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for SetupError {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            Self::Config(e) => Some(e),
+            Self::Model(e) => Some(e),
+            Self::Calibration(e) => Some(e),
+            _ => None,
         }
     }
 }

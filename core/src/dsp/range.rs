@@ -52,6 +52,24 @@ pub enum CubeError {
     ShapeMismatch,
 }
 
+impl core::fmt::Display for CubeError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::TooSmall { needed, got } => {
+                write!(
+                    f,
+                    "range cube buffer holds {got} elements, {needed} are needed"
+                )
+            }
+            Self::ShapeMismatch => {
+                f.write_str("the frame's shape differs from the one the range cube was made for")
+            }
+        }
+    }
+}
+
+impl core::error::Error for CubeError {}
+
 /// Range-FFT output of one frame, `[bin][channel][loop]`, bins `first_bin..first_bin+bins`.
 #[derive(Debug)]
 pub struct RangeCube<'a, S> {
@@ -173,13 +191,13 @@ pub struct RangeProcessor<S> {
 impl<S: Sample> RangeProcessor<S> {
     /// Range processing of `cfg`'s frames with `p`'s window and clutter removal, keeping the
     /// range-FFT bins that cover `p.range_min_m..=p.range_max_m` (clamped to the FFT).
-    // In line into the caller: the large arrays are then built in place, not copied through
-    // the setup stack (about 15 KB less on the R4F).
-    #[inline(always)]
     ///
     /// With `kept` loops (frame loop indices, in cube order; at most [`MAX_KEPT_LOOPS`], each
     /// below the frame's loops, which [`super::Frontend::keeping`] checks) the cube holds only
     /// those, with the clutter removed in the time domain (see the module doc); with none, all.
+    // In line into the caller: the large arrays are then built in place, not copied through
+    // the setup stack (about 15 KB less on the R4F).
+    #[inline(always)]
     pub fn new(cfg: &RadarConfig, array: &VirtualArray, p: &ProcessingConfig, kept: &[u8]) -> Self {
         let (window, range_min_m, range_max_m) = (p.window, p.range_min_m, p.range_max_m);
         let nfft = cfg.range_fft_size();

@@ -88,6 +88,8 @@ impl core::fmt::Display for BlobError {
     }
 }
 
+impl core::error::Error for BlobError {}
+
 /// One dense or convolution layer's scalars.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LayerHeader {
@@ -335,7 +337,7 @@ impl<'a> Model<'a> {
             return Err(BlobError::Header);
         }
         // Bounded before any size is computed from them (no overflow on a 32-bit MCU).
-        let w = super::net::MAX_WIDTH as u16;
+        let w = super::conv::MAX_WIDTH as u16;
         if header.chirps == 0
             || header.chirps as usize > super::net::MAX_TOKENS
             || header.range_bins > 1024

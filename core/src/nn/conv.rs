@@ -332,6 +332,9 @@ pub fn fully_connected_s8(
 
 /// Most outputs [`fully_connected_s8`] takes.
 pub const MAX_FC_OUTPUT: usize = 512;
+/// Widest token, LSTM state and head layer of the network ([`super::net`]), and the widest
+/// int16 input of [`fully_connected_add_s16`].
+pub const MAX_WIDTH: usize = 128;
 
 /// Adds a fully connected layer's int32 sums to `acc`: `acc[o] += Σ_i (x[i] + input_offset)·w[o][i]`
 /// (wrapping), not requantised. Start `acc` at the biases for a layer (the network's output
@@ -388,4 +391,44 @@ fn fc_add<const N: usize>(input: &[i8], weights: &[i8], input_offset: i32, acc: 
     let dot = Dot::for_rows(weights, input.len());
     dot.arrange(x);
     dot.rows_add(x, weights, acc);
+}
+
+/// Adds a fully connected layer's int32 sums over an int16 input `v = x + input_offset`
+/// (at most [`MAX_WIDTH`] values) to `acc`, with the int8 kernel twice: `v = 256·hi + lo`
+/// (`hi = v >> 8`, `lo = v & 255`), so `Σ w·v = 256·Σ w·hi + Σ w·lo` exactly (int8 weights,
+/// twice the multiply-accumulates of an int8 input). `v` saturates to int16.
+///
+/// Fails (changing nothing) when the lengths disagree or there are more than
+/// [`MAX_WIDTH`] inputs or [`MAX_FC_OUTPUT`] outputs.
+pub fn fully_connected_add_s16(
+    x: &[i16],
+    input_offset: i32,
+    weights: &[i8],
+    acc: &mut [i32],
+) -> Result<(), ShapeError> {
+    let n = x.len();
+    let too_many = |what, needed, got| ShapeError { what, needed, got };
+    if n > MAX_WIDTH {
+        return Err(too_many("int16 fully connected input", MAX_WIDTH, n));
+    }
+    let mut high = [0i32; MAX_FC_OUTPUT];
+    let high = high.get_mut(..acc.len()).ok_or(too_many(
+        "int16 fully connected outputs",
+        MAX_FC_OUTPUT,
+        acc.len(),
+    ))?;
+    let (mut hi, mut lo) = ([0i8; MAX_WIDTH], [0i8; MAX_WIDTH]);
+    for ((h, l), &x) in hi.iter_mut().zip(lo.iter_mut()).zip(x) {
+        let v = (x as i32 + input_offset).clamp(i16::MIN as i32, i16::MAX as i32);
+        *h = (v >> 8) as i8;
+        // 0..=255 as an int8 less 128; the kernel adds the 128 back.
+        *l = ((v & 255) - 128) as i8;
+    }
+    // Both calls check the same shapes: the first fails before `acc` changes or neither does.
+    fully_connected_add_s8(&hi[..n], weights, 0, high)?;
+    fully_connected_add_s8(&lo[..n], weights, 128, acc)?;
+    for (a, &h) in acc.iter_mut().zip(high.iter()) {
+        *a = a.wrapping_add(h.wrapping_shl(8));
+    }
+    Ok(())
 }

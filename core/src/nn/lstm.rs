@@ -7,15 +7,14 @@
 //! Gates are stacked `[input, forget, cell, output]`, each `hidden` rows.
 
 use super::activation::{sigmoid_s16, tanh_s16};
-use super::conv::fully_connected_add_s8;
-use super::net::fully_connected_add_s16;
+use super::conv::{fully_connected_add_s16, fully_connected_add_s8, MAX_WIDTH};
 use super::quant::{rounding_divide_by_pot, Multiplier};
 use super::{check, ShapeError};
 
 /// Gate order in the stacked weights.
 pub const GATES: usize = 4;
 /// Most gate rows (`4 · hidden`) a step takes: the network's widest layer, four times.
-const MAX_GATE_ROWS: usize = GATES * super::net::MAX_WIDTH;
+const MAX_GATE_ROWS: usize = GATES * MAX_WIDTH;
 
 /// The quantisation of one LSTM layer.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -51,7 +50,7 @@ pub struct LstmWeights<'a> {
 /// int16).
 ///
 /// Fails (changing nothing) when a length does not match `h.len()` hidden units and
-/// `x.len()` inputs, there are more than [`super::net::MAX_WIDTH`] hidden units or
+/// `x.len()` inputs, there are more than [`MAX_WIDTH`] hidden units or
 /// [`super::conv::MAX_FC_INPUT`] inputs, or `cell_power > 15`.
 pub fn lstm_step_s8(
     q: &LstmQuant,
@@ -65,7 +64,7 @@ pub fn lstm_step_s8(
     lstm_step(q, w, x.len(), &sums, h, c, scratch)
 }
 
-/// [`lstm_step_s8`] of an int16 input `x` (at most [`super::net::MAX_WIDTH`] values), its
+/// [`lstm_step_s8`] of an int16 input `x` (at most [`MAX_WIDTH`] values), its
 /// input sums by [`fully_connected_add_s16`].
 pub fn lstm_step_s16(
     q: &LstmQuant,

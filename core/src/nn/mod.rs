@@ -41,6 +41,8 @@ impl core::fmt::Display for ShapeError {
     }
 }
 
+impl core::error::Error for ShapeError {}
+
 /// `Ok` when `got == needed`.
 pub(crate) fn check(what: &'static str, needed: usize, got: usize) -> Result<(), ShapeError> {
     if needed == got {

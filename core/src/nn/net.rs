@@ -24,7 +24,7 @@
 //!   whose two ReLU layers output int16 (symmetric); the head's last layer has no ReLU and its
 //!   int32 sums are scaled to metres.
 
-use super::conv::{conv2d_s8, fully_connected_add_s8, fully_connected_s8, Conv2d, MAX_FC_OUTPUT};
+use super::conv::{conv2d_s8, fully_connected_s8, Conv2d};
 use super::lstm::{lstm_step_s16, LstmQuant, LstmWeights, GATES};
 use super::quant::Multiplier;
 use super::softmax::Softmax;
@@ -32,8 +32,7 @@ use super::{check, Requant, ShapeError};
 
 /// Most chirps (tokens).
 pub const MAX_TOKENS: usize = 32;
-/// Widest token, LSTM state and head layer.
-pub const MAX_WIDTH: usize = 128;
+pub use super::conv::{fully_connected_add_s16, MAX_WIDTH};
 /// Largest CNN activation (elements of one feature map stack).
 pub const MAX_ACTIVATION: usize = 4608;
 /// Most CNN features per chirp (both branches together).
@@ -390,46 +389,6 @@ fn attend(
             let s = s.saturating_add(m.apply(x[c] as i32 - a.token_zero_point));
             *y = a.o.output_s16(&oq, s, c);
         }
-    }
-    Ok(())
-}
-
-/// Adds a fully connected layer's int32 sums over an int16 input `v = x + input_offset`
-/// (at most [`MAX_WIDTH`] values) to `acc`, with the int8 kernel twice: `v = 256·hi + lo`
-/// (`hi = v >> 8`, `lo = v & 255`), so `Σ w·v = 256·Σ w·hi + Σ w·lo` exactly (int8 weights,
-/// twice the multiply-accumulates of an int8 input). `v` saturates to int16.
-///
-/// Fails (changing nothing) when the lengths disagree or there are more than
-/// [`MAX_WIDTH`] inputs or [`MAX_FC_OUTPUT`] outputs.
-pub fn fully_connected_add_s16(
-    x: &[i16],
-    input_offset: i32,
-    weights: &[i8],
-    acc: &mut [i32],
-) -> Result<(), ShapeError> {
-    let n = x.len();
-    let too_many = |what, needed, got| ShapeError { what, needed, got };
-    if n > MAX_WIDTH {
-        return Err(too_many("int16 fully connected input", MAX_WIDTH, n));
-    }
-    let mut high = [0i32; MAX_FC_OUTPUT];
-    let high = high.get_mut(..acc.len()).ok_or(too_many(
-        "int16 fully connected outputs",
-        MAX_FC_OUTPUT,
-        acc.len(),
-    ))?;
-    let (mut hi, mut lo) = ([0i8; MAX_WIDTH], [0i8; MAX_WIDTH]);
-    for ((h, l), &x) in hi.iter_mut().zip(lo.iter_mut()).zip(x) {
-        let v = (x as i32 + input_offset).clamp(i16::MIN as i32, i16::MAX as i32);
-        *h = (v >> 8) as i8;
-        // 0..=255 as an int8 less 128; the kernel adds the 128 back.
-        *l = ((v & 255) - 128) as i8;
-    }
-    // Both calls check the same shapes: the first fails before `acc` changes or neither does.
-    fully_connected_add_s8(&hi[..n], weights, 0, high)?;
-    fully_connected_add_s8(&lo[..n], weights, 128, acc)?;
-    for (a, &h) in acc.iter_mut().zip(high.iter()) {
-        *a = a.wrapping_add(h.wrapping_shl(8));
     }
     Ok(())
 }

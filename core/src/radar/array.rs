@@ -15,69 +15,12 @@
 //! IWR6843AOP (order TX1, TX2, TX3): a 4 × 4 grid with one 2 × 2 quadrant empty; RX2 and RX4
 //! feeds are inverted (TI's `antPhaseRot 1 -1 1 -1 …`), recorded here as `sign = -1`.
 
-use super::config::{ConfigError, RadarConfig, MAX_TX, NUM_RX, SPEED_OF_LIGHT_M_S};
+pub use super::board::{ArrayKind, GridPos, DESIGN_FREQ_HZ};
+use super::board::{MAX_TX, NUM_RX};
+use super::config::{ConfigError, RadarConfig};
 
 /// Most virtual channels: 3 TX × 4 RX.
 pub const MAX_VIRTUAL: usize = MAX_TX * NUM_RX;
-/// Design frequency of the arrays' λ/2 pitch, Hz.
-pub const DESIGN_FREQ_HZ: f64 = 62.0e9;
-
-/// Which board.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum ArrayKind {
-    /// IWR6843ISK: 4 RX in a row, TX2 raised by d (azimuth 8 + elevated 4).
-    #[default]
-    Iwr6843Isk,
-    /// IWR6843AOP: antenna-on-package 4 × 4 grid minus a quadrant.
-    Iwr6843Aop,
-}
-
-/// Grid position of an antenna or virtual channel, in units of `d`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub struct GridPos {
-    /// Column (x / d).
-    pub col: i8,
-    /// Row (z / d).
-    pub row: i8,
-}
-
-impl ArrayKind {
-    /// Grid pitch d = λ_design / 2, m.
-    pub fn pitch_m(self) -> f64 {
-        SPEED_OF_LIGHT_M_S / DESIGN_FREQ_HZ / 2.0
-    }
-    /// Position of transmitter `tx` (0 = TX1).
-    pub fn tx_pos(self, tx: u8) -> GridPos {
-        let (col, row) = match (self, tx) {
-            (Self::Iwr6843Isk, 0) => (0, 0),
-            (Self::Iwr6843Isk, 1) => (2, 1),
-            (Self::Iwr6843Isk, _) => (4, 0),
-            (Self::Iwr6843Aop, 0) => (0, 0),
-            (Self::Iwr6843Aop, 1) => (2, 2),
-            (Self::Iwr6843Aop, _) => (0, 2),
-        };
-        GridPos { col, row }
-    }
-    /// Position of receiver `rx` (0 = RX1).
-    pub fn rx_pos(self, rx: u8) -> GridPos {
-        let (col, row) = match (self, rx) {
-            (Self::Iwr6843Isk, r) => (r.min(3) as i8, 0),
-            (Self::Iwr6843Aop, 0) => (1, 1),
-            (Self::Iwr6843Aop, 1) => (1, 0),
-            (Self::Iwr6843Aop, 2) => (0, 1),
-            (Self::Iwr6843Aop, _) => (0, 0),
-        };
-        GridPos { col, row }
-    }
-    /// Feed polarity of receiver `rx`: +1, or -1 where the board's feed is inverted.
-    pub fn rx_sign(self, rx: u8) -> i8 {
-        match (self, rx) {
-            (Self::Iwr6843Aop, 1) | (Self::Iwr6843Aop, 3) => -1,
-            _ => 1,
-        }
-    }
-}
-
 /// One virtual channel.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub struct VirtualElement {

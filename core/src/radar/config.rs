@@ -19,17 +19,13 @@
 //! | velocity resolution | λ / (2 · 32 · 93 µs) = 0.81 m/s |
 //! | active frame time | 32 × 93 µs = 2.98 ms of the 100 ms period |
 
-/// Speed of light in vacuum, m/s.
-pub const SPEED_OF_LIGHT_M_S: f64 = 299_792_458.0;
+pub use super::board::SPEED_OF_LIGHT_M_S;
 
 /// Most ADC samples per chirp the chain supports (the FFT tables' size).
 pub const MAX_SAMPLES: u16 = 1024;
 /// Most loops (chirps per TX) per frame.
 pub const MAX_LOOPS: u16 = 255;
-/// The IWR6843 has three transmitters.
-pub const MAX_TX: usize = 3;
-/// The IWR6843 has four receivers.
-pub const NUM_RX: usize = 4;
+pub use super::board::{MAX_TX, NUM_RX};
 
 /// One chirp profile: the fields of TI's `profileCfg`, in its units.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -95,7 +91,7 @@ impl Profile {
 }
 
 /// Which array the board has; selects the virtual-antenna geometry.
-pub use super::array::ArrayKind;
+pub use super::board::ArrayKind;
 
 /// A complete single-profile radar configuration.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -161,6 +157,8 @@ impl core::fmt::Display for ConfigError {
         }
     }
 }
+
+impl core::error::Error for ConfigError {}
 
 impl RadarConfig {
     /// The default IWR6843ISK 3-D configuration (see the module docs).

@@ -29,6 +29,8 @@ impl core::fmt::Display for FrameError {
     }
 }
 
+impl core::error::Error for FrameError {}
+
 /// A borrowed view of one frame.
 #[derive(Clone, Copy, Debug)]
 pub struct AdcFrame<'a> {

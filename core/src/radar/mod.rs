@@ -3,6 +3,7 @@
 //! ([`cube`]).
 
 pub mod array;
+pub mod board;
 pub mod calibration;
 pub mod config;
 pub mod cube;

@@ -180,6 +180,17 @@ pub struct Tracker {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TrackerConfigError;
 
+impl core::fmt::Display for TrackerConfigError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(
+            "tracker settings: every time, noise, gate and speed must be finite and positive, \
+             the counts at least 1, the error scale finite and not negative",
+        )
+    }
+}
+
+impl core::error::Error for TrackerConfigError {}
+
 impl TrackerConfig {
     /// Whether every setting is finite and positive (a count not 0; `error_scale` may be 0).
     fn check(&self) -> Result<(), TrackerConfigError> {

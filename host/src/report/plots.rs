@@ -138,10 +138,16 @@ pub(super) fn cdf(
             .y_desc("fraction of frames")
             .draw()
             .map_err(plot_err)?;
-        for (k, (v, e)) in variants.iter().zip(&errs).enumerate() {
-            if e.is_empty() {
+        // The product rows only (Q15 / int8; the f32 references are in the CSV), one colour
+        // per method, the tracker's row of a method dashed in its colour.
+        for (v, e) in variants.iter().zip(&errs) {
+            if e.is_empty() || v.arith == eval::Arith::F32 {
                 continue;
             }
+            let k = mdrone_core::Method::ALL
+                .iter()
+                .position(|m| *m == v.method)
+                .unwrap_or(0);
             let color = PALETTE[k % PALETTE.len()];
             let n = e.len() as f64;
             // At most ~400 points a curve: the shape is the same, the file small.
@@ -153,13 +159,25 @@ pub(super) fn cdf(
                 .map(|(i, &x)| (x.min(x_max), (i + 1) as f64 / n))
                 .collect();
             let p90 = quantile(e, 0.9);
-            chart
-                .draw_series(LineSeries::new(pts, color.stroke_width(2)))
-                .map_err(plot_err)?
-                .label(format!("{} (p90 {p90:.1} cm)", v.label()))
-                .legend(move |(x, y)| {
-                    PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
-                });
+            let label = format!("{} (p90 {p90:.1} cm)", v.label());
+            let style = color.stroke_width(2);
+            if v.tracked {
+                chart
+                    .draw_series(DashedLineSeries::new(pts, 6, 4, style))
+                    .map_err(plot_err)?
+                    .label(label)
+                    .legend(move |(x, y)| {
+                        EmptyElement::at((x, y))
+                            + PathElement::new([(0, 0), (7, 0)], style)
+                            + PathElement::new([(12, 0), (20, 0)], style)
+                    });
+            } else {
+                chart
+                    .draw_series(LineSeries::new(pts, style))
+                    .map_err(plot_err)?
+                    .label(label)
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+            }
             // The 90th percentile, marked on the curve.
             chart
                 .draw_series([Circle::new((p90.min(x_max), 0.9), 4, color.filled())])
