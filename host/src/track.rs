@@ -27,7 +27,7 @@ use mdrone_core::tracker::multi::{MultiTracker, MultiTrackerConfig};
 use mdrone_core::tracker::{Track, TrackState, Tracker, TrackerConfig};
 use mdrone_core::{AdcFrame, Estimate, Estimator, Method, RadarConfig, Validity};
 
-use crate::eval::{largest_cluster, make_estimator, Arith, Settings, Variant};
+use crate::estimators::{largest_cluster, make_estimator, Arith, Settings, Variant};
 use crate::io::tlv::TlvPoint;
 use crate::live::{FrameStream, LinkStats, LiveFrame, PointFrame, PointStream, StreamEnd};
 use crate::output::Sink;
