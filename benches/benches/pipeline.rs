@@ -62,7 +62,7 @@ fn bench_sim(c: &mut Criterion) {
 
 /// The preprocessing every estimator starts with: range FFT and static-clutter removal into
 /// the range cube (`Frontend::process`), all loops; and as the network's front end, 4 chirps.
-fn preprocess<S: Sample>(c: &mut Criterion, name: &str) {
+fn preprocess<S: mdrone_core::Kernels>(c: &mut Criterion, name: &str) {
     use mdrone_core::dsp::Frontend;
     let (radar, frame) = simulated_frame();
     let p = ProcessingConfig::default();
@@ -92,7 +92,7 @@ fn bench_preprocess(c: &mut Criterion) {
     preprocess::<Cf32>(c, "f32");
 }
 
-fn estimator<S: Sample>(c: &mut Criterion, name: &str) {
+fn estimator<S: mdrone_core::Kernels>(c: &mut Criterion, name: &str) {
     let (radar, frame) = simulated_frame();
     let p = ProcessingConfig::default();
     let view = AdcFrame::new(&radar, &frame).expect("frame");

@@ -46,8 +46,10 @@
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod arch;
 pub mod dsp;
 pub mod estimators;
+pub mod kernels;
 pub mod nn;
 pub mod num;
 pub mod output;
@@ -55,5 +57,6 @@ pub mod radar;
 pub mod tracker;
 
 pub use estimators::{Estimate, Estimator, Method, Validity};
+pub use kernels::Kernels;
 pub use num::{Cf32, Cq15, Sample};
 pub use radar::{AdcFrame, RadarConfig};

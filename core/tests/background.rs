@@ -8,6 +8,7 @@ use mdrone_core::dsp::{storage_len, Frontend, ProcessingConfig};
 use mdrone_core::estimators::{Estimate, Estimator, Fft3d};
 use mdrone_core::num::{Cf32, Cq15, Sample};
 use mdrone_core::radar::{AdcFrame, RadarConfig};
+use mdrone_core::Kernels;
 use proptest::prelude::*;
 
 mod common;
@@ -120,7 +121,7 @@ fn background_keeps_a_slow_drone() {
 }
 
 /// The cube of one frame after `n` earlier frames of the same scene through `front`.
-fn power_at<S: Sample>(front: &mut Frontend<S, Vec<S>>, x: &[Cq15], bin: usize) -> f32 {
+fn power_at<S: Kernels>(front: &mut Frontend<S, Vec<S>>, x: &[Cq15], bin: usize) -> f32 {
     let (cube, _, _) = front.process(&AdcFrame::new(&CFG, x).unwrap()).unwrap();
     (0..cube.channels())
         .flat_map(|ch| cube.series(bin, ch).iter().map(|v| v.to_cf32().norm_sqr()))

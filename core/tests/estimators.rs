@@ -6,12 +6,13 @@ use mdrone_core::dsp::{Frontend, ProcessingConfig};
 use mdrone_core::estimators::{Estimate, Estimator, Fft2d, Fft3d, Validity};
 use mdrone_core::num::{Cf32, Cq15, Sample};
 use mdrone_core::radar::{AdcFrame, RadarConfig, SPEED_OF_LIGHT_M_S};
+use mdrone_core::Kernels;
 use proptest::prelude::*;
 
 mod common;
 use common::synth;
 
-fn run<S: Sample, E: FnOnce(&RadarConfig, &ProcessingConfig, &mut [S]) -> Estimate>(
+fn run<S: Kernels, E: FnOnce(&RadarConfig, &ProcessingConfig, &mut [S]) -> Estimate>(
     cfg: &RadarConfig,
     p: &ProcessingConfig,
     f: E,
@@ -21,7 +22,7 @@ fn run<S: Sample, E: FnOnce(&RadarConfig, &ProcessingConfig, &mut [S]) -> Estima
     f(cfg, p, &mut buf)
 }
 
-fn fft3d<S: Sample>(cfg: &RadarConfig, frame: &[Cq15]) -> Estimate {
+fn fft3d<S: Kernels>(cfg: &RadarConfig, frame: &[Cq15]) -> Estimate {
     let p = ProcessingConfig::default();
     run::<S, _>(cfg, &p, |c, p, b| {
         let mut e = Fft3d::<S, _>::new(c, p, b).unwrap();
@@ -29,7 +30,7 @@ fn fft3d<S: Sample>(cfg: &RadarConfig, frame: &[Cq15]) -> Estimate {
     })
 }
 
-fn fft2d<S: Sample>(cfg: &RadarConfig, frame: &[Cq15]) -> Estimate {
+fn fft2d<S: Kernels>(cfg: &RadarConfig, frame: &[Cq15]) -> Estimate {
     let p = ProcessingConfig::default();
     run::<S, _>(cfg, &p, |c, p, b| {
         let mut e = Fft2d::<S, _>::new(c, p, b).unwrap();

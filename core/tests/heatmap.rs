@@ -5,11 +5,12 @@ use mdrone_core::dsp::heatmap::{HeatmapConfig, Heatmaps, AZ_MAPS, EL_MAPS};
 use mdrone_core::dsp::{Frontend, ProcessingConfig, SetupError};
 use mdrone_core::num::{Cf32, Cq15, Sample};
 use mdrone_core::radar::{AdcFrame, ArrayKind, RadarConfig};
+use mdrone_core::Kernels;
 
 mod common;
 use common::synth;
 
-fn heatmaps<S: Sample>(cfg: &RadarConfig, frame: &[Cq15], h: &HeatmapConfig) -> Vec<i8> {
+fn heatmaps<S: Kernels>(cfg: &RadarConfig, frame: &[Cq15], h: &HeatmapConfig) -> Vec<i8> {
     let p = ProcessingConfig::default();
     let n = mdrone_core::dsp::storage_len::<S>(cfg, &p).unwrap();
     let kept = h.chirp_loops(cfg.loops());

@@ -10,6 +10,7 @@ use mdrone_core::estimators::{Estimate, Estimator, Music2d, Music3d, MusicConfig
 use mdrone_core::num::{Cf32, Cq15, Sample};
 use mdrone_core::radar::array::GridPos;
 use mdrone_core::radar::{AdcFrame, ArrayKind, RadarConfig};
+use mdrone_core::Kernels;
 use nalgebra::Complex;
 
 mod common;
@@ -17,14 +18,14 @@ use common::{synth, synth_with};
 
 type C = Complex<f64>;
 
-fn music2d<S: Sample>(cfg: &RadarConfig, m: &MusicConfig, frame: &[Cq15]) -> Estimate {
+fn music2d<S: Kernels>(cfg: &RadarConfig, m: &MusicConfig, frame: &[Cq15]) -> Estimate {
     let p = ProcessingConfig::default();
     let buf = vec![S::ZERO; mdrone_core::dsp::storage_len::<S>(cfg, &p).unwrap()];
     let mut e = Music2d::<S, _>::with_config(cfg, &p, m, buf).unwrap();
     e.estimate(&AdcFrame::new(cfg, frame).unwrap())
 }
 
-fn music3d<S: Sample>(cfg: &RadarConfig, m: &MusicConfig, frame: &[Cq15]) -> Estimate {
+fn music3d<S: Kernels>(cfg: &RadarConfig, m: &MusicConfig, frame: &[Cq15]) -> Estimate {
     let p = ProcessingConfig::default();
     let buf = vec![S::ZERO; mdrone_core::dsp::storage_len::<S>(cfg, &p).unwrap()];
     let mut e = Music3d::<S, _>::with_config(cfg, &p, m, buf).unwrap();

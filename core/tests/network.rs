@@ -8,6 +8,7 @@ use mdrone_core::estimators::Network;
 use mdrone_core::nn::blob::BlobError;
 use mdrone_core::num::{Cf32, Cq15, Sample};
 use mdrone_core::radar::{AdcFrame, ArrayKind, RadarConfig};
+use mdrone_core::Kernels;
 use mdrone_core::{Estimator, Method, Validity};
 
 mod common;
@@ -15,7 +16,7 @@ use common::synth;
 
 static BLOB: &[u8] = include_bytes!("../../models/mdrone.mdnn");
 
-fn network<S: Sample>(
+fn network<S: Kernels>(
     cfg: &RadarConfig,
     blob: &'static [u8],
 ) -> Result<Network<'static, S, Vec<S>, Vec<i8>>, SetupError> {

@@ -269,7 +269,7 @@ fn rail_count_kernel_matches_the_definition() {
 
 #[test]
 fn cross_sum_kernel_matches_the_portable_reference() {
-    use mdrone_core::num::Sample;
+    use mdrone_core::Sample;
     let (mut m, entry) = check_entry("mdrone_check_cross");
     let mut rng = Mix(1843);
     let mut cases = 0;
@@ -307,7 +307,7 @@ fn cross_sum_kernel_matches_the_portable_reference() {
 
 #[test]
 fn clutter_mean_kernels_match_the_portable_reference() {
-    use mdrone_core::num::Sample;
+    use mdrone_core::Kernels;
     let (mut m, entry) = check_entry("mdrone_check_clutter");
     let mut rng = Mix(60);
     let (mut cases, mut saturated) = (0, 0);
@@ -351,7 +351,7 @@ fn clutter_mean_kernels_match_the_portable_reference() {
 
 #[test]
 fn windowing_kernels_match_the_portable_reference() {
-    use mdrone_core::num::Sample;
+    use mdrone_core::Kernels;
     let (mut m, entry) = check_entry("mdrone_check_window");
     let mut rng = Mix(256);
     let mut cases = 0;

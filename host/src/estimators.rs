@@ -8,7 +8,7 @@ use mdrone_core::dsp::subspace::ModelOrder;
 use mdrone_core::dsp::{BackgroundConfig, ClutterRemoval, ProcessingConfig};
 use mdrone_core::estimators::pointcloud::PointCloudConfig;
 use mdrone_core::estimators::{Fft2d, Fft3d, Music2d, Music3d, MusicConfig, Network, PointCloud};
-use mdrone_core::{Cf32, Cq15, Estimator, Method, RadarConfig, Sample};
+use mdrone_core::{Cf32, Cq15, Estimator, Kernels, Method, RadarConfig};
 
 /// Arithmetic of an estimator: the Q15 product or the f32 reference.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -176,7 +176,7 @@ pub fn make_estimator(
     radar: &RadarConfig,
     settings: &Settings,
 ) -> Result<Box<dyn Estimator + Send>> {
-    fn build<S: Sample>(
+    fn build<S: Kernels>(
         m: Method,
         r: &RadarConfig,
         s: &Settings,

@@ -7,7 +7,7 @@ use mdrone_core::estimators::dbscan::{Point, PointCloud as Cloud};
 use mdrone_core::estimators::PointCloud;
 use mdrone_core::{AdcFrame, Cf32, Cq15, RadarConfig, Sample};
 
-fn clouds<S: Sample>(radar: &RadarConfig, frames: &[Vec<Cq15>]) -> Vec<Vec<Point>> {
+fn clouds<S: mdrone_core::Kernels>(radar: &RadarConfig, frames: &[Vec<Cq15>]) -> Vec<Vec<Point>> {
     let p = ProcessingConfig::default();
     let n = storage_len::<S>(radar, &p).unwrap();
     let mut est = PointCloud::new(radar, &p, vec![S::ZERO; n]).unwrap();

@@ -37,8 +37,8 @@
 //! fraction of the work (the ISK has only 2 rows). The evaluation uses the same twiddles as the
 //! FFT, so it is the FFT's value up to rounding.
 
-use super::range::RangeCube;
-use crate::num::Sample;
+use super::cube::RangeCube;
+use crate::kernels::Kernels;
 use crate::radar::{RadarConfig, VirtualArray, MAX_VIRTUAL};
 
 /// Largest azimuth FFT / elevation grid.
@@ -109,7 +109,7 @@ impl Terms {
 
 /// Angle processing of one array.
 #[derive(Clone, Debug)]
-pub struct AngleProcessor<S: Sample> {
+pub struct AngleProcessor<S: Kernels> {
     na: usize,
     ne: usize,
     rows: usize,
@@ -137,7 +137,7 @@ pub struct AngleProcessor<S: Sample> {
 }
 
 /// `lags` into the block format (one exponent for all): returns the exponent.
-fn block<S: Sample>(lags: &[(S::Acc, S::Acc)], out: &mut [(S::Lag, S::Lag)]) -> u32 {
+fn block<S: Kernels>(lags: &[(S::Acc, S::Acc)], out: &mut [(S::Lag, S::Lag)]) -> u32 {
     let mut bound = S::ACC_ZERO;
     for c in lags {
         bound = S::max_bound(bound, S::max_bound(S::acc_bound(c.0), S::acc_bound(c.1)));
@@ -149,7 +149,7 @@ fn block<S: Sample>(lags: &[(S::Acc, S::Acc)], out: &mut [(S::Lag, S::Lag)]) -> 
     e
 }
 
-impl<S: Sample> AngleProcessor<S> {
+impl<S: Kernels> AngleProcessor<S> {
     /// Angle processing with an `na`-point azimuth FFT and an `ne`-point elevation grid.
     // In line into the caller: the large arrays are then built in place, not copied through
     // the setup stack (about 15 KB less on the R4F).
@@ -596,7 +596,7 @@ impl<S: Sample> AngleProcessor<S> {
 
 /// Heatmaps over all bins of a cube, written row-major into caller buffers; built from the
 /// per-bin functions above so the estimators and the heatmaps share one implementation.
-impl<S: Sample> AngleProcessor<S> {
+impl<S: Kernels> AngleProcessor<S> {
     /// Range-azimuth heatmap `[bin][k]`; `out` needs `bins · na` elements.
     pub fn range_azimuth(&mut self, cube: &RangeCube<'_, S>, out: &mut [S::Acc]) -> Option<()> {
         let na = self.na;

@@ -40,8 +40,8 @@
 //!   constant. It has no micro-Doppler, but a peak picker can take it (the README measures
 //!   what it costs); nothing here removes it yet.
 
-use super::range::RangeCube;
-use crate::num::Sample;
+use super::cube::RangeCube;
+use crate::kernels::Kernels;
 
 /// Time constant and restart rule of the background.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -118,7 +118,7 @@ impl Background {
         }
     }
     /// Storage words of `S` the cells of `bins × channels` need.
-    pub const fn cells_len<S: Sample>(bins: usize, channels: usize) -> usize {
+    pub const fn cells_len<S: Kernels>(bins: usize, channels: usize) -> usize {
         bins * channels * S::BG_WORDS
     }
     /// The settings.
@@ -155,7 +155,7 @@ impl Background {
     /// loop of the frame) into the cells, then subtract the cells from every loop. Returns
     /// whether a value saturated. Cells beyond `cells` are left alone (the caller sized it).
     #[inline(never)]
-    pub fn remove<S: Sample>(
+    pub fn remove<S: Kernels>(
         &mut self,
         cube: &mut RangeCube<'_, S>,
         shift: u8,
@@ -186,7 +186,7 @@ impl Background {
     /// loops (the mean then comes from every loop in the time domain); call
     /// [`Background::subtract_all`] once every channel is in.
     #[inline(never)]
-    pub fn blend_channel<S: Sample>(
+    pub fn blend_channel<S: Kernels>(
         &self,
         ch: usize,
         channels: usize,
@@ -208,7 +208,7 @@ impl Background {
     /// frame: the second half of [`Background::blend_channel`]. Returns whether a value
     /// saturated.
     #[inline(never)]
-    pub fn subtract_all<S: Sample>(
+    pub fn subtract_all<S: Kernels>(
         &mut self,
         cube: &mut RangeCube<'_, S>,
         shift: u8,

@@ -13,10 +13,10 @@
 //! their own shift, which [`DopplerProcessor::power`] undoes: powers of all bins are in one
 //! scale.
 
+use super::cube::RangeCube;
 use super::fft::{bit_reverse, fft_bit_reversed, log2, Scaling, MAX_FFT};
-use super::range::RangeCube;
 use super::window::{Window, WindowKind};
-use crate::num::Sample;
+use crate::kernels::Kernels;
 
 /// The loop count is not a power of two in 2..=[`MAX_DOPPLER`] (the Doppler FFT's size is the
 /// loop count, as TI's demo requires).
@@ -49,7 +49,7 @@ pub struct DopplerProcessor<S> {
     _sample: core::marker::PhantomData<S>,
 }
 
-impl<S: Sample> DopplerProcessor<S> {
+impl<S: Kernels> DopplerProcessor<S> {
     /// Doppler processing of `loops`-loop frames with a `window` across the loops.
     // In line into the caller: the large arrays are then built in place, not copied through
     // the setup stack (about 15 KB less on the R4F).

@@ -22,7 +22,8 @@
 //! Measured accuracy of the Q15 path (`core/tests/fft.rs`): ≥ 55 dB SNR at 256 points against an f64
 //! DFT on random full-scale inputs with halving at every stage.
 
-use crate::num::{Overflow, Sample};
+pub use crate::kernels::portable::{bit_reverse, radix2_stage_portable, radix4_stage_portable};
+use crate::kernels::Kernels;
 
 /// Largest supported FFT.
 pub const MAX_FFT: usize = crate::num::trig::MAX_FFT;
@@ -123,7 +124,7 @@ impl core::error::Error for FftSizeError {}
 
 /// Forward FFT of `buf` in place (natural order in and out), `X[k] = Σ x[n] e^{-j2πkn/N}`
 /// scaled by `scaling`.
-pub fn fft<S: Sample>(buf: &mut [S], scaling: Scaling) -> Result<FftReport, FftSizeError> {
+pub fn fft<S: Kernels>(buf: &mut [S], scaling: Scaling) -> Result<FftReport, FftSizeError> {
     let n = check_size(buf.len())?;
     let bits = log2(n);
     for i in 0..n {
@@ -133,17 +134,6 @@ pub fn fft<S: Sample>(buf: &mut [S], scaling: Scaling) -> Result<FftReport, FftS
         }
     }
     fft_bit_reversed(buf, scaling)
-}
-
-/// `i` with its low `bits` bits reversed: where input `i` goes in [`fft_bit_reversed`]'s
-/// input order (one RBIT on the R4F).
-#[inline]
-pub fn bit_reverse(i: usize, bits: u32) -> usize {
-    if bits == 0 {
-        0
-    } else {
-        i.reverse_bits() >> (usize::BITS - bits)
-    }
 }
 
 fn check_size(n: usize) -> Result<usize, FftSizeError> {
@@ -158,7 +148,7 @@ fn check_size(n: usize) -> Result<usize, FftSizeError> {
 /// pass. Output in natural order.
 // Out of line: its own row in `mdrone-fwsim profile`.
 #[inline(never)]
-pub fn fft_bit_reversed<S: Sample>(
+pub fn fft_bit_reversed<S: Kernels>(
     buf: &mut [S],
     scaling: Scaling,
 ) -> Result<FftReport, FftSizeError> {
@@ -188,74 +178,4 @@ pub fn fft_bit_reversed<S: Sample>(
         shift: scaling.shift(n) as u8,
         saturated: ov.any(),
     })
-}
-
-/// One radix-2 DIT stage, portable: the reference of every [`Sample::radix2_stage`].
-/// `buf.len()` a multiple of `2·half`, `half` a power of two ≤ 512 (else a safe no-op on the
-/// leftover elements).
-pub fn radix2_stage_portable<S: Sample>(
-    buf: &mut [S],
-    half: usize,
-    halve: bool,
-    ov: &mut Overflow,
-) {
-    if half == 0 {
-        return;
-    }
-    // exp(-j2πj/(2·half)) = entry j·stride of the 1024-point half-turn table (j < half).
-    let stride = MAX_FFT / (2 * half).min(MAX_FFT);
-    for group in buf.chunks_exact_mut(2 * half) {
-        let (lo, hi) = group.split_at_mut(half);
-        for (j, (a, b)) in lo.iter_mut().zip(hi.iter_mut()).enumerate() {
-            let w = S::twiddle_half_turn(j * stride);
-            let (x, y) = S::butterfly(*a, *b, w, halve, ov);
-            *a = x;
-            *b = y;
-        }
-    }
-}
-
-/// Two radix-2 DIT stages (half sizes `h` and `2h`) as one radix-2² pass, portable: the
-/// reference of every [`Sample::radix4_stage`]. `buf.len()` a multiple of `4h`, `4h ≤ 1024`
-/// (else a safe no-op on the leftover elements). With `h = 1` every twiddle is exactly one,
-/// so that pass (the first of an even-sized FFT) multiplies nothing.
-pub fn radix4_stage_portable<S: Sample>(
-    buf: &mut [S],
-    h: usize,
-    (halve1, halve2): (bool, bool),
-    ov: &mut Overflow,
-) {
-    if h == 0 || 4 * h > MAX_FFT {
-        return;
-    }
-    let (s1, s2) = (MAX_FFT / (2 * h), MAX_FFT / (4 * h));
-    for block in buf.chunks_exact_mut(4 * h) {
-        let (q0, rest) = block.split_at_mut(h);
-        let (q1, rest) = rest.split_at_mut(h);
-        let (q2, q3) = rest.split_at_mut(h);
-        let quads = q0
-            .iter_mut()
-            .zip(q1.iter_mut())
-            .zip(q2.iter_mut().zip(q3.iter_mut()));
-        for (j, ((a0, a1), (a2, a3))) in quads.enumerate() {
-            let (t1, t3) = if h == 1 {
-                (*a1, *a3)
-            } else {
-                // W_{2h}^j for stage h.
-                let w1 = S::twiddle_half_turn(j * s1);
-                (S::twiddle_mul(w1, *a1, ov), S::twiddle_mul(w1, *a3, ov))
-            };
-            let (b0, b1) = S::combine(*a0, t1, halve1, ov);
-            let (b2, b3) = S::combine(*a2, t3, halve1, ov);
-            let (t2, t4) = if h == 1 {
-                (b2, b3)
-            } else {
-                // W_{4h}^j for stage 2h, and −j·W_{4h}^j (= W_{4h}^{j+h}) for its second half.
-                let w2 = S::twiddle_half_turn(j * s2);
-                (S::twiddle_mul(w2, b2, ov), S::twiddle_mul(w2, b3, ov))
-            };
-            (*a0, *a2) = S::combine(b0, t2, halve2, ov);
-            (*a1, *a3) = S::combine_rot(b1, t4, halve2, ov);
-        }
-    }
 }

@@ -27,11 +27,11 @@
 //! next to strong clutter residue.
 
 use super::{Frontend, SetupError};
-use crate::num::Sample;
+use crate::kernels::Kernels;
 use crate::radar::array::GridPos;
 use crate::radar::MAX_VIRTUAL;
 
-use super::range::RangeCube;
+use super::cube::RangeCube;
 
 /// Range-azimuth maps per chirp.
 pub const AZ_MAPS: usize = 2;
@@ -123,7 +123,7 @@ impl Heatmaps {
     ///
     /// `front` must keep exactly the chirps' loops ([`Frontend::keeping`] with
     /// [`HeatmapConfig::chirp_loops`]), or this fails with [`SetupError::KeptLoops`].
-    pub fn new<S: Sample, B: AsMut<[S]>>(
+    pub fn new<S: Kernels, B: AsMut<[S]>>(
         front: &Frontend<S, B>,
         cfg: &HeatmapConfig,
     ) -> Result<Self, SetupError> {
@@ -222,7 +222,7 @@ impl Heatmaps {
     /// One pass of angle DFTs writes every cell's log-power and finds the peak; a second,
     /// in place and front to back, refers them to it (cell `i` reads bytes `2i, 2i + 1` and
     /// writes byte `i`, so nothing unread is overwritten).
-    pub fn compute<S: Sample>(&self, cube: &RangeCube<'_, S>, buf: &mut [i8]) -> Option<i32> {
+    pub fn compute<S: Kernels>(&self, cube: &RangeCube<'_, S>, buf: &mut [i8]) -> Option<i32> {
         let n = self.input_len();
         if buf.len() != self.buffer_len()
             || cube.loops() != self.cfg.chirps
@@ -259,7 +259,7 @@ impl Heatmaps {
     // Out of line so that `mdrone-fwsim profile` names it (its cost dwarfs a call). The peak
     // is kept here, in a register, not by the caller's closure through memory.
     #[inline(never)]
-    fn each_cell<S: Sample>(&self, cube: &RangeCube<'_, S>, mut f: impl FnMut(usize, i32)) -> i32 {
+    fn each_cell<S: Kernels>(&self, cube: &RangeCube<'_, S>, mut f: impl FnMut(usize, i32)) -> i32 {
         let mut peak = i32::MIN;
         let mut f = |at: usize, p: i32| {
             peak = peak.max(p);

@@ -15,23 +15,23 @@
 pub mod angle;
 pub mod background;
 pub mod cfar;
+pub mod cube;
 pub mod doppler;
 pub mod fft;
 pub mod heatmap;
 pub mod motion;
-#[cfg(target_arch = "arm")]
-pub(crate) mod r4f;
 pub mod range;
 pub mod subspace;
 pub mod window;
 
-use crate::num::Sample;
+use crate::kernels::Kernels;
 use crate::radar::{AdcFrame, Calibration, ConfigError, RadarConfig, VirtualArray};
 use angle::AngleProcessor;
 pub use background::{BackgroundConfig, ClutterRemoval};
+use cube::{CubeError, RangeCube};
 use motion::MotionCompensation;
 use range::RangeProcessor;
-use range::{CubeError, RangeCube, RangeReport};
+use range::RangeReport;
 use window::WindowKind;
 
 /// Processing choices shared by the estimators.
@@ -190,7 +190,7 @@ impl From<ConfigError> for SetupError {
 /// The storage `B` is anything that lends a slice: `&mut [S]` (a static buffer on the MCU,
 /// e.g. in L3), or a `Vec<S>` on the host. It needs [`storage_len`] elements.
 #[derive(Clone, Debug)]
-pub struct Frontend<S: Sample, B> {
+pub struct Frontend<S: Kernels, B> {
     /// The radar configuration.
     pub radar: RadarConfig,
     /// The processing choices.
@@ -209,7 +209,7 @@ pub struct Frontend<S: Sample, B> {
 }
 
 /// Storage elements a configuration needs: the range cube, then the background's cells.
-pub fn storage_len<S: Sample>(
+pub fn storage_len<S: Kernels>(
     radar: &RadarConfig,
     p: &ProcessingConfig,
 ) -> Result<usize, SetupError> {
@@ -220,7 +220,7 @@ pub fn storage_len<S: Sample>(
 /// The validated array and range stage of a configuration.
 // In line, as `Frontend::keeping`: built in place, not returned through the setup stack.
 #[inline(always)]
-fn range_stage<S: Sample>(
+fn range_stage<S: Kernels>(
     radar: &RadarConfig,
     p: &ProcessingConfig,
     kept: &[u8],
@@ -240,7 +240,7 @@ fn range_stage<S: Sample>(
     Ok((array, range))
 }
 
-impl<S: Sample, B: AsMut<[S]>> Frontend<S, B> {
+impl<S: Kernels, B: AsMut<[S]>> Frontend<S, B> {
     /// Build and validate the chain over `storage` (at least [`storage_len`] elements).
     // In line into the caller: the large arrays are then built in place, not copied through
     // the setup stack (about 15 KB less on the R4F).

@@ -21,8 +21,9 @@
 //! For a cube that keeps only some loops (the network's), the loops must be evenly spaced by
 //! `d`; `θ` is then per `d` loops, unambiguous up to ±12.96/d m/s.
 
-use super::range::RangeCube;
-use crate::num::{Cf32, Overflow, Sample};
+use super::cube::RangeCube;
+use crate::kernels::Kernels;
+use crate::num::{Cf32, Overflow};
 use crate::radar::MAX_VIRTUAL;
 
 /// The least `|R| / Σ|x|²` at which a bin is compensated. A single moving scatterer in noise
@@ -73,7 +74,7 @@ impl MotionCompensation {
 
     /// The phase advance per cube loop of bin `bin`'s dominant coherent return, rad, and its
     /// coherence `|R| / Σ|x|²` (0 when the bin is empty).
-    pub fn loop_phase<S: Sample>(&self, cube: &RangeCube<'_, S>, bin: usize) -> (f32, f32) {
+    pub fn loop_phase<S: Kernels>(&self, cube: &RangeCube<'_, S>, bin: usize) -> (f32, f32) {
         let (mut r, mut p) = ((S::ACC_ZERO, S::ACC_ZERO), (S::ACC_ZERO, S::ACC_ZERO));
         for ch in 0..self.channels.min(cube.channels()) {
             let x = cube.series(bin, ch);
@@ -93,7 +94,7 @@ impl MotionCompensation {
 
     /// Rotate every bin's channels of slot `t` by `exp(−j θ t / slots)`.
     #[inline(never)]
-    pub fn compensate<S: Sample>(&self, cube: &mut RangeCube<'_, S>) -> MotionReport {
+    pub fn compensate<S: Kernels>(&self, cube: &mut RangeCube<'_, S>) -> MotionReport {
         let mut report = MotionReport::default();
         let mut ov = Overflow::default();
         for b in 0..cube.bins() {
@@ -125,7 +126,7 @@ impl MotionCompensation {
     }
 
     /// Rotate bin `b`'s channels of slot `t` by `exp(−j θ t · per_slot)`.
-    pub fn rotate_bin<S: Sample>(
+    pub fn rotate_bin<S: Kernels>(
         &self,
         cube: &mut RangeCube<'_, S>,
         b: usize,

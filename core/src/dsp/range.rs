@@ -24,9 +24,10 @@
 //! chirp has the same schedule and nothing is rescaled.
 
 use super::background::{Background, BackgroundConfig, ClutterRemoval};
-use super::fft::{bit_reverse, fft_bit_reversed, log2, Scaling, MAX_FFT};
+use super::fft::{fft_bit_reversed, log2, Scaling, MAX_FFT};
 use super::window::Window;
 use super::ProcessingConfig;
+use crate::kernels::Kernels;
 use crate::num::{Cq15, Sample};
 use crate::radar::config::MAX_LOOPS;
 
@@ -38,119 +39,7 @@ use crate::radar::{AdcFrame, Calibration, RadarConfig, VirtualArray, MAX_VIRTUAL
 /// Most loops a range stage keeps ([`super::Frontend::keeping`]).
 pub const MAX_KEPT_LOOPS: usize = 32;
 
-/// A buffer that cannot hold the cube, or a cube that does not match the frame.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum CubeError {
-    /// The buffer holds `got` elements, `needed` are required.
-    TooSmall {
-        /// Elements required.
-        needed: usize,
-        /// Elements given.
-        got: usize,
-    },
-    /// The frame's shape differs from the one the cube was made for.
-    ShapeMismatch,
-}
-
-impl core::fmt::Display for CubeError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            Self::TooSmall { needed, got } => {
-                write!(
-                    f,
-                    "range cube buffer holds {got} elements, {needed} are needed"
-                )
-            }
-            Self::ShapeMismatch => {
-                f.write_str("the frame's shape differs from the one the range cube was made for")
-            }
-        }
-    }
-}
-
-impl core::error::Error for CubeError {}
-
-/// Range-FFT output of one frame, `[bin][channel][loop]`, bins `first_bin..first_bin+bins`.
-#[derive(Debug)]
-pub struct RangeCube<'a, S> {
-    data: &'a mut [S],
-    loops: usize,
-    channels: usize,
-    bins: usize,
-    first_bin: usize,
-}
-
-impl<'a, S: Sample> RangeCube<'a, S> {
-    /// Elements a cube of this shape needs.
-    pub const fn required_len(loops: usize, channels: usize, bins: usize) -> usize {
-        loops * channels * bins
-    }
-    /// A cube over the caller's `buf` (longer buffers are fine).
-    pub fn new(
-        buf: &'a mut [S],
-        loops: usize,
-        channels: usize,
-        bins: usize,
-        first_bin: usize,
-    ) -> Result<Self, CubeError> {
-        let needed = Self::required_len(loops, channels, bins);
-        if buf.len() < needed {
-            return Err(CubeError::TooSmall {
-                needed,
-                got: buf.len(),
-            });
-        }
-        let (data, _) = buf.split_at_mut(needed);
-        Ok(Self {
-            data,
-            loops,
-            channels,
-            bins,
-            first_bin,
-        })
-    }
-    /// Loops.
-    pub fn loops(&self) -> usize {
-        self.loops
-    }
-    /// Virtual channels.
-    pub fn channels(&self) -> usize {
-        self.channels
-    }
-    /// Range bins kept.
-    pub fn bins(&self) -> usize {
-        self.bins
-    }
-    /// Range-FFT index of the cube's bin 0.
-    pub fn first_bin(&self) -> usize {
-        self.first_bin
-    }
-    /// The loops of channel `ch` at bin `bin` (empty when out of range).
-    pub fn series(&self, bin: usize, ch: usize) -> &[S] {
-        let start = (bin * self.channels + ch) * self.loops;
-        self.data.get(start..start + self.loops).unwrap_or(&[])
-    }
-    /// The loops of channel `ch` at bin `bin`, mutable (empty when out of range).
-    pub fn series_mut(&mut self, bin: usize, ch: usize) -> &mut [S] {
-        let start = (bin * self.channels + ch) * self.loops;
-        self.data
-            .get_mut(start..start + self.loops)
-            .unwrap_or(&mut [])
-    }
-    /// All channels' loops at bin `bin`, `[channel][loop]` (empty when out of range).
-    pub fn bin_block(&self, bin: usize) -> &[S] {
-        let len = self.channels * self.loops;
-        self.data.get(bin * len..(bin + 1) * len).unwrap_or(&[])
-    }
-    /// One value; zero when out of range.
-    pub fn get(&self, l: usize, ch: usize, bin: usize) -> S {
-        self.series(bin, ch).get(l).copied().unwrap_or(S::ZERO)
-    }
-    /// All values.
-    pub fn as_slice(&self) -> &[S] {
-        self.data
-    }
-}
+pub use super::cube::{CubeError, RangeCube};
 
 /// What range processing did to a frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -188,7 +77,7 @@ pub struct RangeProcessor<S> {
     _sample: core::marker::PhantomData<S>,
 }
 
-impl<S: Sample> RangeProcessor<S> {
+impl<S: Kernels> RangeProcessor<S> {
     /// Range processing of `cfg`'s frames with `p`'s window and clutter removal, keeping the
     /// range-FFT bins that cover `p.range_min_m..=p.range_max_m` (clamped to the FFT).
     ///
@@ -548,7 +437,7 @@ impl<S: Sample> RangeProcessor<S> {
 /// copy or a negation, so a nominal calibration gives the uncalibrated chain's bits.
 // Out of line: one copy for every estimator's setup (TCMA).
 #[inline(never)]
-fn channel_corrections<S: Sample>(
+fn channel_corrections<S: Kernels>(
     array: &VirtualArray,
     calibration: Option<&Calibration>,
 ) -> ([i8; MAX_VIRTUAL], [S; MAX_VIRTUAL]) {
@@ -625,92 +514,13 @@ fn mean_chirp(
     Some(clipped)
 }
 
-/// `work[bit_reverse(i)] = x[i]·g[i]` (zero beyond `x`), and the largest and the summed
-/// `|re| + |im|` of those words (≤ 1024 × 2^16, so a `u32` holds the sum).
-/// The portable reference of every [`Sample::remove_mean`].
-pub(crate) fn remove_mean_portable<S: Sample>(x: &mut [S], n: u32, sat: &mut bool) {
-    let m = S::mean(sum_portable(x), n);
-    sub_each_portable(x, m, sat);
-}
-
-/// The portable reference of every [`Sample::scatter`].
-pub(crate) fn scatter_portable<S: Sample>(src: &[S], dst: &mut [S], start: usize, stride: usize) {
-    let mut at = start;
-    for v in src {
-        if let Some(o) = dst.get_mut(at) {
-            *o = *v;
-        }
-        at += stride;
-    }
-}
-
-/// The portable reference of every [`Sample::scatter_mul`].
-pub(crate) fn scatter_mul_portable<S: Sample>(
-    src: &[S],
-    c: S,
-    dst: &mut [S],
-    start: usize,
-    stride: usize,
-    ov: &mut crate::num::Overflow,
-) {
-    let mut at = start;
-    for v in src {
-        if let Some(o) = dst.get_mut(at) {
-            *o = S::twiddle_mul(c, *v, ov);
-        }
-        at += stride;
-    }
-}
-
-/// The portable reference of every [`Sample::sum`].
-pub(crate) fn sum_portable<S: Sample>(x: &[S]) -> (S::Acc, S::Acc) {
-    let mut sum = (S::ACC_ZERO, S::ACC_ZERO);
-    for v in x {
-        let a = v.to_acc();
-        sum = (sum.0 + a.0, sum.1 + a.1);
-    }
-    sum
-}
-
-/// The portable reference of every [`Sample::sub_each`].
-pub(crate) fn sub_each_portable<S: Sample>(x: &mut [S], c: S, sat: &mut bool) {
-    for v in x.iter_mut() {
-        *v = v.sub(c, sat);
-    }
-}
-
-/// The portable reference of every [`Sample::window_bit_reversed`].
-pub(crate) fn window_bit_reversed_portable<S: Sample>(
-    x: &[Cq15],
-    g: &[i16],
-    work: &mut [S],
-    bits: u32,
-) -> (u32, u32) {
-    let (mut max_l1, mut sum_l1) = (0u32, 0u32);
-    for (i, (x, &g)) in x.iter().zip(g).enumerate() {
-        let v = S::from_adc(*x).scale_q15(g);
-        let l1 = v.l1_lsb();
-        max_l1 = max_l1.max(l1);
-        sum_l1 = sum_l1.saturating_add(l1);
-        if let Some(w) = work.get_mut(bit_reverse(i, bits)) {
-            *w = v;
-        }
-    }
-    for i in x.len().min(g.len())..work.len() {
-        if let Some(w) = work.get_mut(bit_reverse(i, bits)) {
-            *w = S::ZERO;
-        }
-    }
-    (max_l1, sum_l1)
-}
-
 /// Static clutter removal as TI's `clutterRemoval`: subtract, per channel and range bin, the
 /// mean over the frame's loops. Everything that does not move within the ~3 ms of chirps
 /// (walls, furniture, the TX→RX leakage, a hovering body's mean) cancels; the propellers'
 /// micro-Doppler survives. Returns whether a value saturated.
 // Out of line: its own row in `mdrone-fwsim profile`.
 #[inline(never)]
-pub fn remove_static_clutter<S: Sample>(cube: &mut RangeCube<'_, S>) -> bool {
+pub fn remove_static_clutter<S: Kernels>(cube: &mut RangeCube<'_, S>) -> bool {
     let mut sat = false;
     let loops = cube.loops;
     for b in 0..cube.bins {
@@ -726,7 +536,7 @@ pub fn remove_static_clutter<S: Sample>(cube: &mut RangeCube<'_, S>) -> bool {
 /// definition's halfword compares over the ADC cube in L3 took about 1.5 M cycles a frame).
 pub fn clipped_words(x: &[Cq15]) -> usize {
     #[cfg(target_arch = "arm")]
-    return crate::dsp::r4f::rail_words(x);
+    return crate::arch::r4f::rail_words(x);
     #[cfg(not(target_arch = "arm"))]
     crate::radar::clipped_words(x)
 }

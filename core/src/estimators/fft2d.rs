@@ -7,16 +7,16 @@
 
 use super::{Estimate, Estimator, Method, PeakTracker, Validity};
 use crate::dsp::{Frontend, ProcessingConfig, SetupError};
-use crate::num::Sample;
+use crate::kernels::Kernels;
 use crate::radar::{AdcFrame, RadarConfig};
 
 /// 2-D FFT peak estimator; `B` lends the range cube's storage ([`crate::dsp::storage_len`]).
 #[derive(Debug)]
-pub struct Fft2d<S: Sample, B> {
+pub struct Fft2d<S: Kernels, B> {
     front: Frontend<S, B>,
 }
 
-impl<S: Sample, B: AsMut<[S]>> Fft2d<S, B> {
+impl<S: Kernels, B: AsMut<[S]>> Fft2d<S, B> {
     /// The estimator over `storage`.
     // In line into the caller: the large arrays are then built in place, not copied through
     // the setup stack (about 15 KB less on the R4F).
@@ -28,7 +28,7 @@ impl<S: Sample, B: AsMut<[S]>> Fft2d<S, B> {
     }
 }
 
-impl<S: Sample, B: AsMut<[S]>> Estimator for Fft2d<S, B> {
+impl<S: Kernels, B: AsMut<[S]>> Estimator for Fft2d<S, B> {
     fn method(&self) -> Method {
         Method::Fft2d
     }

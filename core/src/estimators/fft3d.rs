@@ -6,16 +6,16 @@
 
 use super::{snr_db, suppress_same_target, Estimate, Estimator, Method, Validity, MAX_CANDIDATES};
 use crate::dsp::{Frontend, ProcessingConfig, SetupError};
-use crate::num::Sample;
+use crate::kernels::Kernels;
 use crate::radar::{AdcFrame, RadarConfig};
 
 /// 3-D FFT peak estimator; `B` lends the range cube's storage ([`crate::dsp::storage_len`]).
 #[derive(Debug)]
-pub struct Fft3d<S: Sample, B> {
+pub struct Fft3d<S: Kernels, B> {
     front: Frontend<S, B>,
 }
 
-impl<S: Sample, B: AsMut<[S]>> Fft3d<S, B> {
+impl<S: Kernels, B: AsMut<[S]>> Fft3d<S, B> {
     /// The estimator over `storage`.
     // In line into the caller: the large arrays are then built in place, not copied through
     // the setup stack (about 15 KB less on the R4F).
@@ -27,7 +27,7 @@ impl<S: Sample, B: AsMut<[S]>> Fft3d<S, B> {
     }
 }
 
-impl<S: Sample, B: AsMut<[S]>> Estimator for Fft3d<S, B> {
+impl<S: Kernels, B: AsMut<[S]>> Estimator for Fft3d<S, B> {
     fn method(&self) -> Method {
         Method::Fft3d
     }
@@ -86,7 +86,7 @@ impl<S: Sample, B: AsMut<[S]>> Estimator for Fft3d<S, B> {
     }
 }
 
-impl<S: Sample, B: AsMut<[S]>> Fft3d<S, B> {
+impl<S: Kernels, B: AsMut<[S]>> Fft3d<S, B> {
     /// The frame's estimate and the cube's mean power (`None` when the frame gave no
     /// estimate), calling `per_bin(bin, (az, el), power)` with each range bin's slab peak.
     #[inline(always)]

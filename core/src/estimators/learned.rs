@@ -47,9 +47,9 @@
 
 use super::{snr_db, Estimate, Estimator, Method, Validity};
 use crate::dsp::{Frontend, ProcessingConfig, SetupError};
+use crate::kernels::Kernels;
 use crate::nn::blob::BlobError;
 use crate::nn::mlp::Mlp;
-use crate::num::Sample;
 use crate::radar::{AdcFrame, RadarConfig};
 
 /// Range bins of the patch (centred on the candidate's).
@@ -249,14 +249,14 @@ pub struct Prepared<'a> {
 
 /// The front end, the candidate search, the patches and the past frames.
 #[derive(Debug)]
-pub struct FeatureStage<S: Sample, B> {
+pub struct FeatureStage<S: Kernels, B> {
     front: Frontend<S, B>,
     history: [Past; HISTORY],
     inputs: [[i8; INPUT_LEN]; CANDIDATES],
     candidates: [Candidate; CANDIDATES],
 }
 
-impl<S: Sample, B: AsMut<[S]>> FeatureStage<S, B> {
+impl<S: Kernels, B: AsMut<[S]>> FeatureStage<S, B> {
     /// The stage over `storage` ([`crate::dsp::storage_len`]); `p.az_fft` is the model's grid.
     /// Fails as [`Frontend::new`] does, and with [`SetupError::HeatmapArray`] for an array
     /// without exactly two rows or more than [`MAX_BINS`] range bins.
@@ -772,7 +772,7 @@ pub fn processing_for(p: &ProcessingConfig, az_fft: usize) -> ProcessingConfig {
 /// The learned estimator over `storage` with network `N`: the int8 [`Mlp`] of a model blob
 /// ([`crate::nn::mlp`]) in the product.
 #[derive(Debug)]
-pub struct Learned<S: Sample, B, N> {
+pub struct Learned<S: Kernels, B, N> {
     stage: FeatureStage<S, B>,
     net: N,
     /// The last valid estimate, for the next frame's features.
@@ -780,7 +780,7 @@ pub struct Learned<S: Sample, B, N> {
     hold: Hold,
 }
 
-impl<'m, S: Sample, B: AsMut<[S]>> Learned<S, B, Mlp<'m>> {
+impl<'m, S: Kernels, B: AsMut<[S]>> Learned<S, B, Mlp<'m>> {
     /// The estimator of `model` over `storage` ([`crate::dsp::storage_len`]; the cube does
     /// not depend on the azimuth grid). Fails with [`SetupError::Model`] for a blob that does
     /// not parse or is not this estimator's network.
@@ -799,7 +799,7 @@ impl<'m, S: Sample, B: AsMut<[S]>> Learned<S, B, Mlp<'m>> {
     }
 }
 
-impl<S: Sample, B: AsMut<[S]>, N: Refiner> Learned<S, B, N> {
+impl<S: Kernels, B: AsMut<[S]>, N: Refiner> Learned<S, B, N> {
     /// The estimator of `net` over `storage`, on the network's azimuth grid.
     #[inline(always)]
     pub fn with_network(
@@ -818,7 +818,7 @@ impl<S: Sample, B: AsMut<[S]>, N: Refiner> Learned<S, B, N> {
     }
 }
 
-impl<S: Sample, B: AsMut<[S]>, N: Refiner> Estimator for Learned<S, B, N> {
+impl<S: Kernels, B: AsMut<[S]>, N: Refiner> Estimator for Learned<S, B, N> {
     fn method(&self) -> Method {
         Method::Learned
     }
@@ -855,7 +855,7 @@ impl<S: Sample, B: AsMut<[S]>, N: Refiner> Estimator for Learned<S, B, N> {
     }
 }
 
-impl<S: Sample, B: AsMut<[S]>, N: Refiner> Learned<S, B, N> {
+impl<S: Kernels, B: AsMut<[S]>, N: Refiner> Learned<S, B, N> {
     /// The frame's estimate and its candidates into `out` (with `peaks`, the range peaks too).
     fn run(
         &mut self,

@@ -46,10 +46,10 @@
 //! decomposition: MUSIC is scale-free, and the Q15 front end's values are small.
 
 use super::{Estimate, Validity};
-use crate::dsp::range::RangeCube;
+use crate::dsp::cube::RangeCube;
 use crate::dsp::subspace::{model_order, CMatrix, Complex, HermitianEigen, ModelOrder, Subspaces};
 use crate::dsp::{Frontend, SetupError};
-use crate::num::Sample;
+use crate::kernels::Kernels;
 use crate::radar::array::GridPos;
 use crate::radar::{AdcFrame, VirtualArray, MAX_VIRTUAL};
 
@@ -193,7 +193,7 @@ impl Grid {
     /// range's beams fall outside the range window the front end keeps.
     // In line: the tables are then built in place (see `Frontend::new`).
     #[inline(always)]
-    pub fn new<S: Sample, B: AsMut<[S]>>(
+    pub fn new<S: Kernels, B: AsMut<[S]>>(
         front: &Frontend<S, B>,
         cfg: &MusicConfig,
     ) -> Result<Self, SetupError> {
@@ -363,7 +363,7 @@ impl<const M: usize> Plan<M> {
 /// (the unscaled covariance's trace times the snapshot count, without forward-backward).
 /// Summed per channel in the front end's accumulator (the R4F's dual MAC for Q15), each
 /// channel weighted by how many translates use it.
-pub fn energy<S: Sample, const M: usize>(
+pub fn energy<S: Kernels, const M: usize>(
     cube: &RangeCube<'_, S>,
     beams: &RangeBeams,
     plan: &Plan<M>,
@@ -385,7 +385,7 @@ pub fn energy<S: Sample, const M: usize>(
 
 /// The smoothed covariance of grid range `beams`, scaled to trace `N`, and its snapshot count;
 /// `None` when the block is all zero or not finite. Element `b·M + m` is beam `b`, element `m`.
-pub fn covariance<S: Sample, const M: usize, const N: usize>(
+pub fn covariance<S: Kernels, const M: usize, const N: usize>(
     cube: &RangeCube<'_, S>,
     beams: &RangeBeams,
     plan: &Plan<M>,
@@ -462,7 +462,7 @@ pub struct Centre<const N: usize> {
 
 /// Covariance, decomposition and order of grid range `beams`; `None` for an all-zero or
 /// non-finite block or a decomposition that does not converge.
-pub fn centre<S: Sample, const M: usize, const N: usize>(
+pub fn centre<S: Kernels, const M: usize, const N: usize>(
     cube: &RangeCube<'_, S>,
     beams: &RangeBeams,
     plan: &Plan<M>,
@@ -575,7 +575,7 @@ pub(crate) enum Dims {
 /// are 1 and it does not compete, unless no grid range has a source; then the peak of the
 /// gated one with the strongest principal eigenvalue (evaluated with one source) is returned
 /// with `sources = 0`.
-pub(crate) fn scan<S: Sample, const M: usize, const N: usize>(
+pub(crate) fn scan<S: Kernels, const M: usize, const N: usize>(
     cube: &RangeCube<'_, S>,
     grid: &Grid,
     plan: &Plan<M>,
@@ -672,7 +672,7 @@ pub(crate) const fn at(col: i8, row: i8) -> GridPos {
 /// `w` to report with it) and make the estimate: [`Validity::BadFrame`] for a frame of the
 /// wrong shape, [`Validity::NoTarget`] when nothing is found or the peak's grid range holds
 /// no source or too little SNR; ADC clipping and saturation flagged in every case.
-pub(crate) fn locate<S: Sample, B: AsMut<[S]>>(
+pub(crate) fn locate<S: Kernels, B: AsMut<[S]>>(
     front: &mut Frontend<S, B>,
     grid: &Grid,
     frame: &AdcFrame<'_>,

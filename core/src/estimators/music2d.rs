@@ -14,7 +14,7 @@
 use super::music::{at, locate, scan, Dims, Grid, MusicConfig, Plan};
 use super::{Estimate, Estimator, Method};
 use crate::dsp::{Frontend, ProcessingConfig, SetupError};
-use crate::num::Sample;
+use crate::kernels::Kernels;
 use crate::radar::array::GridPos;
 use crate::radar::{AdcFrame, RadarConfig};
 
@@ -37,14 +37,14 @@ pub const EL_TRANSLATES: [GridPos; 4] = [at(2, 0), at(3, 0), at(4, 0), at(5, 0)]
 
 /// 2-D MUSIC estimator; `B` lends the range cube's storage ([`crate::dsp::storage_len`]).
 #[derive(Debug)]
-pub struct Music2d<S: Sample, B> {
+pub struct Music2d<S: Kernels, B> {
     front: Frontend<S, B>,
     grid: Grid,
     az: Plan<AZ_M>,
     el: Plan<2>,
 }
 
-impl<S: Sample, B: AsMut<[S]>> Music2d<S, B> {
+impl<S: Kernels, B: AsMut<[S]>> Music2d<S, B> {
     /// The estimator over `storage` with `music`'s grids and choices. Fails when the array
     /// has no 8-element row with a 4-column second row (the ISK's layout;
     /// [`SetupError::MusicArray`]) or the grid does not fit the range window
@@ -96,7 +96,7 @@ impl<S: Sample, B: AsMut<[S]>> Music2d<S, B> {
     }
 }
 
-impl<S: Sample, B: AsMut<[S]>> Estimator for Music2d<S, B> {
+impl<S: Kernels, B: AsMut<[S]>> Estimator for Music2d<S, B> {
     fn method(&self) -> Method {
         Method::Music2d
     }

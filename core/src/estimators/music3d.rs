@@ -9,7 +9,7 @@
 use super::music::{at, locate, scan, Dims, Grid, MusicConfig, Plan};
 use super::{Estimate, Estimator, Method};
 use crate::dsp::{Frontend, ProcessingConfig, SetupError};
-use crate::num::Sample;
+use crate::kernels::Kernels;
 use crate::radar::array::GridPos;
 use crate::radar::{AdcFrame, RadarConfig};
 
@@ -35,13 +35,13 @@ pub const TRANSLATES: [GridPos; 3] = [at(0, 0), at(1, 0), at(2, 0)];
 
 /// 3-D MUSIC estimator; `B` lends the range cube's storage ([`crate::dsp::storage_len`]).
 #[derive(Debug)]
-pub struct Music3d<S: Sample, B> {
+pub struct Music3d<S: Kernels, B> {
     front: Frontend<S, B>,
     grid: Grid,
     plan: Plan<M>,
 }
 
-impl<S: Sample, B: AsMut<[S]>> Music3d<S, B> {
+impl<S: Kernels, B: AsMut<[S]>> Music3d<S, B> {
     /// The estimator over `storage` with `music`'s grids and choices. Fails when the array
     /// lacks the ISK's two-row layout ([`SetupError::MusicArray`]) or the grid does not fit
     /// the range window ([`SetupError::MusicGrid`]).
@@ -77,7 +77,7 @@ impl<S: Sample, B: AsMut<[S]>> Music3d<S, B> {
     }
 }
 
-impl<S: Sample, B: AsMut<[S]>> Estimator for Music3d<S, B> {
+impl<S: Kernels, B: AsMut<[S]>> Estimator for Music3d<S, B> {
     fn method(&self) -> Method {
         Method::Music3d
     }

@@ -22,13 +22,13 @@
 use super::{Estimate, Estimator, Method, Validity};
 use crate::dsp::heatmap::{HeatmapConfig, Heatmaps, AZ_MAPS, NO_POWER};
 use crate::dsp::{Frontend, ProcessingConfig, SetupError};
+use crate::kernels::Kernels;
 use crate::nn::blob::Model;
-use crate::num::Sample;
 use crate::radar::{AdcFrame, RadarConfig};
 
 /// The range front end and the heatmaps of one frame into a caller-supplied input buffer.
 #[derive(Debug)]
-pub struct HeatmapStage<S: Sample, B, I> {
+pub struct HeatmapStage<S: Kernels, B, I> {
     front: Frontend<S, B>,
     maps: Heatmaps,
     input: I,
@@ -52,7 +52,7 @@ pub struct Prepared<'a> {
     pub silent: bool,
 }
 
-impl<S: Sample, B: AsMut<[S]>, I: AsMut<[i8]>> HeatmapStage<S, B, I> {
+impl<S: Kernels, B: AsMut<[S]>, I: AsMut<[i8]>> HeatmapStage<S, B, I> {
     /// The stage for heatmaps `hm` over `storage` (the range cube, [`crate::dsp::storage_len`])
     /// and `input` (at least [`HeatmapConfig::input_len`] · 2 bytes, [`Heatmaps::buffer_len`]:
     /// the input and its scratch). Fails as [`Heatmaps::new`] does, and with
@@ -193,12 +193,12 @@ pub fn estimate_of(position_m: [f32; 3], prepared: &Prepared<'_>, min_snr_db: f3
 /// and the blob (`'m`) stays borrowed: on the MCU its weights are read in place from flash or
 /// TCM.
 #[derive(Debug)]
-pub struct Network<'m, S: Sample, B, I> {
+pub struct Network<'m, S: Kernels, B, I> {
     stage: HeatmapStage<S, B, I>,
     model: Model<'m>,
 }
 
-impl<'m, S: Sample, B: AsMut<[S]>, I: AsMut<[i8]>> Network<'m, S, B, I> {
+impl<'m, S: Kernels, B: AsMut<[S]>, I: AsMut<[i8]>> Network<'m, S, B, I> {
     /// The estimator of `blob`'s network. Fails with [`SetupError::Model`] when the blob is
     /// corrupt, of another version or inconsistent, and as [`HeatmapStage::new`] when its
     /// heatmaps do not fit the radar configuration or the buffers are too short.
@@ -230,7 +230,7 @@ impl<'m, S: Sample, B: AsMut<[S]>, I: AsMut<[i8]>> Network<'m, S, B, I> {
     }
 }
 
-impl<S: Sample, B: AsMut<[S]>, I: AsMut<[i8]>> Estimator for Network<'_, S, B, I> {
+impl<S: Kernels, B: AsMut<[S]>, I: AsMut<[i8]>> Estimator for Network<'_, S, B, I> {
     fn method(&self) -> Method {
         Method::Net
     }

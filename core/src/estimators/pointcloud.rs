@@ -29,12 +29,13 @@ use super::dbscan::{Cluster, Dbscan, DbscanParams, Point, PointCloud as Cloud, M
 use super::{Estimate, Estimator, Method, Validity, MAX_CANDIDATES};
 use crate::dsp::angle::AngleProcessor;
 use crate::dsp::cfar::{Cfar, CfarConfig};
+use crate::dsp::cube::{CubeError, RangeCube};
 use crate::dsp::doppler::{DopplerProcessor, MAX_DOPPLER};
 use crate::dsp::fft::{fft, Scaling};
-use crate::dsp::range::{CubeError, RangeCube};
 use crate::dsp::window::WindowKind;
 use crate::dsp::{Frontend, ProcessingConfig, SetupError};
-use crate::num::{Cf32, Overflow, Sample};
+use crate::kernels::Kernels;
+use crate::num::{Cf32, Overflow};
 use crate::radar::{AdcFrame, RadarConfig, MAX_VIRTUAL};
 use heapless::binary_heap::{BinaryHeap, Min};
 
@@ -103,7 +104,7 @@ pub struct CloudReport {
 
 /// The point-cloud estimator.
 #[derive(Debug)]
-pub struct PointCloud<S: Sample, B> {
+pub struct PointCloud<S: Kernels, B> {
     front: Frontend<S, B>,
     doppler: DopplerProcessor<S>,
     cfg: PointCloudConfig,
@@ -133,7 +134,7 @@ const MAX_COLS: usize = crate::dsp::angle::MAX_COLS;
 /// Rows of the detection matrix kept at a time: a range CFAR window either side and the bin.
 const RING: usize = 2 * (crate::dsp::cfar::MAX_WIN + crate::dsp::cfar::MAX_GUARD) + 1;
 
-impl<S: Sample, B: AsMut<[S]>> PointCloud<S, B> {
+impl<S: Kernels, B: AsMut<[S]>> PointCloud<S, B> {
     /// The estimator with [`PointCloudConfig::default`] over `storage` (the range cube, which
     /// the Doppler FFT then overwrites: [`crate::dsp::storage_len`] elements).
     // In line into the caller: the large arrays are then built in place, not copied through
@@ -326,7 +327,7 @@ fn keep_strongest(
 }
 
 /// Direction cosines `(u, w)` of Doppler cell `k` of bin `b`.
-fn direction<S: Sample>(
+fn direction<S: Kernels>(
     geo: &Geometry<S>,
     cube: &RangeCube<'_, S>,
     angle: &AngleProcessor<S>,
@@ -416,7 +417,7 @@ fn is_peak(
     true
 }
 
-impl<S: Sample, B: AsMut<[S]>> Estimator for PointCloud<S, B> {
+impl<S: Kernels, B: AsMut<[S]>> Estimator for PointCloud<S, B> {
     fn method(&self) -> Method {
         Method::PointCloud
     }

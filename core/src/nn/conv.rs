@@ -236,7 +236,7 @@ impl Dot {
     /// The path for weight rows of `row_len` laid out from `weights`.
     fn for_rows(weights: &[i8], row_len: usize) -> Self {
         #[cfg(target_arch = "arm")]
-        let dsp = crate::dsp::r4f::dot_fits(weights, row_len);
+        let dsp = crate::arch::r4f::dot_fits(weights, row_len);
         #[cfg(not(target_arch = "arm"))]
         let dsp = {
             let _ = (weights, row_len);
@@ -258,7 +258,7 @@ impl Dot {
     fn rows_add(self, x: &[i16], weights: &[i8], acc: &mut [i32]) {
         #[cfg(target_arch = "arm")]
         if self.dsp {
-            return crate::dsp::r4f::dot_rows_add(x, weights, acc);
+            return crate::arch::r4f::dot_rows_add(x, weights, acc);
         }
         dot_rows_add(x, weights, acc)
     }

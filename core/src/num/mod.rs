@@ -166,60 +166,6 @@ pub trait Sample: Copy + Default + PartialEq + Debug + Send + Sync + 'static {
     fn butterfly(a: Self, b: Self, w: Self, halve: bool, ov: &mut Overflow) -> (Self, Self) {
         Self::combine(a, Self::twiddle_mul(w, b, ov), halve, ov)
     }
-    /// Two radix-2 DIT stages at once (radix 2², half sizes `h` and `2h`, halving after each as
-    /// `halve.0`, `halve.1`): the same butterflies as two [`Sample::radix2_stage`] calls, with the
-    /// twiddle `W_{4h}^{j+h}` taken as `−j·W_{4h}^j`. Default: the portable loop; [`Cq15`]
-    /// replaces it on the R4F with an assembly kernel that computes the same words.
-    ///
-    /// `proven_safe`: the schedule cannot overflow ([`crate::dsp::fft::Scaling::PROVEN_SAFE`]).
-    #[inline]
-    fn radix4_stage(
-        buf: &mut [Self],
-        h: usize,
-        halve: (bool, bool),
-        proven_safe: bool,
-        ov: &mut Overflow,
-    ) {
-        let _ = proven_safe;
-        crate::dsp::fft::radix4_stage_portable(buf, h, halve, ov);
-    }
-    /// One radix-2 DIT stage over `buf` (blocks of `2·half`, bit-reversed input order), with
-    /// the twiddles of [`Sample::twiddle_half_turn`]: [`crate::dsp::fft`]'s inner loop. The
-    /// default is the portable loop over [`Sample::butterfly`]; [`Cq15`] replaces it on the R4F
-    /// with an assembly kernel that computes exactly the same words.
-    #[inline]
-    fn radix2_stage(buf: &mut [Self], half: usize, halve: bool, ov: &mut Overflow) {
-        crate::dsp::fft::radix2_stage_portable(buf, half, halve, ov);
-    }
-    /// Range processing's windowing: `work[bit_reverse(i)] = from_adc(x[i]).scale_q15(g[i])`
-    /// (zero for the rest of `work`, which holds `2^bits` words), returning the largest and the
-    /// summed [`Sample::l1_lsb`] of those words (the bounds of the FFT's safe schedule).
-    /// [`Cq15`] replaces it on the R4F with an assembly kernel that computes the same words.
-    #[inline]
-    fn window_bit_reversed(x: &[Cq15], g: &[i16], work: &mut [Self], bits: u32) -> (u32, u32) {
-        crate::dsp::range::window_bit_reversed_portable(x, g, work, bits)
-    }
-    /// `dst[start + i·stride] = src[i]` for every `src[i]` that lands inside `dst`: a
-    /// channel's range bins into the bin-major cube.
-    /// [`Cq15`] replaces it on the R4F with an assembly kernel that moves the same words.
-    #[inline]
-    fn scatter(src: &[Self], dst: &mut [Self], start: usize, stride: usize) {
-        crate::dsp::range::scatter_portable(src, dst, start, stride)
-    }
-    /// `dst[start + i·stride] = c · src[i]` ([`Self::twiddle_mul`]) for every `src[i]` that
-    /// lands inside `dst`: a calibrated channel's range bins into the cube.
-    /// [`Cq15`] replaces it on the R4F with an assembly kernel that computes the same words.
-    #[inline]
-    fn scatter_mul(
-        src: &[Self],
-        c: Self,
-        dst: &mut [Self],
-        start: usize,
-        stride: usize,
-        ov: &mut Overflow,
-    ) {
-        crate::dsp::range::scatter_mul_portable(src, c, dst, start, stride, ov)
-    }
     /// `self · g` with `g` a real Q15 gain (a window coefficient).
     fn scale_q15(self, g: i16) -> Self;
     /// `self − m`.
@@ -227,15 +173,6 @@ pub trait Sample: Copy + Default + PartialEq + Debug + Send + Sync + 'static {
 
     /// `self · conj(other)` as (re, im) accumulators.
     fn cross(self, other: Self) -> (Self::Acc, Self::Acc);
-    /// `acc += Σ_i x[i]·conj(y[i])` over the common length of `x` and `y`: the angle stage's
-    /// inner loop. [`Cq15`]'s sums are exact integers, so its R4F kernel gives the same words.
-    #[inline]
-    fn cross_sum(x: &[Self], y: &[Self], acc: &mut (Self::Acc, Self::Acc)) {
-        for (a, b) in x.iter().zip(y) {
-            let p = a.cross(*b);
-            *acc = (acc.0 + p.0, acc.1 + p.1);
-        }
-    }
     /// The format the angle stage evaluates its short DFTs of lag correlations in. For
     /// [`Cq15`] an `i32` mantissa of a block (one exponent per range bin, block floating point),
     /// so a twiddle product is one 32×16 multiply (SMULWB) rather than a 64-bit one; for
@@ -271,24 +208,6 @@ pub trait Sample: Copy + Default + PartialEq + Debug + Send + Sync + 'static {
     /// `a · 2` (used by quadratic forms: the two off-diagonal terms of a Hermitian form).
     fn lag_double(a: Self::Lag) -> Self::Lag;
 
-    /// `x[i] −= mean(x)` (the mean by [`Sample::mean`] of the sum over `x`, `n = x.len()`):
-    /// static clutter removal of one range bin and channel. Saturation sets `sat`.
-    #[inline]
-    fn remove_mean(x: &mut [Self], n: u32, sat: &mut bool) {
-        crate::dsp::range::remove_mean_portable(x, n, sat);
-    }
-    /// `Σ x` as accumulators (the static background's frame mean). [`Cq15`] replaces it on the
-    /// R4F with an assembly kernel that computes the same sums.
-    #[inline]
-    fn sum(x: &[Self]) -> (Self::Acc, Self::Acc) {
-        crate::dsp::range::sum_portable(x)
-    }
-    /// `x[i] −= c` ([`Sample::sub`] of each; saturation sets `sat`). [`Cq15`] replaces it on the
-    /// R4F with an assembly kernel that computes the same words.
-    #[inline]
-    fn sub_each(x: &mut [Self], c: Self, sat: &mut bool) {
-        crate::dsp::range::sub_each_portable(x, c, sat);
-    }
     /// Mean of `n` accumulated samples (used by static clutter removal): `sum / n`.
     fn mean(sum: (Self::Acc, Self::Acc), n: u32) -> Self;
     /// The sample as an accumulator pair, for sums of samples.
@@ -405,66 +324,6 @@ impl Sample for Cq15 {
             Cq15::new(q15_out(ar + ti, halve, ov), q15_out(ai - tr, halve, ov)),
             Cq15::new(q15_out(ar - ti, halve, ov), q15_out(ai + tr, halve, ov)),
         )
-    }
-    // On the R4F these five loops are the assembly kernels of dsp/r4f.rs, which compute the
-    // same words as the trait's portable defaults (what every other target runs).
-    #[cfg(target_arch = "arm")]
-    #[inline]
-    fn radix4_stage(
-        buf: &mut [Self],
-        h: usize,
-        halve: (bool, bool),
-        proven_safe: bool,
-        ov: &mut Overflow,
-    ) {
-        crate::dsp::r4f::radix4_stage(buf, h, halve, proven_safe, ov);
-    }
-    #[cfg(target_arch = "arm")]
-    #[inline]
-    fn radix2_stage(buf: &mut [Self], half: usize, halve: bool, ov: &mut Overflow) {
-        crate::dsp::r4f::radix2_stage(buf, half, halve, ov);
-    }
-    #[cfg(target_arch = "arm")]
-    #[inline]
-    fn cross_sum(x: &[Self], y: &[Self], acc: &mut (i64, i64)) {
-        crate::dsp::r4f::cross_sum(x, y, acc);
-    }
-    #[cfg(target_arch = "arm")]
-    #[inline]
-    fn remove_mean(x: &mut [Self], n: u32, sat: &mut bool) {
-        crate::dsp::r4f::remove_mean(x, n, sat);
-    }
-    #[cfg(target_arch = "arm")]
-    #[inline]
-    fn sum(x: &[Self]) -> (i64, i64) {
-        crate::dsp::r4f::sum(x)
-    }
-    #[cfg(target_arch = "arm")]
-    #[inline]
-    fn sub_each(x: &mut [Self], c: Self, sat: &mut bool) {
-        crate::dsp::r4f::sub_each(x, c, sat);
-    }
-    #[cfg(target_arch = "arm")]
-    #[inline]
-    fn window_bit_reversed(x: &[Cq15], g: &[i16], work: &mut [Self], bits: u32) -> (u32, u32) {
-        crate::dsp::r4f::window_bit_reversed(x, g, work, bits)
-    }
-    #[cfg(target_arch = "arm")]
-    #[inline]
-    fn scatter(src: &[Self], dst: &mut [Self], start: usize, stride: usize) {
-        crate::dsp::r4f::scatter(src, dst, start, stride)
-    }
-    #[cfg(target_arch = "arm")]
-    #[inline]
-    fn scatter_mul(
-        src: &[Self],
-        c: Self,
-        dst: &mut [Self],
-        start: usize,
-        stride: usize,
-        ov: &mut Overflow,
-    ) {
-        crate::dsp::r4f::scatter_mul(src, c, dst, start, stride, ov)
     }
     #[inline]
     fn scale_q15(self, g: i16) -> Self {

@@ -295,7 +295,7 @@ pub extern "C" fn mdrone_check_rails(op: u32) -> u32 {
 /// which it updates in place. Returns 0, or `u32::MAX` when those words exceed the cube.
 #[unsafe(no_mangle)]
 pub extern "C" fn mdrone_check_cross(op: u32) -> u32 {
-    use mdrone_core::num::Sample;
+    use mdrone_core::Kernels;
     // SAFETY: as in `mdrone_check_fft`.
     let adc: &mut [Cq15] = unsafe { &mut *addr_of_mut!(MDRONE_ADC_CUBE) };
     let n = op as usize;
@@ -317,7 +317,7 @@ pub extern "C" fn mdrone_check_cross(op: u32) -> u32 {
 /// the cube.
 #[unsafe(no_mangle)]
 pub extern "C" fn mdrone_check_clutter(op: u32) -> u32 {
-    use mdrone_core::num::Sample;
+    use mdrone_core::Kernels;
     // SAFETY: as in `mdrone_check_fft`.
     let adc: &mut [Cq15] = unsafe { &mut *addr_of_mut!(MDRONE_ADC_CUBE) };
     let n = op as usize;
@@ -340,7 +340,7 @@ pub extern "C" fn mdrone_check_clutter(op: u32) -> u32 {
 /// returns 0, or `u32::MAX` for a shape it refuses.
 #[unsafe(no_mangle)]
 pub extern "C" fn mdrone_check_window(op: u32) -> u32 {
-    use mdrone_core::num::Sample;
+    use mdrone_core::Kernels;
     const MAX: usize = 1024;
     let (n, bits, skew) = (
         (op & 0xffff) as usize,

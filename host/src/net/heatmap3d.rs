@@ -30,7 +30,7 @@ use anyhow::{bail, Result};
 use mdrone_core::dsp::heatmap::{HeatmapConfig, Heatmaps};
 use mdrone_core::dsp::range::RangeCube;
 use mdrone_core::dsp::Frontend;
-use mdrone_core::Sample;
+use mdrone_core::Kernels;
 
 /// Elevation bins of the ablation's volumes (see the module doc for why 8).
 pub const DEFAULT_ELEVATION_BINS: usize = 8;
@@ -114,7 +114,7 @@ impl Volumes {
     /// The stage for `front`'s cube; a clear error when the 2-D settings are refused by
     /// [`Heatmaps::new`] (the same checks: chirps, bins, range window, the ISK's array) or the
     /// elevation bins are not a power of two in 2..=32.
-    pub fn new<S: Sample, B: AsMut<[S]>>(
+    pub fn new<S: Kernels, B: AsMut<[S]>>(
         front: &Frontend<S, B>,
         cfg: &Heatmap3dConfig,
     ) -> Result<Self> {
@@ -168,7 +168,7 @@ impl Volumes {
 
     /// The frame's volumes into `out` ([`Self::input_len`] values), using `power` as scratch
     /// (resized as needed). Fails when `out`'s length or the cube's shape is wrong.
-    pub fn compute<S: Sample>(
+    pub fn compute<S: Kernels>(
         &self,
         cube: &RangeCube<'_, S>,
         power: &mut Vec<f32>,
@@ -264,6 +264,7 @@ mod tests {
     use mdrone_core::dsp::{storage_len, ProcessingConfig};
     use mdrone_core::radar::{AdcFrame, RadarConfig, VirtualArray};
     use mdrone_core::Cq15;
+    use mdrone_core::Sample;
 
     /// One frame of a point target `(range_m, az_deg, el_deg)` moving at `v_m_s` radially
     /// (static clutter removal keeps it), amplitude `a_lsb`, plus seeded noise of about

@@ -164,7 +164,7 @@ pub(crate) fn window_bit_reversed(
     let n = x.len().min(g.len());
     // The kernel writes `work[rev(i)]`, `rev(i) < 2^bits`: `work` must hold 2^bits words.
     if n == 0 || bits == 0 || bits > 10 || work.len() < (1usize << bits) || n > work.len() {
-        return super::range::window_bit_reversed_portable(x, g, work, bits);
+        return crate::kernels::portable::window_bit_reversed_portable(x, g, work, bits);
     }
     if n == 1 << bits && g.as_ptr() as usize % 4 == 0 {
         return window_bit_reversed_pairs(x, g, work, bits);
@@ -203,7 +203,7 @@ pub(crate) fn window_bit_reversed(
         );
     }
     for i in n..(1usize << bits) {
-        if let Some(w) = work.get_mut(super::fft::bit_reverse(i, bits)) {
+        if let Some(w) = work.get_mut(crate::kernels::portable::bit_reverse(i, bits)) {
             *w = Cq15::new(0, 0);
         }
     }
@@ -534,7 +534,7 @@ radix4_fixed!(fixed4_hc, pair_halving, pair_clipping);
 radix4_fixed!(fixed4_ch, pair_clipping, pair_halving);
 radix4_fixed!(fixed4_cc, pair_clipping, pair_clipping);
 
-/// Two radix-2 stages as one radix-2² pass, as [`super::fft::radix4_stage_portable`].
+/// Two radix-2 stages as one radix-2² pass, as [`crate::kernels::portable::radix4_stage_portable`].
 ///
 /// The kernels check no saturation in non-halving levels, so a schedule not proven safe with
 /// such a level takes the portable path (same words, and it reports saturation).
@@ -548,7 +548,7 @@ pub(crate) fn radix4_stage(
     let n = buf.len();
     let unchecked_ok = proven_safe || (halve1 && halve2);
     if !unchecked_ok || h == 0 || !h.is_power_of_two() || 4 * h > MAX_FFT || n % (4 * h) != 0 {
-        super::fft::radix4_stage_portable(buf, h, (halve1, halve2), ov);
+        crate::kernels::portable::radix4_stage_portable(buf, h, (halve1, halve2), ov);
         return;
     }
     let blocks = n / (4 * h);
@@ -613,7 +613,7 @@ pub(crate) fn radix4_stage(
 pub(crate) fn remove_mean(x: &mut [Cq15], n: u32, sat: &mut bool) {
     if x.len() >= 1 << 16 {
         // A row long enough to need a 64-bit sum: the portable loop.
-        super::range::remove_mean_portable(x, n, sat);
+        crate::kernels::portable::remove_mean_portable(x, n, sat);
         return;
     }
     let m = <Cq15 as crate::num::Sample>::mean(sum(x), n);
@@ -640,7 +640,7 @@ macro_rules! sum_word {
 pub(crate) fn sum(x: &[Cq15]) -> (i64, i64) {
     let len = x.len();
     if len == 0 || len >= 1 << 16 {
-        return super::range::sum_portable(x);
+        return crate::kernels::portable::sum_portable(x);
     }
     let (sre, sim): (i32, i32);
     // SAFETY: reads the `len` words of `x` (Cq15 is a 4-byte aligned word), `4·(len / 4)` of
@@ -773,7 +773,7 @@ fn scatter_fits(n: usize, dst_len: usize, start: usize, stride: usize) -> bool {
 pub(crate) fn scatter(src: &[Cq15], dst: &mut [Cq15], start: usize, stride: usize) {
     let n = src.len();
     if !scatter_fits(n, dst.len(), start, stride) {
-        return super::range::scatter_portable(src, dst, start, stride);
+        return crate::kernels::portable::scatter_portable(src, dst, start, stride);
     }
     // SAFETY: reads the `n` words of `src`; writes `dst[start + i·stride]` for `i < n`, all
     // inside `dst` (checked above). Cq15 is a 4-byte aligned word.
@@ -809,7 +809,7 @@ pub(crate) fn scatter_mul(
 ) {
     let n = src.len();
     if !scatter_fits(n, dst.len(), start, stride) || c.re == i16::MIN || c.im == i16::MIN {
-        return super::range::scatter_mul_portable(src, c, dst, start, stride, ov);
+        return crate::kernels::portable::scatter_mul_portable(src, c, dst, start, stride, ov);
     }
     let q: u32;
     // SAFETY: reads the `n` words of `src`; writes `dst[start + i·stride]` for `i < n`, all
@@ -960,7 +960,7 @@ macro_rules! radix2_fixed {
 radix2_fixed!(fixed2_halving, pair_halving);
 radix2_fixed!(fixed2_checked, pair_checked);
 
-/// One radix-2 DIT stage over `buf`, as [`super::fft::radix2_stage_portable`]. The FFT uses
+/// One radix-2 DIT stage over `buf`, as [`crate::kernels::portable::radix2_stage_portable`]. The FFT uses
 /// it for the first stage of odd-sized transforms (`half = 1`: many blocks, one twiddle), so
 /// the kernel walks the blocks for each twiddle; other shapes take the portable loop.
 pub(crate) fn radix2_stage(buf: &mut [Cq15], half: usize, halve: bool, ov: &mut Overflow) {
@@ -968,7 +968,7 @@ pub(crate) fn radix2_stage(buf: &mut [Cq15], half: usize, halve: bool, ov: &mut 
     let ok = half > 0 && half.is_power_of_two() && half <= MAX_FFT / 2 && n % (2 * half) == 0;
     let groups = if ok { n / (2 * half) } else { 0 };
     if half >= groups {
-        super::fft::radix2_stage_portable(buf, half, halve, ov);
+        crate::kernels::portable::radix2_stage_portable(buf, half, halve, ov);
         return;
     }
     let (off, step) = ((half * 4) as u32, (2 * half * 4) as u32);
