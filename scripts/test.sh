@@ -14,6 +14,8 @@ cd "$(dirname "$0")/.."
 echo "== cargo fmt --check and clippy -D warnings (the workspace, with the training stack)"
 cargo fmt --all --check
 cargo clippy --workspace --all-targets --features mdrone/train -- -D warnings
+# The core's docs: no broken links (a renamed item must take its docs along).
+RUSTDOCFLAGS="-D warnings" cargo doc -p mdrone-core --no-deps
 
 echo "== firmware for armv7r-none-eabihf (Cortex-R4F)"
 firmware-sim/build-firmware.sh

@@ -31,7 +31,7 @@
 //!
 //! ## Unsafe code
 //!
-//! `#![deny(unsafe_code)]`, with two exceptions. `dsp/r4f.rs`, compiled only for ARM, holds the
+//! `#![deny(unsafe_code)]`, with two exceptions. `arch/r4f.rs`, compiled only for ARM, holds the
 //! Cortex-R4F's assembly kernels (FFT stages, windowing, clutter mean, cross-correlation
 //! sums, the int8 dot product). `nn/blob.rs` views a model blob's bytes as its int8 weights in place (one
 //! `from_raw_parts` of `u8` as `i8`, same layout). Each states its memory contract in a `# Safety` section, is reached only through a

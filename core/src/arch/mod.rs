@@ -1,7 +1,7 @@
 //! Each instruction set's kernels, apart from the portable code: `r4f.rs`, the Cortex-R4F's
-//! assembly for the hot loops of [`Cq15`] (and the int8 dot product of `nn::conv`), each
+//! assembly for the hot loops of [`Cq15`](crate::num::Cq15) (and the int8 dot product of `nn::conv`), each
 //! computing the same words as its portable body in [`crate::kernels::portable`] (checked on
-//! the emulated R4F by `firmware-sim`). On ARM, [`Cq15`]'s [`Kernels`] are these.
+//! the emulated R4F by `firmware-sim`). On ARM, [`Cq15`](crate::num::Cq15)'s [`Kernels`](crate::kernels::Kernels) are these.
 
 #[cfg(target_arch = "arm")]
 pub(crate) mod r4f;

@@ -25,7 +25,7 @@
 //!
 //! # Fixed point
 //! The lag correlations are exact 64-bit sums. Before the short DFTs they are brought to one
-//! block format per range bin ([`Sample::Lag`]: 23-bit `i32` mantissas and a shared exponent),
+//! block format per range bin ([`Sample::Lag`](crate::num::Sample::Lag): 23-bit `i32` mantissas and a shared exponent),
 //! so each twiddle product is one 32×16-bit multiply (SMULWB on the R4F); powers leave in the
 //! accumulator scale again, comparable across bins.
 //!
@@ -287,7 +287,7 @@ impl<S: Kernels> AngleProcessor<S> {
     /// from them the row pairs' lag correlations.
     ///
     /// The bin-major cube holds each channel's loops contiguously, so every pair is one
-    /// [`Sample::cross_sum`] along two rows: the accumulators stay in registers for a whole row.
+    /// [`Kernels::cross_sum`] along two rows: the accumulators stay in registers for a whole row.
     fn accumulate(&mut self, cube: &RangeCube<'_, S>, bin: usize, terms: Terms) {
         let loops = cube.loops();
         // The bin's [channel][loop] block, copied once into local memory (TCMB on the R4F,

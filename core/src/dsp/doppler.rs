@@ -10,7 +10,7 @@
 //! Each row gets the latest-halving safe schedule ([`Scaling::safe`]) from its windowed words;
 //! the rows of one range bin are then brought to that bin's largest shift, so the channels of a
 //! bin can be combined coherently (angle of arrival) and non-coherently (detection). Bins keep
-//! their own shift, which [`DopplerProcessor::power`] undoes: powers of all bins are in one
+//! their own shift, which [`DopplerProcessor::row_power`] undoes: powers of all bins are in one
 //! scale.
 
 use super::cube::RangeCube;

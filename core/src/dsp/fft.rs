@@ -1,8 +1,8 @@
-//! Decimation-in-time FFT, in place, for sizes 2..=1024, generic over [`Sample`].
+//! Decimation-in-time FFT, in place, for sizes 2..=1024, generic over [`Sample`](crate::num::Sample).
 //!
 //! # Structure
-//! Radix 2²: the radix-2 stages are done two at a time ([`Sample::radix4_stage`]; an odd
-//! stage count starts with one [`Sample::radix2_stage`]). A pass computes exactly the
+//! Radix 2²: the radix-2 stages are done two at a time ([`Kernels::radix4_stage`]; an odd
+//! stage count starts with one [`Kernels::radix2_stage`]). A pass computes exactly the
 //! butterflies of its two radix-2 stages, taking the second stage's twiddle `W_{4h}^{j+h}` as
 //! `−j·W_{4h}^j` (an exact rotation), so it loads and stores each value once for two stages;
 //! the first pass of an even-sized FFT has only unit twiddles and multiplies nothing. On the
@@ -13,7 +13,7 @@
 //! # Scaling
 //! A fixed-point FFT must scale to avoid overflow: each radix-2 stage can double the largest
 //! value. [`Scaling`] says after which stages the butterfly outputs are halved (rounded
-//! towards −∞, at most ¾ LSB per output, see [`Sample::butterfly`]); [`FftReport::shift`] tells how
+//! towards −∞, at most ¾ LSB per output, see [`Sample::butterfly`](crate::num::Sample::butterfly)); [`FftReport::shift`] tells how
 //! many halvings were applied, so the output is `DFT(x) / 2^shift`. The same schedule is applied
 //! to the `f32` reference (there halving is exact), so both paths give the same scale. A
 //! schedule from [`Scaling::safe`] is marked [`Scaling::PROVEN_SAFE`]; the R4F kernels then

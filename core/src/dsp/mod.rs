@@ -4,13 +4,10 @@
 //! [`Frontend`] bundles the range and angle stages for one configuration; every estimator
 //! starts from it.
 //!
-//! On the R4F (`target_arch = "arm"`) six inner loops run as A32 assembly with the DSP
-//! instructions, in `r4f.rs`: the radix-2 and radix-2² FFT stages, the windowing, the
-//! clutter-removal mean, the angle stage's cross-correlation sums and the network's int8 dot
-//! product (`nn::conv`). Each replaces a
-//! [`Sample`] method of [`crate::num::Cq15`] whose portable body is the reference, with the
-//! same integer results; with `nn/blob.rs`'s view of a blob's weights it is the crate's
-//! `unsafe` code (the crate docs, "Unsafe code").
+//! The inner loops (the FFT stages, the windowing, the clutter-removal mean, the angle
+//! stage's cross-correlation sums) are [`crate::kernels::Kernels`] methods, so every stage
+//! here asks for `S: Kernels`: their portable bodies are the reference, and on the R4F
+//! ([`crate::arch`]) [`crate::num::Cq15`] runs A32 assembly with the same integer results.
 
 pub mod angle;
 pub mod background;

@@ -532,7 +532,7 @@ pub fn remove_static_clutter<S: Kernels>(cube: &mut RangeCube<'_, S>) -> bool {
 }
 
 /// How many I or Q words of `x` sit at the int16 rails (a clipped ADC), as
-/// [`crate::radar::clipped_words`] defines it: on the R4F a SIMD kernel (`dsp/r4f.rs`; the
+/// [`crate::radar::clipped_words`] defines it: on the R4F a SIMD kernel (`arch/r4f.rs`; the
 /// definition's halfword compares over the ADC cube in L3 took about 1.5 M cycles a frame).
 pub fn clipped_words(x: &[Cq15]) -> usize {
     #[cfg(target_arch = "arm")]

@@ -70,7 +70,7 @@ pub const FEATURES_LEN: usize = CURRENT_LEN + HISTORY * PAST_LEN;
 pub const TRACK_LEN: usize = 4;
 /// The network's input length: the features and the previous estimate's, rounded up to whole
 /// words with inputs that are always zero, so that the first layer's weight rows suit the
-/// R4F's SMLAD dot product (`dsp::r4f::dot_fits`: word-aligned rows, a multiple of four
+/// R4F's SMLAD dot product (`arch::r4f::dot_fits`: word-aligned rows, a multiple of four
 /// long); 393 values would take the portable loop, 0.70 M cycles more a frame
 /// (`mdrone-fwsim profile --method learned`).
 pub const INPUT_LEN: usize = (FEATURES_LEN + TRACK_LEN).next_multiple_of(4);

@@ -50,7 +50,7 @@ pub trait Kernels: Sample {
     fn scatter(src: &[Self], dst: &mut [Self], start: usize, stride: usize) {
         portable::scatter_portable(src, dst, start, stride)
     }
-    /// `dst[start + i·stride] = c · src[i]` ([`Self::twiddle_mul`]) for every `src[i]` that
+    /// `dst[start + i·stride] = c · src[i]` ([`Sample::twiddle_mul`]) for every `src[i]` that
     /// lands inside `dst`: a calibrated channel's range bins into the cube.
     /// [`Cq15`] replaces it on the R4F with an assembly kernel that computes the same words.
     #[inline]

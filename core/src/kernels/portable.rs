@@ -5,7 +5,7 @@
 use crate::num::trig::MAX_FFT;
 use crate::num::{Cq15, Overflow, Sample};
 
-/// `i` with its low `bits` bits reversed: where input `i` goes in [`fft_bit_reversed`]'s
+/// `i` with its low `bits` bits reversed: where input `i` goes in [`fft_bit_reversed`](crate::dsp::fft::fft_bit_reversed)'s
 /// input order (one RBIT on the R4F).
 #[inline]
 pub fn bit_reverse(i: usize, bits: u32) -> usize {

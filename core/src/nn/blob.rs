@@ -289,7 +289,7 @@ impl<'a> Reader<'a> {
 
 /// The blob's bytes as the int8 weights they are, without a copy (the weights of a model in
 /// flash stay in flash).
-// The crate's second narrow `unsafe` exception (after `dsp/r4f.rs`).
+// The crate's second narrow `unsafe` exception (after `arch/r4f.rs`).
 #[allow(unsafe_code)]
 pub(crate) fn as_i8(b: &[u8]) -> &[i8] {
     // SAFETY: `i8` and `u8` have the same size and alignment and every bit pattern is a valid

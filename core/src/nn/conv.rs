@@ -223,7 +223,7 @@ const MAX_PADDED_WEIGHTS: usize = 1024;
 /// How a layer's dot products run.
 ///
 /// Portable: `Σ x·w` in order. On the R4F, when the weight rows are word-aligned and a
-/// multiple of four long: the SMLAD kernel of `dsp::r4f`, which reads the inputs arranged
+/// multiple of four long: the SMLAD kernel of `arch::r4f`, which reads the inputs arranged
 /// `(0, 2, 1, 3)` within each group of four (the order SXTB16 unpacks four int8 weights in),
 /// so the arrangement is done once per input row, not once per weight row. Integer sums are
 /// exact, so both give the same result.
@@ -265,7 +265,7 @@ impl Dot {
 }
 
 /// `acc[o] += Σ p·w[o]` (wrapping) over the rows of `weights`, two rows per pass over `p`.
-/// The portable reference of the R4F's kernel (`dsp/r4f.rs`).
+/// The portable reference of the R4F's kernel (`arch/r4f.rs`).
 fn dot_rows_add(p: &[i16], weights: &[i8], acc: &mut [i32]) {
     let n = p.len();
     if n == 0 {

@@ -295,7 +295,7 @@ impl Sample for Cq15 {
         trig::TWIDDLE_Q15[i.min(trig::MAX_FFT / 2 - 1)]
     }
     // The integer semantics of the R4F's DSP instructions, so that the assembly kernels
-    // (dsp/r4f.rs) and these references give the same words:
+    // (arch/r4f.rs) and these references give the same words:
     //   t = sat16((w·b + 2^14) >> 15)   SMLSD/SMLADX with + 2^14, SSAT #16
     //   halving:  (a ± t) >> 1          SHADD16/SHSUB16, SHSAX/SHASX (floor; cannot overflow)
     //   otherwise sat16(a ± t)          QADD16/QSUB16, QSAX/QASX
@@ -397,7 +397,7 @@ impl Sample for Cq15 {
     fn lag_double(a: i32) -> i32 {
         a.wrapping_mul(2)
     }
-    /// Rounded half away from zero; [`mean_i16`] is the same in i32, for sums that fit.
+    /// Rounded half away from zero; `mean_i16` is the same in i32, for sums that fit.
     fn mean(sum: (i64, i64), n: u32) -> Self {
         let n = n.max(1) as i64;
         let div = |s: i64| {
