@@ -44,6 +44,8 @@
 //! angle from boresight towards +x, elevation from the x-y plane towards +z.
 #![no_std]
 #![deny(unsafe_code)]
+// Every unsafe block says why it is sound (`// SAFETY:`), on every target clippy checks.
+#![deny(clippy::undocumented_unsafe_blocks)]
 #![warn(missing_docs)]
 
 pub mod arch;
