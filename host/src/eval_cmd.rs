@@ -84,6 +84,39 @@ pub(crate) fn split_tag(
     }
 }
 
+/// Sequence `id`'s registrations of `vs` (one per variant), read from the file of split
+/// `tag` in `dir` when it holds them, else fitted on `scene` and stored there first; the
+/// numbers applied are always the stored ones, so a resumed run applies the same.
+pub(crate) fn stored_registration(
+    dir: &std::path::Path,
+    tag: &str,
+    id: u32,
+    scene: &mdrone::sim::RegistrationScene,
+    vs: &[Variant],
+    settings: &eval::Settings,
+) -> Result<Vec<Result<mdrone::register::Registration, mdrone::register::RegisterError>>> {
+    use mdrone::register;
+    let path = dir.join(format!(
+        "{tag}_seq{id:03}_{}.csv",
+        mdrone::sim::registration::design_tag()
+    ));
+    let points = scene.points.len();
+    if let Some(r) = std::fs::read_to_string(&path)
+        .ok()
+        .and_then(|t| register::parse_csv(&t, vs, points))
+    {
+        return Ok(r);
+    }
+    let r = register::register_variants(scene, vs, settings, &|| {})?;
+    let tmp = path.with_extension("csv.tmp");
+    std::fs::write(&tmp, register::to_csv(vs, &r))
+        .with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, &path)?;
+    // As stored, so that a resumed run applies the same numbers.
+    register::parse_csv(&std::fs::read_to_string(&path)?, vs, points)
+        .context("re-reading a registration just written")
+}
+
 /// Register every flight of the split to the room ([`mdrone::register`]): each sequence's
 /// registration capture is simulated and every variant fitted on its own estimates (resumed
 /// from and saved to `a.out/frames`), then applied to that sequence's frames in `all`. A
@@ -111,25 +144,7 @@ pub(crate) fn register_split(
             pb.inc(1);
             continue;
         };
-        let path = a.out.join("frames").join(format!(
-            "{tag}_seq{id:03}_{}.csv",
-            mdrone::sim::registration::design_tag()
-        ));
-        let cached = std::fs::read_to_string(&path)
-            .ok()
-            .and_then(|t| register::parse_csv(&t, vs, scene.points.len()));
-        let regs = match cached {
-            Some(r) => r,
-            None => {
-                let r = register::register_variants(&scene, vs, &settings, &|| {})?;
-                let tmp = path.with_extension("csv.tmp");
-                std::fs::write(&tmp, register::to_csv(vs, &r))?;
-                std::fs::rename(&tmp, &path)?;
-                // As stored, so that a resumed run applies the same numbers.
-                register::parse_csv(&std::fs::read_to_string(&path)?, vs, scene.points.len())
-                    .context("re-reading a registration just written")?
-            }
-        };
+        let regs = stored_registration(&a.out.join("frames"), &tag, id, &scene, vs, &settings)?;
         register::apply(all.iter_mut().filter(|r| r.sequence == id), &regs);
         flights += 1;
         for (vi, r) in regs.iter().enumerate() {

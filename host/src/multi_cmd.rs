@@ -8,10 +8,9 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use mdrone::eval::Variant;
 use mdrone::multi::{self, MultiFrame};
-use mdrone::register;
 use mdrone::score::mot::MotConfig;
 
-use crate::{parse_split, progress, split_tag, EvalArgs};
+use crate::{parse_split, progress, split_tag, stored_registration, EvalArgs};
 
 /// Evaluate the split of `a` with `drones` drones per flight (above one) with the untracked
 /// variants of `vs`; write `multi.md` and `multi_trajectory.svg` into `dir` and return the
@@ -61,23 +60,9 @@ pub(crate) fn eval_multi(
         pb.set_position(per_seq * (sequences.len() as u64 + 1));
         if !a.no_register {
             if let Some(scene) = scenario.registration() {
-                let reg_path = frames_dir.join(format!(
-                    "{}_seq{id:03}_{}.csv",
-                    split_tag(&spec, &vs, &settings),
-                    mdrone::sim::registration::design_tag()
-                ));
-                let cached = std::fs::read_to_string(&reg_path)
-                    .ok()
-                    .and_then(|t| register::parse_csv(&t, &vs, scene.points.len()));
-                let regs = match cached {
-                    Some(r) => r,
-                    None => {
-                        let r = register::register_variants(&scene, &vs, &settings, &|| {})?;
-                        std::fs::write(&reg_path, register::to_csv(&vs, &r))
-                            .with_context(|| format!("writing {}", reg_path.display()))?;
-                        r
-                    }
-                };
+                // The single-drone split's registration: the same scene (drone 1 alone).
+                let tag = split_tag(&spec, &vs, &settings);
+                let regs = stored_registration(&frames_dir, &tag, id, &scene, &vs, &settings)?;
                 multi::register(&mut frames, &regs);
             }
         }

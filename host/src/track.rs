@@ -159,34 +159,10 @@ impl Pipeline {
         if self.multi.is_none() {
             return Ok(vec![self.process_adc(frame)?]);
         }
-        let Locator::Adc { estimator, radar } = &mut self.locator else {
-            anyhow::bail!("this pipeline takes point clouds, not ADC frames");
-        };
-        let restarted = match self.last {
-            Some(last) if frame.index <= last => {
-                estimator.reset();
-                true
-            }
-            Some(last) => {
-                let missing = frame.index.saturating_sub(last).saturating_sub(1);
-                if missing > 0 {
-                    estimator.gap(missing.min(u64::from(u32::MAX)) as u32);
-                }
-                false
-            }
-            None => false,
-        };
+        let restarted = self.last.is_some_and(|last| frame.index <= last);
         let lossy = frame.is_lossy();
         let mut cands = [Estimate::invalid(Validity::NoTarget); MAX_CANDIDATES];
-        let (estimate, n) = match AdcFrame::new(radar, &frame.samples) {
-            Ok(_) if lossy => {
-                estimator.gap(1);
-                (Estimate::invalid(Validity::BadFrame), 0)
-            }
-            Ok(f) => estimator.estimate_candidates(&f, &mut cands),
-            Err(_) => (Estimate::invalid(Validity::BadFrame), 0),
-        };
-        let n = if lossy { 0 } else { n };
+        let (estimate, n) = self.estimate_adc(frame, &mut cands)?;
         let (estimate, cands) = match &self.registration {
             Some(r) => {
                 for c in &mut cands[..n] {
@@ -268,11 +244,23 @@ impl Pipeline {
 
     /// Process one raw ADC frame. Errors only when the pipeline is a point-cloud one.
     pub fn process_adc(&mut self, frame: &LiveFrame) -> Result<Report> {
+        let (estimate, _) = self.estimate_adc(frame, &mut [])?;
+        Ok(self.finish(frame.index, &estimate, frame.is_lossy()))
+    }
+
+    /// The estimator's answer to one raw ADC frame and, when `out` is not empty, its
+    /// candidates into `out` (how many). The estimator keeps a background across frames: it
+    /// is told what the link lost and started again when the stream restarts; a lossy frame
+    /// counts as missing (its zero-filled samples would enter the background) and is a bad
+    /// frame without candidates. Errors only when the pipeline is a point-cloud one.
+    fn estimate_adc(
+        &mut self,
+        frame: &LiveFrame,
+        out: &mut [Estimate],
+    ) -> Result<(Estimate, usize)> {
         let Locator::Adc { estimator, radar } = &mut self.locator else {
             anyhow::bail!("this pipeline takes point clouds, not ADC frames");
         };
-        // The estimator keeps a background across frames: tell it what the link lost, and
-        // start it again when the stream restarts.
         match self.last {
             Some(last) if frame.index <= last => estimator.reset(),
             Some(last) => {
@@ -283,17 +271,15 @@ impl Pipeline {
             }
             None => {}
         }
-        let lossy = frame.is_lossy();
-        let estimate = match AdcFrame::new(radar, &frame.samples) {
-            // Zero-filled samples would enter the background: a lossy frame counts as missing.
-            Ok(_) if lossy => {
+        Ok(match AdcFrame::new(radar, &frame.samples) {
+            Ok(_) if frame.is_lossy() => {
                 estimator.gap(1);
-                Estimate::invalid(Validity::BadFrame)
+                (Estimate::invalid(Validity::BadFrame), 0)
             }
-            Ok(f) => estimator.estimate(&f),
-            Err(_) => Estimate::invalid(Validity::BadFrame),
-        };
-        Ok(self.finish(frame.index, &estimate, lossy))
+            Ok(f) if out.is_empty() => (estimator.estimate(&f), 0),
+            Ok(f) => estimator.estimate_candidates(&f, out),
+            Err(_) => (Estimate::invalid(Validity::BadFrame), 0),
+        })
     }
 
     /// Process one device point cloud. Errors only when the pipeline is an ADC one.

@@ -666,6 +666,9 @@ pub fn decide_all<N: Refiner + ?Sized>(
         }
         let kept = est.position_m;
         for (i, (ci, xi)) in candidates[..n].iter().zip(inputs).enumerate() {
+            if i == best {
+                continue;
+            }
             // Another drone's candidate is judged on its own: the past frames' features are
             // the kept drone's.
             let mut x = *xi;
@@ -675,7 +678,7 @@ pub fn decide_all<N: Refiner + ?Sized>(
             let d2: f32 = (0..3)
                 .map(|k| (e.position_m[k] - kept[k]) * (e.position_m[k] - kept[k]))
                 .sum();
-            if i != best && e.is_valid() && d2 > rule.combine_m * rule.combine_m {
+            if e.is_valid() && d2 > rule.combine_m * rule.combine_m {
                 put(e);
             }
         }
