@@ -5,7 +5,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 target=armv7r-none-eabihf
-export RUSTFLAGS="${RUSTFLAGS:-} -C target-cpu=cortex-r4f"
+# -D warnings: the ARM-only code (the R4F kernels of `arch`) is linted here, where it compiles.
+export RUSTFLAGS="${RUSTFLAGS:-} -C target-cpu=cortex-r4f -D warnings"
 if rustup target list --installed 2>/dev/null | grep -qx "$target"; then
   cargo build -p mdrone-core --release --target "$target"
 elif [ -x /usr/bin/rustc ] && [ -x /usr/bin/cargo ] && [ -d /usr/lib/rustlib/src/rust/library ]; then

@@ -11,11 +11,13 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-echo "== cargo fmt --check and clippy -D warnings (the workspace, with the training stack)"
+echo "== cargo fmt --check, clippy -D warnings (the workspace, with the training stack), docs -D warnings"
 cargo fmt --all --check
 cargo clippy --workspace --all-targets --features mdrone/train -- -D warnings
-# The core's docs: no broken links (a renamed item must take its docs along).
-RUSTDOCFLAGS="-D warnings" cargo doc -p mdrone-core --no-deps
+# The docs: no broken links (a renamed item must take its docs along), with and without the
+# training stack (its modules are linked only when built).
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --features mdrone/train
+RUSTDOCFLAGS="-D warnings" cargo doc -p mdrone --no-deps
 
 echo "== firmware for armv7r-none-eabihf (Cortex-R4F)"
 firmware-sim/build-firmware.sh

@@ -20,7 +20,7 @@
 //! | store | STR, STRB/H, STRD, STREX | 1 | TRM / GCC `cortex_r4_store_1_2` |
 //! | load/store multiple | LDM/POP, STM/PUSH of n registers | ⌈n/2⌉ (+1 if a load) | 64-bit TCM port, GCC `load3_4` = 2; +1 load-use assumed |
 //! | branch, direct | B, BL, BLX imm | 1 predicted, 8 mispredicted | TRM Table 14-10 |
-//! | branch, return | BX LR, POP {…,PC}, LDR PC,[SP],#4, MOV PC,LR | 1 predicted by the return stack, 9 not | TRM Table 14-10 |
+//! | branch, return | BX LR, POP {…,PC}, LDR PC,\[SP\],#4, MOV PC,LR | 1 predicted by the return stack, 9 not | TRM Table 14-10 |
 //! | branch, indirect | BX Rm, BLX Rm, other writes of PC | 9 | TRM Table 14-10 (BLX Rm: 9) |
 //! | VFP simple | VMOV, VABS, VNEG, VCMP, VMRS/VMSR, core↔VFP moves | 1 | GCC `cortex_r4_fcpys`/`ffariths` (1 issue) |
 //! | VFP arith (f32) | VADD, VSUB, VMUL, VNMUL, VCVT | 2 | GCC latency 3 − 1 (its "base latencies are 1 more than the TRM"): the TRM result latency, assumed always waited for |

@@ -6,7 +6,7 @@
 //! smaller than a packet) and windows 1..=4. Property: no panic; every frame has
 //! `frame_samples` samples and at most `frame_bytes` lost; frame indices strictly increase; the
 //! frames in flight stay bounded; the counters agree with the frames given out and the
-//! datagrams fed. `host/tests/dca1000_udp.rs` checks the same on stable with seeded input.
+//! datagrams fed. `host/tests/dca1000_udp/assembly.rs` checks the same on stable with seeded input.
 
 #![no_main]
 

@@ -2,7 +2,7 @@
 //!
 //! Property: `decode_frame` and the stream reader never panic; the stream reader accounts for
 //! every byte (in a returned frame or skipped); and every decoded frame's points, re-encoded and
-//! decoded again, come back bit for bit. `host/tests/tlv.rs` checks the same on stable with
+//! decoded again, come back bit for bit. `host/tests/tlv/stream.rs` checks the same on stable with
 //! seeded random, truncated and corrupted input.
 
 #![no_main]

@@ -48,7 +48,7 @@ pub struct Variant {
     pub method: Method,
     /// Its arithmetic.
     pub arith: Arith,
-    /// The estimates went through the tracker ([`add_tracked`]).
+    /// The estimates went through the tracker ([`crate::eval::add_tracked`]).
     pub tracked: bool,
 }
 

@@ -2,7 +2,8 @@
 //! through others, to one that imports it (the layers `num` ← `kernels` ← `arch` ← `dsp` ←
 //! the estimators, and within each folder). Read from the sources: every `crate::…` and
 //! `super::…` path of a file (its unit tests left out) is an edge to the module it names; a
-//! folder's `mod.rs` re-exporting its children (`pub use child::Item`) is not an import.
+//! folder's `mod.rs` re-exporting its children (`pub use child::Item`) is not an import. The
+//! same holds between the top-level modules (`dsp`, `nn`, `radar`, …), each taken whole.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -165,6 +166,34 @@ fn no_module_of_the_core_imports_one_that_imports_it() {
         cyclic.is_empty(),
         "modules in an import loop: {cyclic:?}\n(each one's imports: {:?})",
         cyclic.iter().map(|m| (m, &graph[*m])).collect::<Vec<_>>()
+    );
+    // The top-level modules too (a folder and everything in it as one): no folder reaches
+    // back to itself through another, though no single file does.
+    let top = |m: &str| m.split("::").next().unwrap_or("").to_string();
+    let mut folders: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for (m, edges) in &graph {
+        let e = folders.entry(top(m)).or_default();
+        e.extend(edges.iter().map(|n| top(n)).filter(|n| *n != top(m)));
+    }
+    folders.remove("");
+    let folder_reach = |from: &str| -> BTreeSet<String> {
+        let mut seen = BTreeSet::new();
+        let mut todo: Vec<String> = folders[from].iter().cloned().collect();
+        while let Some(n) = todo.pop() {
+            if seen.insert(n.clone()) {
+                todo.extend(folders.get(&n).into_iter().flatten().cloned());
+            }
+        }
+        seen
+    };
+    let cyclic: Vec<&String> = folders
+        .keys()
+        .filter(|m| folder_reach(m).contains(*m))
+        .collect();
+    assert!(
+        cyclic.is_empty(),
+        "top-level modules in an import loop: {cyclic:?}\n(each one's imports: {:?})",
+        cyclic.iter().map(|m| (m, &folders[*m])).collect::<Vec<_>>()
     );
     // The layers the issue asks for, one way.
     let reaches = |a: &str, b: &str| reach(a).contains(b);

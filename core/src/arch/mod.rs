@@ -1,13 +1,15 @@
 //! Each instruction set's kernels, apart from the portable code: `r4f.rs`, the Cortex-R4F's
-//! assembly for the hot loops of [`Cq15`](crate::num::Cq15) (and the int8 dot product of `nn::conv`), each
-//! computing the same words as its portable body in [`crate::kernels::portable`] (checked on
-//! the emulated R4F by `firmware-sim`). On ARM, [`Cq15`](crate::num::Cq15)'s [`Kernels`](crate::kernels::Kernels) are these.
+//! assembly for the hot loops of [`Cq15`](crate::num::Cq15) and for the network layers' int8
+//! dot product, each computing the same words as its portable body in
+//! [`crate::kernels::portable`] (checked on the emulated R4F by `firmware-sim`). On ARM,
+//! [`Cq15`](crate::num::Cq15)'s [`Kernels`](crate::kernels::Kernels) and `i8`'s
+//! [`DotKernels`](crate::kernels::DotKernels) are these.
 
 #[cfg(target_arch = "arm")]
 pub(crate) mod r4f;
 
 #[cfg(target_arch = "arm")]
-use crate::kernels::Kernels;
+use crate::kernels::{DotKernels, Kernels};
 #[cfg(target_arch = "arm")]
 use crate::num::{Cq15, Overflow};
 
@@ -62,5 +64,18 @@ impl Kernels for Cq15 {
         ov: &mut Overflow,
     ) {
         r4f::scatter_mul(src, c, dst, start, stride, ov)
+    }
+}
+
+/// The R4F's SMLAD dot product over an arranged input, with the same sums as the rows in order.
+#[cfg(target_arch = "arm")]
+impl DotKernels for i8 {
+    #[inline]
+    fn arranged_fits(weights: &[i8], row_len: usize) -> bool {
+        r4f::dot_fits(weights, row_len)
+    }
+    #[inline(always)]
+    fn arranged_rows_add(x: &[i16], weights: &[i8], acc: &mut [i32]) {
+        r4f::dot_rows_add(x, weights, acc);
     }
 }

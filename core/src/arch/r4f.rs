@@ -998,7 +998,7 @@ pub(crate) fn dot_fits(weights: &[i8], row_len: usize) -> bool {
 }
 
 /// `acc[o] += Σ_i x[i]·w[o][i]` for the rows `w[o]` of `x.len()` weights each, as the
-/// portable `nn::conv::dot_rows_add`, with `x` arranged `(0, 2, 1, 3)` in each group of four.
+/// portable [`crate::kernels::portable::dot_rows_add`], with `x` arranged `(0, 2, 1, 3)` in each group of four.
 ///
 /// # Int8 dot product
 /// The convolutions' and fully connected layers' inner loop, two rows per pass: per group of
@@ -1019,7 +1019,7 @@ pub(crate) fn dot_rows_add(x: &[i16], weights: &[i8], acc: &mut [i32]) {
         && word(x.as_ptr() as usize)
         && word(weights.as_ptr() as usize);
     if !fits {
-        return arranged_portable(x, weights, acc);
+        return crate::kernels::portable::arranged_rows_add(x, weights, acc);
     }
     if pairs > 0 {
         // SAFETY: for each of the `pairs` row pairs, reads the `n` halfwords of `x` (n/4
@@ -1072,28 +1072,7 @@ pub(crate) fn dot_rows_add(x: &[i16], weights: &[i8], acc: &mut [i32]) {
     if acc.len() % 2 == 1 {
         let o = acc.len() - 1;
         if let (Some(a), Some(w)) = (acc.get_mut(o..), weights.get(o * n..)) {
-            arranged_portable(x, w, a);
+            crate::kernels::portable::arranged_rows_add(x, w, a);
         }
-    }
-}
-
-/// [`dot_rows_add`] in Rust: the same sums, reading the arrangement by index.
-fn arranged_portable(x: &[i16], weights: &[i8], acc: &mut [i32]) {
-    let n = x.len();
-    if n == 0 {
-        return;
-    }
-    let full = n - n % 4;
-    let at = |i: usize| match i % 4 {
-        1 if i < full => i + 1,
-        2 if i < full => i - 1,
-        _ => i,
-    };
-    for (a, w) in acc.iter_mut().zip(weights.chunks_exact(n)) {
-        let mut s = 0i32;
-        for (i, &v) in x.iter().enumerate() {
-            s = s.wrapping_add(v as i32 * w.get(at(i)).copied().unwrap_or(0) as i32);
-        }
-        *a = a.wrapping_add(s);
     }
 }

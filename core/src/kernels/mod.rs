@@ -2,7 +2,8 @@
 //! body ([`portable`]), and an instruction set's own kernels override it for its format in
 //! [`crate::arch`] (the R4F's assembly for [`Cq15`]), with the same words. Dependencies run one
 //! way: `num` ← `kernels` ← `arch`, and the signal chain (`dsp`, the estimators) above them
-//! asks for `S: Kernels`.
+//! asks for `S: Kernels`. The network layers' int8 dot product is the same kind of kernel on
+//! the weight format, [`DotKernels`] for `i8`.
 
 pub mod portable;
 
@@ -98,3 +99,28 @@ impl Kernels for Cf32 {}
 /// Every target but the R4F runs the portable bodies ([`crate::arch`] has the R4F's).
 #[cfg(not(target_arch = "arm"))]
 impl Kernels for Cq15 {}
+
+/// The network layers' int8 dot product, on the weight format (`i8`), in two forms: rows in
+/// order ([`portable::dot_rows_add`], every target) and, where an instruction set has a faster
+/// kernel for it, an input *arranged* `(0, 2, 1, 3)` in each group of four (the order the R4F's
+/// SXTB16 unpacks four int8 weights in), so the arrangement is done once per input row, not
+/// once per weight row. Both give the same integer sums.
+pub trait DotKernels {
+    /// Whether [`DotKernels::arranged_rows_add`] takes weight rows of `row_len` laid out from
+    /// `weights`. Default: no (the rows run in order).
+    #[inline]
+    fn arranged_fits(weights: &[i8], row_len: usize) -> bool {
+        let _ = (weights, row_len);
+        false
+    }
+    /// `acc[o] += Σ x·w[o]` (wrapping) over the rows of `weights` (`x.len()` each, one per
+    /// element of `acc`), with `x` arranged. Default: [`portable::arranged_rows_add`].
+    #[inline(always)]
+    fn arranged_rows_add(x: &[i16], weights: &[i8], acc: &mut [i32]) {
+        portable::arranged_rows_add(x, weights, acc);
+    }
+}
+
+/// Every target but the R4F runs the int8 rows in order ([`crate::arch`] has the R4F's).
+#[cfg(not(target_arch = "arm"))]
+impl DotKernels for i8 {}

@@ -156,3 +156,105 @@ pub fn window_bit_reversed_portable<S: Sample>(
     }
     (max_l1, sum_l1)
 }
+
+/// `acc[o] += Σ p·w[o]` (wrapping) over the rows of `weights`, two rows per pass over `p`.
+/// The portable reference of the R4F's kernel (`arch/r4f.rs`), for rows in order.
+pub fn dot_rows_add(p: &[i16], weights: &[i8], acc: &mut [i32]) {
+    let n = p.len();
+    if n == 0 {
+        return;
+    }
+    for (a, rows) in acc.chunks_mut(2).zip(weights.chunks(2 * n)) {
+        let (w0, w1) = rows.split_at(n.min(rows.len()));
+        for (a, s) in a.iter_mut().zip(dot2_i16(p, w0, w1)) {
+            *a = a.wrapping_add(s);
+        }
+    }
+}
+
+/// `[Σ p·w0, Σ p·w1]` over a patch of offset inputs (at most 255 + 128 in magnitude, so an
+/// i16) against int8 weights, each patch value loaded once for both rows; 0 for an empty
+/// `w1`. The i32 sums cannot overflow for any row up to `nn::conv::MAX_FC_INPUT`.
+#[inline(always)]
+fn dot2_i16(p: &[i16], w0: &[i8], w1: &[i8]) -> [i32; 2] {
+    if w1.is_empty() {
+        let mut acc = 0i32;
+        for (&p, &w) in p.iter().zip(w0) {
+            acc += p as i32 * w as i32;
+        }
+        return [acc, 0];
+    }
+    let (mut a0, mut a1) = (0i32, 0i32);
+    for ((&p, &w0), &w1) in p.iter().zip(w0).zip(w1) {
+        let p = p as i32;
+        a0 += p * w0 as i32;
+        a1 += p * w1 as i32;
+    }
+    [a0, a1]
+}
+
+/// [`dot_rows_add`]'s sums over an input arranged `(0, 2, 1, 3)` in each whole group of four
+/// (the order the R4F's SXTB16 unpacks four int8 weights in), reading the arrangement by index.
+pub fn arranged_rows_add(x: &[i16], weights: &[i8], acc: &mut [i32]) {
+    let n = x.len();
+    if n == 0 {
+        return;
+    }
+    let full = n - n % 4;
+    let at = |i: usize| match i % 4 {
+        1 if i < full => i + 1,
+        2 if i < full => i - 1,
+        _ => i,
+    };
+    for (a, w) in acc.iter_mut().zip(weights.chunks_exact(n)) {
+        let mut s = 0i32;
+        for (i, &v) in x.iter().enumerate() {
+            s = s.wrapping_add(v as i32 * w.get(at(i)).copied().unwrap_or(0) as i32);
+        }
+        *a = a.wrapping_add(s);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The arranged form gives the in-order sums for every length (whole groups of four and a
+    /// tail), odd and even row counts, and the extreme values.
+    #[test]
+    fn arranged_rows_sum_as_the_rows_in_order() {
+        let mut seed = 0x2545_f491_u32;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed
+        };
+        for n in 1..=37usize {
+            for rows in 1..=5usize {
+                let x: [i16; 37] = core::array::from_fn(|i| match (n + i) % 9 {
+                    0 => 383,
+                    1 => -383,
+                    _ => (next() % 767) as i16 - 383,
+                });
+                let w: [i8; 37 * 5] = core::array::from_fn(|i| match i % 11 {
+                    0 => -128,
+                    1 => 127,
+                    _ => next() as i8,
+                });
+                let (x, w) = (&x[..n], &w[..n * rows]);
+                let mut arranged = [0i16; 37];
+                arranged[..n].copy_from_slice(x);
+                for g in arranged[..n].chunks_exact_mut(4) {
+                    g.swap(1, 2);
+                }
+                let (mut want, mut got) = ([7i32; 5], [7i32; 5]);
+                dot_rows_add(x, w, &mut want[..rows]);
+                arranged_rows_add(&arranged[..n], w, &mut got[..rows]);
+                assert_eq!(got, want, "n {n}, rows {rows}");
+                let direct: i32 = x.iter().zip(w).map(|(&a, &b)| a as i32 * b as i32).sum();
+                assert_eq!(want[0], 7 + direct);
+            }
+        }
+    }
+}

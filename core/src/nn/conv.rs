@@ -2,6 +2,7 @@
 //! int32 accumulators and per-output-channel requantisation.
 
 use super::{check, Requant, ShapeError};
+use crate::kernels::{portable, DotKernels};
 
 /// The shape of a 2-D convolution: a stride per axis, symmetric zero padding (padding is the
 /// input's zero point, so it adds nothing to an accumulator).
@@ -223,7 +224,7 @@ const MAX_PADDED_WEIGHTS: usize = 1024;
 /// How a layer's dot products run.
 ///
 /// Portable: `Σ x·w` in order. On the R4F, when the weight rows are word-aligned and a
-/// multiple of four long: the SMLAD kernel of `arch::r4f`, which reads the inputs arranged
+/// multiple of four long: its [`DotKernels`] (the SMLAD kernel of `arch::r4f`), which reads the inputs arranged
 /// `(0, 2, 1, 3)` within each group of four (the order SXTB16 unpacks four int8 weights in),
 /// so the arrangement is done once per input row, not once per weight row. Integer sums are
 /// exact, so both give the same result.
@@ -234,15 +235,11 @@ struct Dot {
 
 impl Dot {
     /// The path for weight rows of `row_len` laid out from `weights`.
+    #[inline]
     fn for_rows(weights: &[i8], row_len: usize) -> Self {
-        #[cfg(target_arch = "arm")]
-        let dsp = crate::arch::r4f::dot_fits(weights, row_len);
-        #[cfg(not(target_arch = "arm"))]
-        let dsp = {
-            let _ = (weights, row_len);
-            false
-        };
-        Self { dsp }
+        Self {
+            dsp: <i8 as DotKernels>::arranged_fits(weights, row_len),
+        }
     }
     /// Put one row of offset inputs into the order [`Dot::sums`] reads.
     fn arrange(self, x: &mut [i16]) {
@@ -256,48 +253,12 @@ impl Dot {
     /// `acc`), with `x` arranged.
     #[inline(always)]
     fn rows_add(self, x: &[i16], weights: &[i8], acc: &mut [i32]) {
-        #[cfg(target_arch = "arm")]
         if self.dsp {
-            return crate::arch::r4f::dot_rows_add(x, weights, acc);
-        }
-        dot_rows_add(x, weights, acc)
-    }
-}
-
-/// `acc[o] += Σ p·w[o]` (wrapping) over the rows of `weights`, two rows per pass over `p`.
-/// The portable reference of the R4F's kernel (`arch/r4f.rs`).
-fn dot_rows_add(p: &[i16], weights: &[i8], acc: &mut [i32]) {
-    let n = p.len();
-    if n == 0 {
-        return;
-    }
-    for (a, rows) in acc.chunks_mut(2).zip(weights.chunks(2 * n)) {
-        let (w0, w1) = rows.split_at(n.min(rows.len()));
-        for (a, s) in a.iter_mut().zip(dot2_i16(p, w0, w1)) {
-            *a = a.wrapping_add(s);
+            <i8 as DotKernels>::arranged_rows_add(x, weights, acc)
+        } else {
+            portable::dot_rows_add(x, weights, acc)
         }
     }
-}
-
-/// `[Σ p·w0, Σ p·w1]` over a patch of offset inputs (at most 255 + 128 in magnitude, so an
-/// i16) against int8 weights, each patch value loaded once for both rows; 0 for an empty
-/// `w1`. The i32 sums cannot overflow for any row up to [`MAX_FC_INPUT`].
-#[inline(always)]
-fn dot2_i16(p: &[i16], w0: &[i8], w1: &[i8]) -> [i32; 2] {
-    if w1.is_empty() {
-        let mut acc = 0i32;
-        for (&p, &w) in p.iter().zip(w0) {
-            acc += p as i32 * w as i32;
-        }
-        return [acc, 0];
-    }
-    let (mut a0, mut a1) = (0i32, 0i32);
-    for ((&p, &w0), &w1) in p.iter().zip(w0).zip(w1) {
-        let p = p as i32;
-        a0 += p * w0 as i32;
-        a1 += p * w1 as i32;
-    }
-    [a0, a1]
 }
 
 /// Most inputs [`fully_connected_s8`] takes.

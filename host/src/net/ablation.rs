@@ -10,7 +10,7 @@
 //! - 2D CNN only: the first chirp, no LSTM (the head reads its token), with and without
 //!   self-attention (over one token it is one more residual layer). Its input is the first
 //!   chirp of the same cached heatmaps, so it is normalised to the whole frame's peak;
-//! - 3D CNN + LSTM, with and without self-attention ([`super::net3d`]): the same chirps, range
+//! - 3D CNN + LSTM, with and without self-attention (`net::net3d`, built with the `train` feature): the same chirps, range
 //!   window and azimuth bins as volumes with 8 elevation bins ([`super::heatmap3d`], cached
 //!   apart from the 2-D heatmaps), the same channels, strides and tail. Scored with burn in
 //!   `f32` (the 2-D rows with the `f32` reference [`super::FloatNet`], which burn matches).

@@ -153,7 +153,7 @@ pub struct FloatNet {
 }
 
 /// The layers after the feature extractor: features → token, attention, the LSTM and the
-/// head. The 3-D CNN ablation variant ([`super::net3d`]) has the same ones.
+/// head. The 3-D CNN ablation variant (`net::net3d`, built with the `train` feature) has the same ones.
 #[derive(Clone, Debug)]
 pub struct FTail {
     /// Features → token.

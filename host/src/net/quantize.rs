@@ -3,7 +3,7 @@
 //! (one scale per gate matrix for the LSTM), asymmetric int8 activations whose ranges come
 //! from a calibration set, int32 biases at `s_in · s_w`, Q31 multipliers. Beyond TFLite's
 //! defaults, each measured against the f32 network on test flights: the biases are corrected
-//! for the mean error of the rounded weights ([`corrected_bias`]; the largest single gain),
+//! for the mean error of the rounded weights (`corrected_bias`; the largest single gain),
 //! the CNN maps have per-channel scales (folded into the next layer's weights), and the
 //! attention's `P·V`, the residual stream and the head's hidden layers are int16.
 
@@ -229,7 +229,7 @@ fn per_channel(p: Probe) -> bool {
 
 /// The grid of each activation the core network quantises, as [`QuantNet::quantize`] sets it
 /// from `ranges`: int8 asymmetric from the range, per channel for the CNN maps
-/// ([`per_channel`]), the two CNNs' last layers on one zero point (their features
+/// (`per_channel`), the two CNNs' last layers on one zero point (their features
 /// concatenate), the attention logits symmetric; int16 symmetric for the tensors the core
 /// keeps in int16 (`P·V`, the residual stream, the head's two hidden layers). The LSTM cell
 /// (int16, a power-of-two scale) and the attention's output projection (fused with the

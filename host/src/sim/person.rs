@@ -9,14 +9,14 @@
 //! model and MATLAB's `backscatterPedestrian` (16 segments) use: the torso and head carry the
 //! bulk translation, the limbs swing about the shoulder and hip at the stride frequency, arms
 //! in anti-phase with the leg on their side (Chen; van Dorp & Groen, IEE Proc. RSN 150(5)
-//! 2003, https://repository.tudelft.nl/view/tno/uuid%3Ad39b048a-7cf4-4c7f-8908-ca221aab302b;
-//! https://uk.mathworks.com/help/radar/ref/backscatterpedestrian.html). Measured gait
+//! 2003, <https://repository.tudelft.nl/view/tno/uuid%3Ad39b048a-7cf4-4c7f-8908-ca221aab302b>;
+//! <https://uk.mathworks.com/help/radar/ref/backscatterpedestrian.html>). Measured gait
 //! signatures show the dominant returns from the trunk, thigh and lower leg (Boulic–Thalmann
-//! sonar study, https://discovery.researcher.life/article/applications-of-fresnel-kirchhoff-diffraction-theory-in-the-analysis-of-human-motion-doppler-sonar-grams/502b944090b9304280bea7b3c4ac9527).
+//! sonar study, <https://discovery.researcher.life/article/applications-of-fresnel-kirchhoff-diffraction-theory-in-the-analysis-of-human-motion-doppler-sonar-grams/502b944090b9304280bea7b3c4ac9527>).
 //!
 //! | quantity | value | source |
 //! |---|---|---|
-//! | walking speed | 0.8–1.5 m/s on the straight | typical preferred speed 1.42 m/s (Mapbox `MBDefaultWalkingSpeed`, https://docs.mapbox.com/ios/directions/api/2.0.0-beta.4/Extensions/LocationSpeed.html); range \[U\] |
+//! | walking speed | 0.8–1.5 m/s on the straight | typical preferred speed 1.42 m/s (Mapbox `MBDefaultWalkingSpeed`, <https://docs.mapbox.com/ios/directions/api/2.0.0-beta.4/Extensions/LocationSpeed.html>); range \[U\] |
 //! | height | 1.6–1.9 m | \[U\] adult |
 //! | step length | 0.41 × height | \[U\] anthropometric rule of thumb |
 //! | cadence (steps/s) | speed / step length, 1.5–2.2 Hz (≈ 1.8 Hz at 1.3 m/s, 1.75 m); limbs swing at half of it (stride ≈ 0.9 Hz) | brief's 1.8–2 Hz / ≈ 1 Hz; \[U\] |
@@ -25,7 +25,7 @@
 //! | leg swing | ±25–35° about the hip, shin scatterer 0.35 H below it | \[U\] |
 //! | peak limb speed | ≈ 2.5–3 × the torso (≈ 1.9 m/s swing + 1.3 m/s walk) | matches the brief's 2–4 × |
 //! | torso RCS | −8…−2 dBsm | human RCS at 60–77 GHz roughly −10…0 dBsm for the torso (brief); JRC measured humans at 24/77 GHz with band averages close to each other (Fortuny-Guasch & Chareau, EUR 25762, doi:10.2788/80844); exact figures \[U\] |
-//! | part RCS vs torso | head −6 dB, each arm −6 dB, each leg −3 dB | body-surface-area shares (rule of nines: trunk 36 %, each leg 18 %, head and each arm 9 %), the weighting of the Lund & Browder chart that Geisheimer et al.'s high-resolution Doppler gait model assigns (https://www.scilit.net/publications/93199f780cb9e61d9cc81c5565281872) |
+//! | part RCS vs torso | head −6 dB, each arm −6 dB, each leg −3 dB | body-surface-area shares (rule of nines: trunk 36 %, each leg 18 %, head and each arm 9 %), the weighting of the Lund & Browder chart that Geisheimer et al.'s high-resolution Doppler gait model assigns (<https://www.scilit.net/publications/93199f780cb9e61d9cc81c5565281872>) |
 //!
 //! The speed profile along the path is constant on the straight and turns smoothly at each
 //! end: over [`TURN_S`] = 1 s the velocity goes as `v·cos(πτ/T)` from +v to −v, so the

@@ -101,7 +101,7 @@ pub(super) const SRR: &str =
 /// Processing commands of TI's xWR68xx labs, with the labs that use them, from the `.cfg`
 /// files and CLI tables of TI's mmWave industrial toolbox 4.x and radar toolbox 1.x labs.
 /// They configure the lab's processing chain (detection, angle estimation, tracking, zones,
-/// vital signs, …), never the chirps or the ADC data: accepted with a [`CfgNote`].
+/// vital signs, …), never the chirps or the ADC data: accepted with a [`CfgNote`](super::CfgNote).
 pub const LAB_COMMANDS: &[(&str, &str)] = &[
     // 3-D people counting / tracking (gtrack) point-cloud chain and scene.
     ("dynamicRACfarCfg", GTRACK_3D),
