@@ -4,6 +4,66 @@
 
 use crate::*;
 
+#[derive(Args, Clone)]
+pub(crate) struct EvalArgs {
+    /// Comma-separated methods: pointcloud, fft2d, fft3d, music2d, music3d, net (the paper's
+    /// network), learned.
+    #[arg(
+        long,
+        default_value = "pointcloud,fft2d,fft3d,music2d,music3d,net,learned",
+        value_delimiter = ','
+    )]
+    pub(crate) methods: Vec<String>,
+    /// Also evaluate the f32 reference of each method.
+    #[arg(long)]
+    pub(crate) float: bool,
+    /// Leave out the rows of each method with the tracker (the Kalman filter of `mdrone track`).
+    #[arg(long)]
+    pub(crate) no_tracker: bool,
+    /// Score in the radar's own frame: leave out the registration to the room (before each
+    /// flight the drone on a stand at surveyed points; every estimator's boresight offset
+    /// fitted on its own estimates there, `mdrone::register`).
+    #[arg(long)]
+    pub(crate) no_register: bool,
+    /// Choose the tracker's settings per method on this split (use --split val) and write
+    /// them to OUT/tracker_tuning.md (with --drones: the multi-target tracker's track life,
+    /// OUT/multi_tracker_tuning.md).
+    #[arg(long)]
+    pub(crate) tune_tracker: bool,
+    /// Split to evaluate: train, val or test.
+    #[arg(long, default_value = "test")]
+    pub(crate) split: String,
+    #[command(flatten)]
+    pub(crate) data: DatasetArgs,
+    /// Output folder for table.csv, table.md and per-frame results (also the resume state).
+    #[arg(long, default_value = "out/eval")]
+    pub(crate) out: PathBuf,
+    /// Evaluate a recorded capture (folder, sidecar or .bin with sidecar) instead of the
+    /// simulated split; scored against its ground-truth CSV when it has one.
+    #[arg(long)]
+    pub(crate) input: Option<PathBuf>,
+    /// With --input: score this track log (`mdrone track --out csv:FILE`) against the
+    /// capture's ground truth, by frame number, instead of running estimators.
+    #[arg(long, requires = "input")]
+    pub(crate) log: Option<PathBuf>,
+    /// With --input: the radar's registration to the room (`mdrone register`'s file), taken
+    /// out of every variant's estimates before scoring.
+    #[arg(long, requires = "input", value_name = "FILE")]
+    pub(crate) registration: Option<PathBuf>,
+    /// With --input: the radar .cfg the capture was recorded with (for a .bin without sidecar).
+    #[arg(long, requires = "input")]
+    pub(crate) input_cfg: Option<PathBuf>,
+    /// With --input: the file is a TI out-of-box demo UART stream (point clouds made on the
+    /// device, e.g. the visualiser's `.dat`), located with mdrone's DBSCAN. Detected
+    /// automatically when the file starts with the demo's magic word.
+    #[arg(long, requires = "input")]
+    pub(crate) tlv: bool,
+    #[command(flatten)]
+    pub(crate) pointcloud: EstimatorArgs,
+    #[command(flatten)]
+    pub(crate) radar: RadarArgs,
+}
+
 pub(crate) fn parse_split(s: &str) -> Result<Split> {
     Ok(match s {
         "train" => Split::Train,

@@ -7,6 +7,7 @@
 
 pub mod calibrate;
 pub mod dataset;
+pub mod error_report;
 pub mod estimators;
 pub mod eval;
 pub mod io;

@@ -14,6 +14,7 @@ use mdrone_core::radar::ArrayKind;
 use mdrone_core::{Method, RadarConfig};
 
 mod calibrate_cmd;
+mod demo_cmd;
 mod eval_cmd;
 mod learn_cmd;
 mod multi_cmd;
@@ -22,6 +23,11 @@ mod report_cmd;
 mod sim_cmd;
 mod track_cmd;
 mod train_cmd;
+
+use demo_cmd::DemoArgs;
+use eval_cmd::EvalArgs;
+use report_cmd::ReportArgs;
+use sim_cmd::SimArgs;
 
 use eval_cmd::*;
 use report_cmd::report;
@@ -356,157 +362,6 @@ impl DatasetArgs {
     }
 }
 
-#[derive(Args)]
-struct DemoArgs {
-    /// Flight length, s (at most 20).
-    #[arg(long, default_value_t = 20.0)]
-    seconds: f64,
-    /// Scenario seed.
-    #[arg(long, default_value_t = 2020)]
-    seed: u64,
-    /// Also run the f32 reference of each estimator.
-    #[arg(long)]
-    float: bool,
-    /// Score in the radar's own frame, without first registering it to the room (the drone
-    /// on a stand at surveyed points, as `mdrone register` does with recordings).
-    #[arg(long)]
-    no_register: bool,
-    /// Also write the point-cloud estimator's clouds as a TI out-of-box demo UART stream
-    /// (TLVs 1 and 7), for TI's visualiser and the readers made for the device.
-    #[arg(long)]
-    tlv_out: Option<PathBuf>,
-    #[command(flatten)]
-    pointcloud: EstimatorArgs,
-}
-
-#[derive(Args, Clone)]
-struct EvalArgs {
-    /// Comma-separated methods: pointcloud, fft2d, fft3d, music2d, music3d, net (the paper's
-    /// network), learned.
-    #[arg(
-        long,
-        default_value = "pointcloud,fft2d,fft3d,music2d,music3d,net,learned",
-        value_delimiter = ','
-    )]
-    methods: Vec<String>,
-    /// Also evaluate the f32 reference of each method.
-    #[arg(long)]
-    float: bool,
-    /// Leave out the rows of each method with the tracker (the Kalman filter of `mdrone track`).
-    #[arg(long)]
-    no_tracker: bool,
-    /// Score in the radar's own frame: leave out the registration to the room (before each
-    /// flight the drone on a stand at surveyed points; every estimator's boresight offset
-    /// fitted on its own estimates there, `mdrone::register`).
-    #[arg(long)]
-    no_register: bool,
-    /// Choose the tracker's settings per method on this split (use --split val) and write
-    /// them to OUT/tracker_tuning.md (with --drones: the multi-target tracker's track life,
-    /// OUT/multi_tracker_tuning.md).
-    #[arg(long)]
-    tune_tracker: bool,
-    /// Split to evaluate: train, val or test.
-    #[arg(long, default_value = "test")]
-    split: String,
-    #[command(flatten)]
-    data: DatasetArgs,
-    /// Output folder for table.csv, table.md and per-frame results (also the resume state).
-    #[arg(long, default_value = "out/eval")]
-    out: PathBuf,
-    /// Evaluate a recorded capture (folder, sidecar or .bin with sidecar) instead of the
-    /// simulated split; scored against its ground-truth CSV when it has one.
-    #[arg(long)]
-    input: Option<PathBuf>,
-    /// With --input: score this track log (`mdrone track --out csv:FILE`) against the
-    /// capture's ground truth, by frame number, instead of running estimators.
-    #[arg(long, requires = "input")]
-    log: Option<PathBuf>,
-    /// With --input: the radar's registration to the room (`mdrone register`'s file), taken
-    /// out of every variant's estimates before scoring.
-    #[arg(long, requires = "input", value_name = "FILE")]
-    registration: Option<PathBuf>,
-    /// With --input: the radar .cfg the capture was recorded with (for a .bin without sidecar).
-    #[arg(long, requires = "input")]
-    input_cfg: Option<PathBuf>,
-    /// With --input: the file is a TI out-of-box demo UART stream (point clouds made on the
-    /// device, e.g. the visualiser's `.dat`), located with mdrone's DBSCAN. Detected
-    /// automatically when the file starts with the demo's magic word.
-    #[arg(long, requires = "input")]
-    tlv: bool,
-    #[command(flatten)]
-    pointcloud: EstimatorArgs,
-    #[command(flatten)]
-    radar: RadarArgs,
-}
-
-#[derive(Args)]
-struct ReportArgs {
-    /// The evaluation to report (its per-frame results are reused from --out/frames); its rows
-    /// always include the f32 references (`--float` is implied).
-    #[command(flatten)]
-    eval: EvalArgs,
-    /// The report folder.
-    #[arg(long, default_value = "out/report")]
-    report_out: PathBuf,
-    /// Table III's host rows: seconds of samples per row (criterion's method; a tenth as much
-    /// warm-up).
-    #[arg(long, default_value_t = 3.0)]
-    timing_s: f64,
-    /// Table III's host rows: frames of the split's first sequence, taken in turn.
-    #[arg(long, default_value_t = 20)]
-    timing_frames: usize,
-    /// Table III's R4F figures: `auto` runs `mdrone-fwsim report --csv` when it sits beside
-    /// this binary and the firmware is built, a path reads that CSV, `off` leaves them out.
-    #[arg(long, default_value = "auto")]
-    fwsim: String,
-    /// Fig. 11: `shipped` draws the ablation run that ships with mdrone (models/ablation.csv),
-    /// a path reads another `mdrone ablation` run's ablation.csv, `off` leaves it out.
-    #[arg(long, default_value = "shipped")]
-    ablation: String,
-    /// The generalisation table's held-out conditions (`none` for no table).
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "drone,hall,multipath,snr,drift,person"
-    )]
-    conditions: Vec<String>,
-    /// The generalisation table's methods: the networks and the best baselines.
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "fft3d,music3d,net,learned"
-    )]
-    generalisation_methods: Vec<String>,
-    /// The generalisation table's flights: the split's sequences, this many seconds each.
-    #[arg(long, default_value_t = 20.0)]
-    generalisation_seconds: f64,
-    /// The multi-drone section: drones per flight (a count or a range such as 2-3), or `off`.
-    #[arg(long, default_value = "2-3")]
-    multi_drones: String,
-    /// The multi-drone section's methods (those that yield several candidates).
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "pointcloud,fft3d,learned"
-    )]
-    multi_methods: Vec<String>,
-}
-
-#[derive(Args)]
-struct SimArgs {
-    #[command(flatten)]
-    data: DatasetArgs,
-    /// Only these sequence ids (comma-separated); default all.
-    #[arg(long, value_delimiter = ',')]
-    ids: Vec<u32>,
-    /// Write each sequence as a DCA1000 capture folder DIR/seq_NNN (adc_data_Raw_*.bin, sidecar,
-    /// ground truth). Finished sequences are skipped, so an interrupted run resumes.
-    #[arg(long)]
-    out: Option<PathBuf>,
-    #[command(flatten)]
-    radar: RadarArgs,
-}
-
 fn progress(len: u64, what: &str) -> ProgressBar {
     let pb = ProgressBar::new(len);
     pb.set_style(
@@ -539,9 +394,19 @@ fn parse_methods(names: &[String]) -> Result<Vec<Method>> {
         .collect()
 }
 
-fn main() -> Result<()> {
-    match Cli::parse().cmd {
-        Cmd::Demo(a) => demo(a),
+fn main() -> std::process::ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("Error: {}", mdrone::error_report::error_report(e.as_ref()));
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.cmd {
+        Cmd::Demo(a) => demo_cmd::demo(a),
         Cmd::Eval(a) => eval_cmd(a),
         Cmd::Sim(a) => sim(a),
         Cmd::Info(a) => info(a),
@@ -554,117 +419,6 @@ fn main() -> Result<()> {
         Cmd::Register(a) => register_cmd::register(a),
         Cmd::Report(a) => report(a),
     }
-}
-
-fn demo(a: DemoArgs) -> Result<()> {
-    if !(a.seconds > 0.0 && a.seconds <= 20.0) {
-        bail!("--seconds must be in (0, 20]");
-    }
-    let settings = a.pointcloud.settings()?;
-    let radar = RadarConfig::default();
-    let scenario = mdrone::sim::Scenario::random(a.seed, &radar, a.seconds);
-    let scene = (!a.no_register).then(|| scenario.registration()).flatten();
-    let sim = mdrone::sim::Simulator::new(scenario);
-    let vs = variants(&Method::ALL, a.float);
-    println!(
-        "mdrone demo: {:.0} s simulated flight (seed {}), IWR6843ISK 3-D profile, {} frames at {:.0} Hz",
-        a.seconds,
-        a.seed,
-        sim.num_frames(),
-        1.0 / radar.frame_period_s()
-    );
-    let t0 = Instant::now();
-    let registration_frames: usize = scene
-        .as_ref()
-        .map_or(0, |s| s.points.iter().map(|p| p.scenario_frames()).sum());
-    let registrations = match &scene {
-        Some(scene) => {
-            let frames = registration_frames;
-            let pb = progress(frames as u64, "registration");
-            let r = mdrone::register::register_variants(scene, &vs, &settings, &|| pb.inc(1))?;
-            pb.finish_and_clear();
-            println!(
-                "registered to the room first: the drone on a stand at {} surveyed points, {} s \
-                 each ({frames} frames); every estimator's boresight offset fitted on its own \
-                 estimates (--no-register: the radar's own frame)",
-                scene.points.len(),
-                mdrone::sim::registration::HOLD_S
-            );
-            Some(r)
-        }
-        None => None,
-    };
-    let pb = progress(sim.num_frames() as u64, "demo");
-    let mut results = eval::run_source(&sim, 0, &vs, &settings, &|| pb.inc(1))?;
-    pb.finish_and_clear();
-    if let Some(r) = &registrations {
-        mdrone::register::apply(&mut results, r);
-    }
-    let stats = eval::statistics(&vs, &results);
-    println!("{}", eval::markdown(&stats, true));
-    println!(
-        "{} frames simulated and processed in {:.1} s; ms/frame is single-thread time inside the estimator (Q15 unless marked f32).",
-        results.len() + registration_frames,
-        t0.elapsed().as_secs_f64()
-    );
-    if let Some(path) = &a.tlv_out {
-        write_clouds(&sim, &radar, &settings, path)?;
-    }
-    Ok(())
-}
-
-/// The point-cloud estimator's clouds of every frame of `sim`, as an out-of-box demo stream.
-fn write_clouds(
-    sim: &mdrone::sim::Simulator,
-    radar: &RadarConfig,
-    settings: &eval::Settings,
-    path: &std::path::Path,
-) -> Result<()> {
-    use mdrone::io::tlv::{StreamWriter, TlvPoint};
-    use mdrone_core::estimators::{dbscan::PointCloud as Cloud, PointCloud};
-    use mdrone_core::Cq15;
-    let p = settings.processing;
-    let setup = |e: mdrone_core::dsp::SetupError| anyhow::anyhow!("point cloud: {e}");
-    let n = mdrone_core::dsp::storage_len::<Cq15>(radar, &p).map_err(setup)?;
-    let storage = vec![Cq15::default(); n];
-    let mut est =
-        PointCloud::with_config(radar, &p, &settings.pointcloud, storage).map_err(setup)?;
-    let file =
-        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-    let mut w = StreamWriter::new(std::io::BufWriter::new(file));
-    let mut frame = vec![Cq15::default(); radar.frame_samples()];
-    let mut cloud = Box::new(Cloud::new());
-    let mut points = 0;
-    for i in 0..sim.num_frames() {
-        sim.frame(i, &mut frame)?;
-        let f = mdrone_core::AdcFrame::new(radar, &frame)
-            .map_err(|e| anyhow::anyhow!("frame {i}: {e:?}"))?;
-        est.cloud(&f, &mut cloud)
-            .map_err(|e| anyhow::anyhow!("frame {i}: {e:?}"))?;
-        let pts: Vec<TlvPoint> = cloud
-            .iter()
-            .map(|q| TlvPoint {
-                snr_db: Some(q.snr_db),
-                noise_db: None,
-                ..TlvPoint::new(
-                    q.position_m[0],
-                    q.position_m[1],
-                    q.position_m[2],
-                    q.doppler_m_s,
-                )
-            })
-            .collect();
-        points += pts.len();
-        w.write_frame(&pts, None)?;
-    }
-    w.flush()?;
-    println!(
-        "point clouds ({} frames, {} points) written to {} (TI out-of-box demo format)",
-        sim.num_frames(),
-        points,
-        path.display()
-    );
-    Ok(())
 }
 
 fn info(a: RadarArgs) -> Result<()> {

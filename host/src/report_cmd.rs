@@ -4,6 +4,59 @@
 
 use crate::*;
 
+#[derive(Args)]
+pub(crate) struct ReportArgs {
+    /// The evaluation to report (its per-frame results are reused from --out/frames); its rows
+    /// always include the f32 references (`--float` is implied).
+    #[command(flatten)]
+    pub(crate) eval: EvalArgs,
+    /// The report folder.
+    #[arg(long, default_value = "out/report")]
+    pub(crate) report_out: PathBuf,
+    /// Table III's host rows: seconds of samples per row (criterion's method; a tenth as much
+    /// warm-up).
+    #[arg(long, default_value_t = 3.0)]
+    pub(crate) timing_s: f64,
+    /// Table III's host rows: frames of the split's first sequence, taken in turn.
+    #[arg(long, default_value_t = 20)]
+    pub(crate) timing_frames: usize,
+    /// Table III's R4F figures: `auto` runs `mdrone-fwsim report --csv` when it sits beside
+    /// this binary and the firmware is built, a path reads that CSV, `off` leaves them out.
+    #[arg(long, default_value = "auto")]
+    pub(crate) fwsim: String,
+    /// Fig. 11: `shipped` draws the ablation run that ships with mdrone (models/ablation.csv),
+    /// a path reads another `mdrone ablation` run's ablation.csv, `off` leaves it out.
+    #[arg(long, default_value = "shipped")]
+    pub(crate) ablation: String,
+    /// The generalisation table's held-out conditions (`none` for no table).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "drone,hall,multipath,snr,drift,person"
+    )]
+    pub(crate) conditions: Vec<String>,
+    /// The generalisation table's methods: the networks and the best baselines.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "fft3d,music3d,net,learned"
+    )]
+    pub(crate) generalisation_methods: Vec<String>,
+    /// The generalisation table's flights: the split's sequences, this many seconds each.
+    #[arg(long, default_value_t = 20.0)]
+    pub(crate) generalisation_seconds: f64,
+    /// The multi-drone section: drones per flight (a count or a range such as 2-3), or `off`.
+    #[arg(long, default_value = "2-3")]
+    pub(crate) multi_drones: String,
+    /// The multi-drone section's methods (those that yield several candidates).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "pointcloud,fft3d,learned"
+    )]
+    pub(crate) multi_methods: Vec<String>,
+}
+
 pub(crate) fn report(a: ReportArgs) -> Result<()> {
     use mdrone::report::{self, timing};
     let e = &a.eval;

@@ -3,6 +3,21 @@
 
 use crate::*;
 
+#[derive(Args)]
+pub(crate) struct SimArgs {
+    #[command(flatten)]
+    pub(crate) data: DatasetArgs,
+    /// Only these sequence ids (comma-separated); default all.
+    #[arg(long, value_delimiter = ',')]
+    pub(crate) ids: Vec<u32>,
+    /// Write each sequence as a DCA1000 capture folder DIR/seq_NNN (adc_data_Raw_*.bin, sidecar,
+    /// ground truth). Finished sequences are skipped, so an interrupted run resumes.
+    #[arg(long)]
+    pub(crate) out: Option<PathBuf>,
+    #[command(flatten)]
+    pub(crate) radar: RadarArgs,
+}
+
 pub(crate) fn sim(a: SimArgs) -> Result<()> {
     let spec = a.data.spec(&a.radar)?;
     let ids = if a.ids.is_empty() {

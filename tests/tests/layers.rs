@@ -195,6 +195,37 @@ fn no_module_of_the_core_imports_one_that_imports_it() {
         "top-level modules in an import loop: {cyclic:?}\n(each one's imports: {:?})",
         cyclic.iter().map(|m| (m, &folders[*m])).collect::<Vec<_>>()
     );
+    // The order `lib.rs` documents: each top-level module imports only those before it.
+    const LAYERS: [&str; 10] = [
+        "num",
+        "crc",
+        "radar",
+        "kernels",
+        "arch",
+        "nn",
+        "dsp",
+        "estimators",
+        "tracker",
+        "output",
+    ];
+    let mut listed: Vec<&str> = folders.keys().map(String::as_str).collect();
+    listed.sort_unstable();
+    let mut want = LAYERS.to_vec();
+    want.sort_unstable();
+    assert_eq!(
+        listed, want,
+        "a top-level module is missing from LAYERS (or gone)"
+    );
+    for (i, m) in LAYERS.iter().enumerate() {
+        let above: Vec<&String> = folders[*m]
+            .iter()
+            .filter(|n| !LAYERS[..i].contains(&n.as_str()))
+            .collect();
+        assert!(
+            above.is_empty(),
+            "{m} imports {above:?}, which come after it in LAYERS"
+        );
+    }
     // The layers the issue asks for, one way.
     let reaches = |a: &str, b: &str| reach(a).contains(b);
     assert!(!reaches("num", "dsp") && !reaches("num", "kernels") && !reaches("num", "arch"));

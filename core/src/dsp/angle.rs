@@ -25,7 +25,7 @@
 //!
 //! # Fixed point
 //! The lag correlations are exact 64-bit sums. Before the short DFTs they are brought to one
-//! block format per range bin ([`Sample::Lag`](crate::num::Sample::Lag): 23-bit `i32` mantissas and a shared exponent),
+//! block format per range bin ([`LagFormat::Lag`](crate::num::LagFormat::Lag): 23-bit `i32` mantissas and a shared exponent),
 //! so each twiddle product is one 32×16-bit multiply (SMULWB on the R4F); powers leave in the
 //! accumulator scale again, comparable across bins.
 //!

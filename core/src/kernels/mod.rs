@@ -7,10 +7,11 @@
 
 pub mod portable;
 
-use crate::num::{Cf32, Cq15, Overflow, Sample};
+use crate::num::{BgFormat, Cf32, Cq15, LagFormat, Overflow, Sample};
 
-/// The signal chain's inner loops over a [`Sample`] format.
-pub trait Kernels: Sample {
+/// The signal chain's inner loops over a [`Sample`] format, whose lag and background formats
+/// ([`LagFormat`], [`BgFormat`]) come with it: `S: Kernels` is all a stage asks for.
+pub trait Kernels: Sample + LagFormat + BgFormat {
     /// Two radix-2 DIT stages at once (radix 2², half sizes `h` and `2h`, halving after each as
     /// `halve.0`, `halve.1`): the same butterflies as two [`Kernels::radix2_stage`] calls, with the
     /// twiddle `W_{4h}^{j+h}` taken as `−j·W_{4h}^j`. Default: the portable loop; [`Cq15`]

@@ -22,11 +22,11 @@
 use serde::{Deserialize, Serialize};
 
 use super::conv::Conv2d;
+use super::input::HeatmapConfig;
 use super::lstm::{LstmQuant, LstmWeights, GATES};
 use super::net::{Attention, ConvLayer, Dense, Net};
 use super::quant::Multiplier;
 use super::softmax::Softmax;
-use crate::dsp::heatmap::HeatmapConfig;
 
 /// Magic bytes.
 pub const MAGIC: [u8; 4] = *b"MDNN";
@@ -162,10 +162,7 @@ impl Header {
     }
 }
 
-/// CRC-32 (IEEE 802.3, reflected, as zlib's): the wire format's ([`crate::output::wire::crc32`]).
-pub fn crc32(bytes: &[u8]) -> u32 {
-    crate::output::wire::crc32(bytes)
-}
+pub use crate::crc::crc32;
 
 /// The conv shapes of a CNN over `in_c` maps.
 pub fn cnn_shapes(h: &Header, in_c: usize) -> [Conv2d; 3] {

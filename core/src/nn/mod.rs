@@ -11,6 +11,7 @@
 pub mod activation;
 pub mod blob;
 pub mod conv;
+pub mod input;
 pub mod lstm;
 pub mod mlp;
 pub mod net;

@@ -6,7 +6,12 @@
 //! stands for `q / 32768`, so an ADC code read as Q15 and the same code as `f32 / 32768` are the
 //! same number, and the two paths can be compared element by element.
 
+pub mod background;
+pub mod lag;
 pub mod trig;
+
+pub use background::BgFormat;
+pub use lag::LagFormat;
 
 use core::fmt::Debug;
 use core::ops::{Add, Sub};
@@ -108,13 +113,9 @@ fn q15_out(x: i32, halve: bool, ov: &mut Overflow) -> i16 {
     }
 }
 
-/// `(c·w) >> 16`, the R4F's SMULWB (32 × 16 bits, the top 32 of the 48-bit product).
-#[inline]
-fn mulw(c: i32, w: i16) -> i32 {
-    ((c as i64 * w as i64) >> 16) as i32
-}
-
-/// A complex sample type the signal chain is generic over.
+/// A complex sample type the signal chain is generic over: its arithmetic. The formats built on
+/// it are their own traits: [`LagFormat`] (the angle stage's block-floating lags) and
+/// [`BgFormat`] (a cell of the static background).
 ///
 /// The fixed-point implementation saturates instead of wrapping and reports it through the
 /// `sat` flags; no method panics.
@@ -173,40 +174,6 @@ pub trait Sample: Copy + Default + PartialEq + Debug + Send + Sync + 'static {
 
     /// `self · conj(other)` as (re, im) accumulators.
     fn cross(self, other: Self) -> (Self::Acc, Self::Acc);
-    /// The format the angle stage evaluates its short DFTs of lag correlations in. For
-    /// [`Cq15`] an `i32` mantissa of a block (one exponent per range bin, block floating point),
-    /// so a twiddle product is one 32×16 multiply (SMULWB) rather than a 64-bit one; for
-    /// [`Cf32`] the `f32` itself.
-    type Lag: Copy
-        + Default
-        + Debug
-        + Send
-        + Sync
-        + PartialOrd
-        + Add<Output = Self::Lag>
-        + Sub<Output = Self::Lag>;
-    /// Zero lag.
-    const LAG_ZERO: Self::Lag;
-    /// The block exponent for accumulators `c` whose components are all within `±bound`:
-    /// `to_lag(x, e)` then leaves headroom for every sum the angle stage forms (0 for `f32`).
-    fn lag_exponent(bound: Self::Acc) -> u32;
-    /// `|re|` or `|im|` bound of an accumulator, for [`Sample::lag_exponent`] (the largest of
-    /// several by `max_bound`).
-    fn acc_bound(a: Self::Acc) -> Self::Acc;
-    /// The larger of two bounds.
-    fn max_bound(a: Self::Acc, b: Self::Acc) -> Self::Acc;
-    /// An accumulator as a lag of exponent `e`.
-    fn to_lag(a: Self::Acc, e: u32) -> Self::Lag;
-    /// A lag of exponent `e` back as an accumulator.
-    fn lag_to_acc(v: Self::Lag, e: u32) -> Self::Acc;
-    /// A lag's mantissa as `f32` (for directions, where the exponent cancels).
-    fn lag_to_f32(v: Self::Lag) -> f32;
-    /// `Re(c · w)` for a lag `c` and a unit twiddle `w`.
-    fn lag_re_mul(c: (Self::Lag, Self::Lag), w: Self) -> Self::Lag;
-    /// `c · w` for a lag `c` and a unit twiddle `w`.
-    fn lag_mul(c: (Self::Lag, Self::Lag), w: Self) -> (Self::Lag, Self::Lag);
-    /// `a · 2` (used by quadratic forms: the two off-diagonal terms of a Hermitian form).
-    fn lag_double(a: Self::Lag) -> Self::Lag;
 
     /// Mean of `n` accumulated samples (used by static clutter removal): `sum / n`.
     fn mean(sum: (Self::Acc, Self::Acc), n: u32) -> Self;
@@ -215,59 +182,10 @@ pub trait Sample: Copy + Default + PartialEq + Debug + Send + Sync + 'static {
     /// `|re| + |im|` in Q15 LSB (rounded up for `f32`): a bound on the real and imaginary
     /// parts of the sample times any unit twiddle, used to choose overflow-safe FFT scaling.
     fn l1_lsb(self) -> u32;
-
-    /// One cell of the static background kept across frames ([`crate::dsp::background`]):
-    /// a complex range-FFT value in *absolute* units (the DFT before the frame's halvings),
-    /// so a cell does not depend on the FFT shift of the frame it came from. For [`Cq15`]
-    /// `[i32; 2]` with `frac` fraction bits below the Q15 LSB (a Q31 word: the exponential
-    /// average needs far more resolution than a Q15 word has); for [`Cf32`] the value itself.
-    type Bg: Copy + Default + Debug + PartialEq;
-    /// Words of `Self` a [`Sample::Bg`] cell is stored in (the cells share the range cube's
-    /// storage: 2 for [`Cq15`], 1 for [`Cf32`]).
-    const BG_WORDS: usize;
-    /// A cell from its stored words (zero when `w` is too short).
-    fn bg_load(w: &[Self]) -> Self::Bg;
-    /// A cell into its words (nothing when `w` is too short).
-    fn bg_store(c: Self::Bg, w: &mut [Self]);
-    /// The mean `sum / n` of `n` samples of a cube at FFT shift `shift`, as a cell with
-    /// `frac` fraction bits (saturated to the cell's range; rounded half away from zero).
-    fn bg_mean(sum: (Self::Acc, Self::Acc), n: u32, frac: u8, shift: u8) -> Self::Bg;
-    /// `c + (m − c) / 2^k`, rounded half away from zero: one step of the exponential average.
-    fn bg_blend(c: Self::Bg, m: Self::Bg, k: u8) -> Self::Bg;
-    /// A cell as a sample of a cube at FFT shift `shift` (rounded to the sample's LSB; a cell is
-    /// an average of samples, so it fits): what [`Sample::sub`] then takes from each loop.
-    fn bg_value(c: Self::Bg, frac: u8, shift: u8) -> Self;
-}
-
-/// `x / 2^k` rounded half away from zero (`k` ≤ 62), the background's one division.
-#[inline]
-fn shr_round(x: i64, k: u32) -> i64 {
-    if k == 0 {
-        return x;
-    }
-    let h = 1i64 << (k - 1);
-    if x >= 0 {
-        (x + h) >> k
-    } else {
-        -((-x + h) >> k)
-    }
-}
-
-/// Saturate an `i64` to `i32`.
-#[inline]
-fn sat_i32_64(x: i64) -> i32 {
-    x.clamp(i32::MIN as i64, i32::MAX as i64) as i32
-}
-
-/// `2^e` as `f32` for `e` in −126..=127 (exact), by its bits.
-#[inline]
-fn pow2f(e: i32) -> f32 {
-    f32::from_bits(((e.clamp(-126, 127) + 127) as u32) << 23)
 }
 
 impl Sample for Cq15 {
     type Acc = i64;
-    type Lag = i32;
     const ZERO: Self = Cq15 { re: 0, im: 0 };
     const ACC_ZERO: i64 = 0;
 
@@ -352,51 +270,6 @@ impl Sample for Cq15 {
             (ai * br) as i64 - (ar * bi) as i64,
         )
     }
-    const LAG_ZERO: i32 = 0;
-    fn lag_exponent(bound: i64) -> u32 {
-        // Mantissas within ±2^LAG_BITS: the largest form (the AOP's 4-row elevation power,
-        // 4 row powers of ≤ 7 lags plus 2·6 cross terms of ≤ 7 lags ≈ 120·2^23) stays below 2^31.
-        const LAG_BITS: u32 = 23;
-        (64 - bound.unsigned_abs().leading_zeros()).saturating_sub(LAG_BITS)
-    }
-    #[inline]
-    fn acc_bound(a: i64) -> i64 {
-        // |i64::MIN| saturates; such a bound only picks the largest exponent.
-        a.saturating_abs()
-    }
-    #[inline]
-    fn max_bound(a: i64, b: i64) -> i64 {
-        a.max(b)
-    }
-    #[inline]
-    fn to_lag(a: i64, e: u32) -> i32 {
-        (a >> e.min(63)) as i32
-    }
-    #[inline]
-    fn lag_to_acc(v: i32, e: u32) -> i64 {
-        (v as i64) << e.min(63)
-    }
-    #[inline]
-    fn lag_to_f32(v: i32) -> f32 {
-        v as f32
-    }
-    #[inline]
-    fn lag_re_mul(c: (i32, i32), w: Self) -> i32 {
-        // (c·w) >> 16 per product is the R4F's SMULWB; the << 1 restores Q15's scale. Within the
-        // ±2^23 mantissas the i32 results cannot wrap; wrapping ops keep any input panic-free.
-        mulw(c.0, w.re).wrapping_sub(mulw(c.1, w.im)) << 1
-    }
-    #[inline]
-    fn lag_mul(c: (i32, i32), w: Self) -> (i32, i32) {
-        (
-            mulw(c.0, w.re).wrapping_sub(mulw(c.1, w.im)) << 1,
-            mulw(c.0, w.im).wrapping_add(mulw(c.1, w.re)) << 1,
-        )
-    }
-    #[inline]
-    fn lag_double(a: i32) -> i32 {
-        a.wrapping_mul(2)
-    }
     /// Rounded half away from zero; `mean_i16` is the same in i32, for sums that fit.
     fn mean(sum: (i64, i64), n: u32) -> Self {
         let n = n.max(1) as i64;
@@ -422,71 +295,10 @@ impl Sample for Cq15 {
     fn l1_lsb(self) -> u32 {
         (self.re as i32).unsigned_abs() + (self.im as i32).unsigned_abs()
     }
-
-    type Bg = [i32; 2];
-    const BG_WORDS: usize = 2;
-    #[inline]
-    fn bg_load(w: &[Self]) -> [i32; 2] {
-        // Word 0 holds the real part, word 1 the imaginary part, each as (high, low) halves.
-        let part = |q: &Cq15| ((q.re as u16 as u32) << 16 | q.im as u16 as u32) as i32;
-        match w {
-            [a, b, ..] => [part(a), part(b)],
-            _ => [0; 2],
-        }
-    }
-    #[inline]
-    fn bg_store(c: [i32; 2], w: &mut [Self]) {
-        let word = |v: i32| Cq15::new((v >> 16) as i16, v as i16);
-        if let [a, b, ..] = w {
-            *a = word(c[0]);
-            *b = word(c[1]);
-        }
-    }
-    #[inline]
-    fn bg_mean(sum: (i64, i64), n: u32, frac: u8, shift: u8) -> [i32; 2] {
-        // sum · 2^(frac + shift) / n: the sum of at most 255 loops of ±2^15 times at most
-        // 2^40 stays far inside an i64.
-        let up = (frac as u32 + shift as u32).min(40);
-        let n = n.max(1);
-        if n.is_power_of_two() {
-            // The same quotient as the rounded division below, without the R4F's long 64-bit
-            // division call: (v ± n/2) / n truncated is ±((|v| + n/2) >> log2 n).
-            let k = n.trailing_zeros();
-            return [
-                sat_i32_64(shr_round(sum.0 << up, k)),
-                sat_i32_64(shr_round(sum.1 << up, k)),
-            ];
-        }
-        let n = n as i64;
-        let div = |s: i64| {
-            let v = s << up;
-            let q = if v >= 0 {
-                (v + n / 2) / n
-            } else {
-                (v - n / 2) / n
-            };
-            sat_i32_64(q)
-        };
-        [div(sum.0), div(sum.1)]
-    }
-    #[inline]
-    fn bg_blend(c: [i32; 2], m: [i32; 2], k: u8) -> [i32; 2] {
-        let k = (k as u32).min(30);
-        let step = |c: i32, m: i32| sat_i32_64(c as i64 + shr_round(m as i64 - c as i64, k));
-        [step(c[0], m[0]), step(c[1], m[1])]
-    }
-    #[inline]
-    fn bg_value(c: [i32; 2], frac: u8, shift: u8) -> Self {
-        let down = (frac as u32 + shift as u32).min(62);
-        let part =
-            |c: i32| shr_round(c as i64, down).clamp(i16::MIN as i64, i16::MAX as i64) as i16;
-        Cq15::new(part(c[0]), part(c[1]))
-    }
 }
 
 impl Sample for Cf32 {
     type Acc = f32;
-    type Lag = f32;
     const ZERO: Self = Cf32 { re: 0.0, im: 0.0 };
     const ACC_ZERO: f32 = 0.0;
 
@@ -547,42 +359,6 @@ impl Sample for Cf32 {
             self.im * o.re - self.re * o.im,
         )
     }
-    const LAG_ZERO: f32 = 0.0;
-    fn lag_exponent(_bound: f32) -> u32 {
-        0
-    }
-    #[inline]
-    fn acc_bound(a: f32) -> f32 {
-        libm::fabsf(a)
-    }
-    #[inline]
-    fn max_bound(a: f32, b: f32) -> f32 {
-        a.max(b)
-    }
-    #[inline]
-    fn to_lag(a: f32, _e: u32) -> f32 {
-        a
-    }
-    #[inline]
-    fn lag_to_acc(v: f32, _e: u32) -> f32 {
-        v
-    }
-    #[inline]
-    fn lag_to_f32(v: f32) -> f32 {
-        v
-    }
-    #[inline]
-    fn lag_re_mul(c: (f32, f32), w: Self) -> f32 {
-        c.0 * w.re - c.1 * w.im
-    }
-    #[inline]
-    fn lag_mul(c: (f32, f32), w: Self) -> (f32, f32) {
-        (c.0 * w.re - c.1 * w.im, c.0 * w.im + c.1 * w.re)
-    }
-    #[inline]
-    fn lag_double(a: f32) -> f32 {
-        2.0 * a
-    }
     fn mean(sum: (f32, f32), n: u32) -> Self {
         let n = n.max(1) as f32;
         Cf32::new(sum.0 / n, sum.1 / n)
@@ -599,34 +375,6 @@ impl Sample for Cf32 {
         } else {
             u32::MAX
         }
-    }
-
-    type Bg = Cf32;
-    const BG_WORDS: usize = 1;
-    #[inline]
-    fn bg_load(w: &[Self]) -> Cf32 {
-        w.first().copied().unwrap_or_default()
-    }
-    #[inline]
-    fn bg_store(c: Cf32, w: &mut [Self]) {
-        if let Some(o) = w.first_mut() {
-            *o = c;
-        }
-    }
-    #[inline]
-    fn bg_mean(sum: (f32, f32), n: u32, _frac: u8, shift: u8) -> Cf32 {
-        let g = pow2f(shift as i32) / n.max(1) as f32;
-        Cf32::new(sum.0 * g, sum.1 * g)
-    }
-    #[inline]
-    fn bg_blend(c: Cf32, m: Cf32, k: u8) -> Cf32 {
-        let g = pow2f(-(k as i32));
-        Cf32::new(c.re + (m.re - c.re) * g, c.im + (m.im - c.im) * g)
-    }
-    #[inline]
-    fn bg_value(c: Cf32, _frac: u8, shift: u8) -> Self {
-        let g = pow2f(-(shift as i32));
-        Cf32::new(c.re * g, c.im * g)
     }
 }
 

@@ -39,8 +39,8 @@
 
 use super::array::{VirtualArray, VirtualElement, MAX_VIRTUAL};
 use super::config::{RadarConfig, NUM_RX};
+use crate::crc::crc32;
 use crate::num::Cf32;
-use crate::output::wire::crc32;
 
 /// One coefficient of magnitude 1 in Q15, as TI's CLI turns `1` into (saturated).
 const Q15_ONE: i16 = i16::MAX;

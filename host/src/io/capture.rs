@@ -125,8 +125,7 @@ impl CaptureWriter {
         cfg: &RadarConfig,
         options: WriterOptions,
     ) -> Result<Self, CaptureError> {
-        cfg.validate()
-            .map_err(|e| CaptureError::Config(e.to_string()))?;
+        cfg.validate().map_err(CaptureError::Rejected)?;
         let layout = Layout::new(cfg, options.iq_swap)?;
         if prefix.is_empty() || prefix.contains(['/', '\\', ':', '\0']) || prefix.starts_with('.') {
             return Err(CaptureError::Writer(format!(
@@ -527,9 +526,7 @@ impl Capture {
         iq_swap: bool,
     ) -> Result<Self, CaptureError> {
         let bin = bin.as_ref();
-        config
-            .validate()
-            .map_err(|e| CaptureError::Config(e.to_string()))?;
+        config.validate().map_err(CaptureError::Rejected)?;
         let layout = Layout::new(config, iq_swap)?;
         if !bin.is_file() {
             return Err(CaptureError::io(

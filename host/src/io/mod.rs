@@ -172,9 +172,12 @@ pub enum CaptureError {
         /// Samples per chirp.
         samples: usize,
     },
-    /// The radar configuration is invalid.
+    /// The radar configuration cannot describe a capture (an empty frame).
     #[error("invalid radar configuration: {0}")]
     Config(String),
+    /// The radar configuration is invalid ([`RadarConfig::validate`](mdrone_core::RadarConfig::validate)).
+    #[error("invalid radar configuration: {0}")]
+    Rejected(#[source] mdrone_core::radar::ConfigError),
     /// A frame index past the end.
     #[error("frame {index} is out of range: the capture has {num_frames} complete frames")]
     FrameOutOfRange {

@@ -423,7 +423,7 @@ fn writer_rules() {
     bad.rx_mask = 3;
     assert!(matches!(
         CaptureWriter::create(dir.path(), "bad", &bad, WriterOptions::default()),
-        Err(CaptureError::Config(_))
+        Err(CaptureError::Rejected(_))
     ));
     let mut w = CaptureWriter::create(dir.path(), "mix", &cfg, WriterOptions::default()).unwrap();
     assert!(matches!(

@@ -104,7 +104,7 @@ impl fmt::Display for CfgLocation {
 pub enum CfgErrorKind {
     /// The file could not be read.
     #[error("cannot read the file: {0}")]
-    Read(std::io::Error),
+    Read(#[source] std::io::Error),
     /// An argument is not a number of the expected kind or range.
     #[error("argument {index} ({name}) is `{value}`, expected {expected}")]
     BadNumber {
@@ -177,7 +177,7 @@ pub enum CfgErrorKind {
     Inconsistent(String),
     /// The configuration is well formed but [`RadarConfig::validate`] rejects it.
     #[error("configuration rejected: {0}")]
-    Rejected(ConfigError),
+    Rejected(#[source] ConfigError),
 }
 
 /// A `.cfg` that cannot be turned into a [`RadarConfig`]: where, and what is wrong.
@@ -187,6 +187,7 @@ pub struct CfgError {
     /// File and line.
     pub at: CfgLocation,
     /// What is wrong (boxed to keep `Result<_, CfgError>` small).
+    #[source]
     pub kind: Box<CfgErrorKind>,
 }
 

@@ -59,7 +59,7 @@ pub enum SimError {
     },
     /// The radar configuration is unusable.
     #[error("invalid radar configuration: {0}")]
-    Config(ConfigError),
+    Config(#[source] ConfigError),
 }
 
 /// Rotor angles and rates on a 1 kHz grid (simulation.md §5: ≥ 1 kHz internally).
