@@ -52,10 +52,11 @@ impl Firmware {
     /// Read and check the ELF at `path`.
     pub fn load(path: &Path) -> Result<Self, Error> {
         let bytes = std::fs::read(path).map_err(|e| {
-            Error(format!(
+            let message = format!(
                 "cannot read the firmware ELF {}: {e}; build it with firmware-sim/build-firmware.sh",
                 path.display()
-            ))
+            );
+            Error::caused_by(message, e)
         })?;
         Self::parse(bytes)
     }
@@ -66,7 +67,7 @@ impl Firmware {
         let hdr = FileHeader32::<LittleEndian>::parse(data).map_err(e("header"))?;
         let endian = hdr.endian().map_err(e("endianness"))?;
         if hdr.e_machine.get(endian) != object::elf::EM_ARM {
-            return Err(Error("the firmware ELF is not for ARM".into()));
+            return Err(Error::new("the firmware ELF is not for ARM"));
         }
         let mut loads = Vec::new();
         let mut usage: Vec<RegionUse> = REGIONS
@@ -84,7 +85,7 @@ impl Firmware {
             let vaddr = u64::from(ph.p_vaddr(endian));
             let image = ph
                 .data(endian, data)
-                .map_err(|()| Error("ELF segment out of the file".into()))?
+                .map_err(|()| Error::new("ELF segment out of the file"))?
                 .to_vec();
             check_inside(paddr, image.len() as u64, "load image")?;
             if paddr != vaddr {
@@ -170,7 +171,7 @@ impl Firmware {
         self.symbols
             .get(name)
             .map(|&(a, _)| a)
-            .ok_or_else(|| Error(format!("the firmware has no symbol `{name}`")))
+            .ok_or_else(|| Error::new(format!("the firmware has no symbol `{name}`")))
     }
 
     /// Size of a symbol, bytes.
@@ -178,7 +179,7 @@ impl Firmware {
         self.symbols
             .get(name)
             .map(|&(_, s)| s)
-            .ok_or_else(|| Error(format!("the firmware has no symbol `{name}`")))
+            .ok_or_else(|| Error::new(format!("the firmware has no symbol `{name}`")))
     }
 
     /// The function holding `addr`.
@@ -212,14 +213,14 @@ impl Firmware {
 }
 
 fn e(what: &'static str) -> impl Fn(object::Error) -> Error {
-    move |err| Error(format!("ELF {what}: {err}"))
+    move |err| Error::caused_by(format!("ELF {what}: {err}"), err)
 }
 
 /// The region holding all of `[addr, addr + size)`, or an error naming what sticks out.
 fn check_inside(addr: u64, size: u64, what: &str) -> Result<Region, Error> {
     match region_of(addr) {
         Some(r) if addr + size <= r.base + r.size => Ok(r),
-        _ => Err(Error(format!(
+        _ => Err(Error::new(format!(
             "{what} at {addr:#010x}..{:#010x} is outside the IWR6843 MSS regions",
             addr + size
         ))),

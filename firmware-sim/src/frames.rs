@@ -76,7 +76,7 @@ fn simulate(
         let i = i.min(sim.num_frames().saturating_sub(1));
         let mut samples = vec![Cq15::new(0, 0); radar.frame_samples()];
         sim.frame(i, &mut samples)
-            .map_err(|e| Error(format!("simulating {label} frame {i}: {e}")))?;
+            .map_err(|e| Error::caused_by(format!("simulating {label} frame {i}: {e}"), e))?;
         out.push(TestFrame {
             label: format!("{label} #{i}"),
             kind,

@@ -20,17 +20,51 @@ pub mod report;
 
 use std::path::PathBuf;
 
-/// An error, as a message.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Error(pub String);
+/// An error: what went wrong (naming the inner error's message too, so `{e}` alone is
+/// complete), and the error it came from when there is one.
+#[derive(Debug)]
+pub struct Error {
+    message: String,
+    source: Option<Box<dyn std::error::Error + Send + Sync + 'static>>,
+}
 
-impl std::fmt::Display for Error {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
+impl Error {
+    /// An error of its own.
+    pub fn new(message: impl Into<String>) -> Self {
+        Self {
+            message: message.into(),
+            source: None,
+        }
+    }
+    /// An error caused by `source`.
+    pub fn caused_by(
+        message: impl Into<String>,
+        source: impl Into<Box<dyn std::error::Error + Send + Sync + 'static>>,
+    ) -> Self {
+        Self {
+            message: message.into(),
+            source: Some(source.into()),
+        }
+    }
+    /// What went wrong.
+    pub fn message(&self) -> &str {
+        &self.message
     }
 }
 
-impl std::error::Error for Error {}
+impl std::fmt::Display for Error {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for Error {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.source
+            .as_deref()
+            .map(|e| e as &(dyn std::error::Error + 'static))
+    }
+}
 
 /// Where `firmware-sim/build-firmware.sh` puts the firmware ELF.
 pub fn default_elf_path() -> PathBuf {

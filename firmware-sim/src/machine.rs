@@ -294,7 +294,7 @@ pub fn run_a32_snippet(code: &[u8], until: u64) -> Result<Counts, Error> {
 }
 
 fn uc_err(what: &str) -> impl Fn(unicorn_engine::uc_error) -> Error + '_ {
-    move |e| Error(format!("unicorn: {what}: {e:?}"))
+    move |e| Error::new(format!("unicorn: {what}: {e:?}"))
 }
 
 impl Machine {
@@ -351,7 +351,8 @@ impl Machine {
             let _ = uc.emu_stop();
         })
         .map_err(uc_err("halt hook"))?;
-        let table = Table::parse(&fw.bytes).map_err(|e| Error(format!("defmt table: {e}")))?;
+        let table = Table::parse(&fw.bytes)
+            .map_err(|e| Error::caused_by(format!("defmt table: {e}"), e))?;
         let mut m = Machine { uc, addrs, table };
         m.fill_stack()?;
         Ok(m)
@@ -365,7 +366,7 @@ impl Machine {
     /// Write one frame into the ADC cube in L3 (what the radar's DMA does).
     pub fn write_frame(&mut self, frame: &[Cq15]) -> Result<(), Error> {
         if (frame.len() * 4) as u64 != self.addrs.adc_len {
-            return Err(Error(format!(
+            return Err(Error::new(format!(
                 "frame of {} samples, the firmware's ADC cube holds {}",
                 frame.len(),
                 self.addrs.adc_len / 4
@@ -384,10 +385,9 @@ impl Machine {
     /// Write the board's calibration file (`mdrone calibrate`'s `.mdcal`, or zeros for an
     /// uncalibrated board) where the firmware reads it at its next setup.
     pub fn write_calibration(&mut self, file: &[u8; Calibration::FILE_LEN]) -> Result<(), Error> {
-        let at = self
-            .addrs
-            .calibration
-            .ok_or_else(|| Error(format!("the firmware has no `{}` block", sym::CALIBRATION)))?;
+        let at = self.addrs.calibration.ok_or_else(|| {
+            Error::new(format!("the firmware has no `{}` block", sym::CALIBRATION))
+        })?;
         self.uc
             .mem_write(at, file)
             .map_err(uc_err("write the calibration"))
@@ -396,7 +396,7 @@ impl Machine {
     /// Write `words` at the start of the ADC cube (the kernel checks' input).
     pub fn write_adc_prefix(&mut self, words: &[Cq15]) -> Result<(), Error> {
         if (words.len() * 4) as u64 > self.addrs.adc_len {
-            return Err(Error(format!(
+            return Err(Error::new(format!(
                 "{} words overflow the ADC cube",
                 words.len()
             )));
@@ -446,7 +446,7 @@ impl Machine {
     fn check_span(addr: u64, len: usize) -> Result<(), Error> {
         match abi::region_of(addr) {
             Some(r) if addr + len as u64 <= r.base + r.size => Ok(()),
-            _ => Err(Error(format!(
+            _ => Err(Error::new(format!(
                 "{len} bytes at {addr:#010x} are not inside one region of the map"
             ))),
         }
@@ -463,7 +463,7 @@ impl Machine {
             .uc
             .mem_read_as_vec(self.addrs.result, abi::RESULT_LEN)
             .map_err(uc_err("read the result block"))?;
-        ResultBlock::parse(&b).ok_or_else(|| Error("short result block".into()))
+        ResultBlock::parse(&b).ok_or_else(|| Error::new("short result block"))
     }
 
     fn run(&mut self, begin: u64, op: Option<u32>) -> Result<CallStats, Error> {

@@ -236,12 +236,12 @@ fn profile(
     watch: &[String],
 ) -> Result<(), mdrone_fwsim::Error> {
     use mdrone_fwsim::{abi, machine::Machine, Error};
-    let m =
-        Method::from_name(method).ok_or_else(|| Error(format!("unknown estimator `{method}`")))?;
+    let m = Method::from_name(method)
+        .ok_or_else(|| Error::new(format!("unknown estimator `{method}`")))?;
     let entry = fw.symbol(&abi::entry_symbol(m))?;
     let mut set = frames::standard_set(&report::RADAR)?;
     if frame_index >= set.len() {
-        return Err(Error(format!(
+        return Err(Error::new(format!(
             "frame {frame_index}: the standard set has {} frames",
             set.len()
         )));

@@ -291,7 +291,7 @@ pub fn run(fw: &Firmware, scene: &[SceneFrame]) -> Result<MultiTrackReport, Erro
     let setup = m.call(entry, abi::OP_SETUP)?;
     check_call("setup", &setup, Status::SetUp, stack_size, &mut failures);
     let mut host = MultiTracker4::new(MultiTrackerConfig::default())
-        .map_err(|_| Error("the default multi-target tracker settings are refused".into()))?;
+        .map_err(|_| Error::new("the default multi-target tracker settings are refused"))?;
     let mut frames = Vec::with_capacity(scene.len());
     let mut over_goal = Vec::new();
     for (k, f) in scene.iter().enumerate() {
@@ -300,7 +300,7 @@ pub fn run(fw: &Firmware, scene: &[SceneFrame]) -> Result<MultiTrackReport, Erro
         let what = format!("frame {k}");
         check_call(&what, &stats, Status::Done, stack_size, &mut failures);
         let (counter, firmware) = mt::decode_output(&m.read_bytes(output, mt::OUTPUT_LEN)?)
-            .ok_or_else(|| Error(format!("{what}: the output block does not decode")))?;
+            .ok_or_else(|| Error::new(format!("{what}: the output block does not decode")))?;
         if counter != k as u32 + 1 {
             failures.push(format!("{what}: frame counter {counter}"));
         }

@@ -50,9 +50,9 @@ pub fn function_entries(fw: &Firmware, paths: &[&str]) -> (Vec<u64>, bool) {
 /// [`mdrone_core::dsp::storage_len`] after the range cube.
 pub fn background_bytes() -> Result<u64, Error> {
     let p = ProcessingConfig::default();
-    let n = storage_len::<Cq15>(&RADAR, &p).map_err(|e| Error(e.to_string()))?;
+    let n = storage_len::<Cq15>(&RADAR, &p).map_err(|e| Error::caused_by(e.to_string(), e))?;
     let front = Frontend::<Cq15, Vec<Cq15>>::new(&RADAR, &p, vec![Cq15::new(0, 0); n])
-        .map_err(|e| Error(e.to_string()))?;
+        .map_err(|e| Error::caused_by(e.to_string(), e))?;
     Ok((front.range.background_len() * std::mem::size_of::<Cq15>()) as u64)
 }
 
@@ -71,7 +71,8 @@ pub fn host_estimator_calibrated(
     let variant = Variant::new(method, Arith::Q15);
     let mut settings = Settings::default();
     settings.processing.calibration = calibration;
-    let e = make_estimator(variant, &RADAR, &settings).map_err(|e| Error(e.to_string()))?;
+    let e = make_estimator(variant, &RADAR, &settings)
+        .map_err(|e| Error::caused_by(format!("{e:#}"), e))?;
     Ok(e)
 }
 
@@ -289,7 +290,7 @@ pub fn run_method_calibrated(
     }
     let range_cap = fw.symbol_size(sym::RANGE_CUBE)? / 4;
     let needed = storage_len::<Cq15>(&RADAR, &ProcessingConfig::default())
-        .map_err(|e| Error(e.to_string()))? as u64;
+        .map_err(|e| Error::caused_by(e.to_string(), e))? as u64;
     if range_cap < needed {
         failures.push(format!(
             "the L3 range cube holds {range_cap} elements, {method:?} needs {needed}"
