@@ -73,20 +73,21 @@ pub(crate) fn parse_split(s: &str) -> Result<Split> {
     })
 }
 
+/// The sequence ids of the split `name` of `spec`; an error for an empty split.
+pub(crate) fn split_ids(spec: &DatasetSpec, name: &str) -> Result<Vec<u32>> {
+    let ids = spec.ids(Some(parse_split(name)?));
+    if ids.is_empty() {
+        bail!("the {name} split of {} sequences is empty", spec.sequences);
+    }
+    Ok(ids)
+}
+
 /// The per-frame results of `vs` on the simulated split of `a`, resumed from (and saved to)
 /// `a.out/frames`.
 pub(crate) fn eval_split(a: &EvalArgs, vs: &[Variant]) -> Result<(Vec<Variant>, Vec<FrameResult>)> {
     let vs = vs.to_vec();
     let spec = a.data.spec(&a.radar)?;
-    let split = parse_split(&a.split)?;
-    let ids = spec.ids(Some(split));
-    if ids.is_empty() {
-        bail!(
-            "the {} split of {} sequences is empty",
-            a.split,
-            spec.sequences
-        );
-    }
+    let ids = split_ids(&spec, &a.split)?;
     let per_seq = (spec.seconds / spec.radar.frame_period_s()).floor() as u64;
     std::fs::create_dir_all(a.out.join("frames"))
         .with_context(|| format!("creating {}", a.out.display()))?;

@@ -10,7 +10,7 @@ use mdrone::eval::Variant;
 use mdrone::multi::{self, MultiFrame};
 use mdrone::score::mot::MotConfig;
 
-use crate::{parse_split, progress, split_tag, stored_registration, EvalArgs};
+use crate::{progress, split_ids, split_tag, stored_registration, EvalArgs};
 
 /// Evaluate the split of `a` with `drones` drones per flight (above one) with the untracked
 /// variants of `vs`; write `multi.md` and `multi_trajectory.svg` into `dir` and return the
@@ -29,15 +29,7 @@ pub(crate) fn eval_multi(
         bail!("a multi-drone evaluation needs --drones above 1 (such as 2-3)");
     }
     let vs: Vec<Variant> = vs.iter().copied().filter(|v| !v.tracked).collect();
-    let split = parse_split(&a.split)?;
-    let ids = spec.ids(Some(split));
-    if ids.is_empty() {
-        bail!(
-            "the {} split of {} sequences is empty",
-            a.split,
-            spec.sequences
-        );
-    }
+    let ids = split_ids(&spec, &a.split)?;
     let settings = a.pointcloud.settings()?;
     let tag = format!("{}_drones{}", split_tag(&spec, &vs, &settings), spec.drones);
     let frames_dir = a.out.join("frames");

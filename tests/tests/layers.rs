@@ -73,6 +73,34 @@ fn paths_after(text: &str, prefix: &str) -> Vec<Vec<String>> {
     out
 }
 
+/// Each module and the modules it imports.
+type Graph = BTreeMap<String, BTreeSet<String>>;
+
+/// Every module `from` reaches through its imports.
+fn reach(graph: &Graph, from: &str) -> BTreeSet<String> {
+    let mut seen = BTreeSet::new();
+    let mut todo: Vec<String> = graph.get(from).into_iter().flatten().cloned().collect();
+    while let Some(n) = todo.pop() {
+        if seen.insert(n.clone()) {
+            todo.extend(graph.get(&n).into_iter().flatten().cloned());
+        }
+    }
+    seen
+}
+
+/// Fails naming the modules that reach themselves (a cycle), with each one's imports.
+fn assert_acyclic(graph: &Graph, what: &str) {
+    let cyclic: Vec<&String> = graph
+        .keys()
+        .filter(|m| reach(graph, m).contains(*m))
+        .collect();
+    assert!(
+        cyclic.is_empty(),
+        "{what} in an import loop: {cyclic:?}\n(each one's imports: {:?})",
+        cyclic.iter().map(|m| (m, &graph[*m])).collect::<Vec<_>>()
+    );
+}
+
 #[test]
 fn no_module_of_the_core_imports_one_that_imports_it() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../core/src");
@@ -91,7 +119,7 @@ fn no_module_of_the_core_imports_one_that_imports_it() {
             .map(|k| segs[..k].join("::"))
             .find(|m| modules.contains_key(m))
     };
-    let mut graph: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    let mut graph = Graph::new();
     for (m, (file, _)) in &modules {
         let text = std::fs::read_to_string(file).unwrap();
         let text = text.split("#[cfg(test)]\nmod tests").next().unwrap_or("");
@@ -150,51 +178,17 @@ fn no_module_of_the_core_imports_one_that_imports_it() {
         edges.remove(m);
         graph.insert(m.clone(), edges);
     }
-    // A cycle: a module that reaches itself.
-    let reach = |from: &str| -> BTreeSet<String> {
-        let mut seen = BTreeSet::new();
-        let mut todo: Vec<String> = graph[from].iter().cloned().collect();
-        while let Some(n) = todo.pop() {
-            if seen.insert(n.clone()) {
-                todo.extend(graph.get(&n).into_iter().flatten().cloned());
-            }
-        }
-        seen
-    };
-    let cyclic: Vec<&String> = graph.keys().filter(|m| reach(m).contains(*m)).collect();
-    assert!(
-        cyclic.is_empty(),
-        "modules in an import loop: {cyclic:?}\n(each one's imports: {:?})",
-        cyclic.iter().map(|m| (m, &graph[*m])).collect::<Vec<_>>()
-    );
+    assert_acyclic(&graph, "modules");
     // The top-level modules too (a folder and everything in it as one): no folder reaches
     // back to itself through another, though no single file does.
     let top = |m: &str| m.split("::").next().unwrap_or("").to_string();
-    let mut folders: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    let mut folders = Graph::new();
     for (m, edges) in &graph {
         let e = folders.entry(top(m)).or_default();
         e.extend(edges.iter().map(|n| top(n)).filter(|n| *n != top(m)));
     }
     folders.remove("");
-    let folder_reach = |from: &str| -> BTreeSet<String> {
-        let mut seen = BTreeSet::new();
-        let mut todo: Vec<String> = folders[from].iter().cloned().collect();
-        while let Some(n) = todo.pop() {
-            if seen.insert(n.clone()) {
-                todo.extend(folders.get(&n).into_iter().flatten().cloned());
-            }
-        }
-        seen
-    };
-    let cyclic: Vec<&String> = folders
-        .keys()
-        .filter(|m| folder_reach(m).contains(*m))
-        .collect();
-    assert!(
-        cyclic.is_empty(),
-        "top-level modules in an import loop: {cyclic:?}\n(each one's imports: {:?})",
-        cyclic.iter().map(|m| (m, &folders[*m])).collect::<Vec<_>>()
-    );
+    assert_acyclic(&folders, "top-level modules");
     // The order `lib.rs` documents: each top-level module imports only those before it.
     const LAYERS: [&str; 10] = [
         "num",
@@ -226,8 +220,8 @@ fn no_module_of_the_core_imports_one_that_imports_it() {
             "{m} imports {above:?}, which come after it in LAYERS"
         );
     }
-    // The layers the issue asks for, one way.
-    let reaches = |a: &str, b: &str| reach(a).contains(b);
+    // The bottom layers, file by file.
+    let reaches = |a: &str, b: &str| reach(&graph, a).contains(b);
     assert!(!reaches("num", "dsp") && !reaches("num", "kernels") && !reaches("num", "arch"));
     assert!(!reaches("kernels", "arch") && !reaches("kernels", "dsp"));
     assert!(reaches("dsp::fft", "kernels") && reaches("arch", "kernels"));
