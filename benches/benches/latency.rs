@@ -20,7 +20,7 @@ use mdrone::output::text::{TextFormat, TextSink};
 use mdrone::output::Sink;
 use mdrone::sim::{Scenario, Simulator};
 use mdrone::track::{self, Input, Pipeline, RunOptions};
-use mdrone_core::tracker::TrackerConfig;
+use mdrone_core::pipeline::PipelineConfig;
 use mdrone_core::{Cq15, Method, RadarConfig};
 
 const FRAMES: usize = 40;
@@ -79,8 +79,13 @@ fn bench_latency(c: &mut Criterion) {
     let settings = Settings::default();
     let mut g = c.benchmark_group("latency");
     for method in Method::ALL {
-        let mut p = Pipeline::adc(method, &radar, &settings, TrackerConfig::for_method(method))
-            .expect("pipeline");
+        let mut p = Pipeline::adc(
+            method,
+            &radar,
+            &settings,
+            PipelineConfig::for_method(method, radar.frame_period_s()),
+        )
+        .expect("pipeline");
         let mut out = sink();
         let mut i = 0u64;
         g.bench_function(BenchmarkId::from_parameter(method.name()), |b| {
@@ -102,8 +107,13 @@ fn bench_latency(c: &mut Criterion) {
             })
         });
         // The live run's own figures.
-        let mut p = Pipeline::adc(method, &radar, &settings, TrackerConfig::for_method(method))
-            .expect("pipeline");
+        let mut p = Pipeline::adc(
+            method,
+            &radar,
+            &settings,
+            PipelineConfig::for_method(method, radar.frame_period_s()),
+        )
+        .expect("pipeline");
         let mut input = Input::Adc(Box::new(Looped {
             frames,
             next: 0,

@@ -26,6 +26,9 @@
 //! 9. [`tracker`] — the constant-velocity Kalman filter behind any estimator, and the
 //!    multi-target tracker.
 //! 10. [`output`] — one frame's report and the serial wire format with its decoder.
+//! 11. [`pipeline`] — the product's per-frame path, once: the gap policy, the estimator's
+//!     estimate or candidates, the per-candidate hook, the registration, the trackers with
+//!     each method's settings, the reports and their wire bytes (what the R4F runs whole).
 //!
 //! The fixed-point path (Q15) covers the radar front end; the MUSIC estimators switch to `f32`
 //! after the range FFT (the R4F has a single-precision FPU) for their covariances and
@@ -68,6 +71,7 @@ pub mod kernels;
 pub mod nn;
 pub mod num;
 pub mod output;
+pub mod pipeline;
 pub mod radar;
 pub mod tracker;
 

@@ -83,13 +83,20 @@ SECTIONS
     _ebss = .;
   } > TCMB
 
-  /* L3: the radar cube (written by the ADC DMA, here the simulator) and the range cube. */
+  /* L3: the radar cube (written by the ADC DMA, here the simulator) and the range cube,
+   * zeroed at start-up; then read-only data loaded with the image (a model blob), never
+   * zeroed. */
   .l3 (NOLOAD) : ALIGN(8)
   {
     _sl3 = .;
     *(.l3 .l3.*)
     . = ALIGN(8);
     _el3 = .;
+  } > L3
+
+  .l3_rodata : ALIGN(8)
+  {
+    *(.l3_rodata .l3_rodata.*)
   } > L3
 }
 

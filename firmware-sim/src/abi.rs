@@ -85,13 +85,18 @@ pub fn entry_symbol(m: Method) -> String {
 pub const OP_SETUP: u32 = 0;
 /// Entry operation: process the frame in L3.
 pub const OP_FRAME: u32 = 1;
-/// Entry operation: forget the estimator's static background (a new sequence starts).
+/// Entry operation: forget the estimator's static background and the pipeline's tracks (a
+/// new sequence starts).
 pub const OP_RESET: u32 = 2;
+/// Entry operation: the frame in L3 through the whole product path, its wire messages into
+/// the pipeline's output block ([`pipeline`]).
+pub const OP_PIPELINE: u32 = 3;
 
 /// `"MDRN"`.
 pub const MAGIC: u32 = 0x4E52_444D;
-/// Result block layout version (2: the estimate's predicted error at the end).
-pub const LAYOUT_VERSION: u32 = 2;
+/// Result block layout version (2: the estimate's predicted error at the end; 3: the method
+/// as its `Method::code`).
+pub const LAYOUT_VERSION: u32 = 3;
 /// Bytes of the result block.
 pub const RESULT_LEN: usize = 200;
 
@@ -190,15 +195,8 @@ impl ResultBlock {
             return None;
         }
         let status = Status::from_word(word(b, 8));
-        let method = match word(b, 16) {
-            0 => None,
-            i => Method::ALL.get(i as usize - 1).copied(),
-        };
-        let validity = match word(b, 20) {
-            0 => Validity::Valid,
-            1 => Validity::NoTarget,
-            _ => Validity::BadFrame,
-        };
+        let method = u8::try_from(word(b, 16)).ok().and_then(Method::from_code);
+        let validity = Validity::from_code(word(b, 20));
         let estimate = Estimate {
             position_m: [float(b, 32), float(b, 36), float(b, 40)],
             range_m: float(b, 44),
@@ -266,10 +264,10 @@ pub mod multitrack {
     pub const OUTPUT: &str = "MDRONE_MT_OUTPUT";
     /// The tracker's static (its size is the tracker's memory).
     pub const STATE: &str = "MDRONE_MULTITRACK";
-    /// Candidates the input block holds (`mdrone_core::tracker::MAX_CANDIDATES`).
-    pub const CANDIDATES: usize = 16;
-    /// Tracks the output block holds (the firmware's `MultiTracker<4>`).
-    pub const TRACKS: usize = 4;
+    /// Candidates the input block holds.
+    pub const CANDIDATES: usize = mdrone_core::tracker::MAX_CANDIDATES;
+    /// Tracks the output block holds (the firmware's `MultiTracker4`).
+    pub const TRACKS: usize = mdrone_core::tracker::TRACKS;
     /// Bytes of one candidate.
     pub const CANDIDATE_LEN: usize = 24;
     /// Bytes of the input block.
@@ -280,14 +278,6 @@ pub mod multitrack {
     pub const OUTPUT_LEN: usize = 8 + TRACKS * TRACK_LEN;
     /// The goal for one frame of the tracker, cycles (5 ms at 200 MHz: 5 % of a frame).
     pub const CYCLE_GOAL: u64 = 1_000_000;
-
-    fn validity_code(v: Validity) -> u32 {
-        match v {
-            Validity::Valid => 0,
-            Validity::NoTarget => 1,
-            Validity::BadFrame => 2,
-        }
-    }
 
     /// The input block of `candidates`: `count` is their number, the first [`CANDIDATES`]
     /// are written (the firmware reads at most that many).
@@ -305,7 +295,7 @@ pub mod multitrack {
                 e.position_m[2].to_bits(),
                 e.snr_db.to_bits(),
                 e.error_m.unwrap_or(f32::NAN).to_bits(),
-                validity_code(e.validity),
+                e.validity.code(),
             ];
             for w in words {
                 b.extend_from_slice(&w.to_le_bytes());
@@ -382,5 +372,71 @@ pub mod multitrack {
                     && x.track.misses == y.track.misses
                     && floats(&x.track) == floats(&y.track)
             })
+    }
+}
+
+/// The whole product path's blocks (`firmware/src/pipeline.rs`): the host writes the
+/// pipeline's settings before `OP_SETUP` and each frame's number and loss flag before
+/// `OP_PIPELINE`, and reads the frame's wire messages. Little-endian, `#[repr(C)]`; change both
+/// sides together.
+pub mod pipeline {
+    use mdrone_core::pipeline::{PipelineConfig, MAX_WIRE_BYTES};
+
+    /// The settings block: flags (u32), then the registration's boresight offset (2 f32).
+    pub const SETUP: &str = "MDRONE_PIPELINE_SETUP";
+    /// The frame block: number (u32 low, u32 high), lossy (u32), reserved (u32).
+    pub const FRAME_INFO: &str = "MDRONE_FRAME_INFO";
+    /// The output block: frames since setup (u32), reports (u32), bytes used (u32), then
+    /// [`MAX_WIRE_BYTES`] bytes of wire messages.
+    pub const WIRE_OUT: &str = "MDRONE_WIRE_OUT";
+    /// The pipeline's static (its size is the pipeline's memory).
+    pub const STATE: &str = "MDRONE_PIPELINE";
+    /// Setup flag: several drones.
+    pub const MULTI_TARGET: u32 = 1;
+    /// Setup flag: no tracker.
+    pub const NO_TRACKER: u32 = 2;
+    /// Setup flag: registered.
+    pub const REGISTERED: u32 = 4;
+    /// Bytes of the output block.
+    pub const WIRE_OUT_LEN: usize = 12 + MAX_WIRE_BYTES;
+
+    /// The settings block for `cfg` (its multi-target, tracking and registration choices; the
+    /// firmware takes the rest from `PipelineConfig::for_method`).
+    pub fn encode_setup(cfg: &PipelineConfig) -> Vec<u8> {
+        let mut flags = 0;
+        if cfg.multi_target {
+            flags |= MULTI_TARGET;
+        }
+        if !cfg.tracking {
+            flags |= NO_TRACKER;
+        }
+        let offset = cfg.registration.map_or([0.0; 2], |r| {
+            flags |= REGISTERED;
+            r.boresight_offset
+        });
+        let mut b = flags.to_le_bytes().to_vec();
+        b.extend_from_slice(&offset[0].to_le_bytes());
+        b.extend_from_slice(&offset[1].to_le_bytes());
+        b
+    }
+
+    /// The frame block of frame `number` (`lossy` when bytes of it were lost).
+    pub fn encode_frame_info(number: u64, lossy: bool) -> Vec<u8> {
+        let mut b = (number as u32).to_le_bytes().to_vec();
+        b.extend_from_slice(&((number >> 32) as u32).to_le_bytes());
+        b.extend_from_slice(&u32::from(lossy).to_le_bytes());
+        b.extend_from_slice(&0u32.to_le_bytes());
+        b
+    }
+
+    /// The output block decoded: (frames since setup, reports, the wire bytes); `None` when it
+    /// is short or its length is out of range.
+    pub fn decode_wire_out(b: &[u8]) -> Option<(u32, u32, Vec<u8>)> {
+        let word = |at: usize| u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]]);
+        if b.len() < WIRE_OUT_LEN {
+            return None;
+        }
+        let len = word(8) as usize;
+        (len <= MAX_WIRE_BYTES).then(|| (word(0), word(4), b[12..12 + len].to_vec()))
     }
 }

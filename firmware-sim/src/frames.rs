@@ -211,3 +211,19 @@ pub fn standard_set(radar: &RadarConfig) -> Result<Vec<TestFrame>, Error> {
     ));
     Ok(out)
 }
+
+/// The seed of [`multi_drone_set`]'s flight.
+pub const MULTI_DRONE_SEED: u64 = 41;
+
+/// Frames with several drones, for the multi-target path: frames 0 … 7 of a flight of four
+/// drones (seed [`MULTI_DRONE_SEED`], kept apart as the simulator keeps them), one sequence.
+pub fn multi_drone_set(radar: &RadarConfig) -> Result<Vec<TestFrame>, Error> {
+    let run: Vec<usize> = (0..8).collect();
+    simulate(
+        Scenario::random(MULTI_DRONE_SEED, radar, 2.0).with_drones(4),
+        &run,
+        FrameKind::Flight,
+        &format!("4 drones seed {MULTI_DRONE_SEED}"),
+        radar,
+    )
+}

@@ -16,6 +16,7 @@ pub mod elf;
 pub mod frames;
 pub mod machine;
 pub mod multitrack;
+pub mod pipeline;
 pub mod report;
 
 use std::path::PathBuf;
@@ -66,8 +67,15 @@ impl std::error::Error for Error {
     }
 }
 
-/// Where `firmware-sim/build-firmware.sh` puts the firmware ELF.
+/// Where `firmware-sim/build-firmware.sh` puts the firmware ELF: the product image.
 pub fn default_elf_path() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("firmware/target/armv7r-none-eabihf/release/mdrone-firmware")
+}
+
+/// Where it puts the test image: the product's entries plus the kernel checks and the
+/// multi-target tracker's own entry (`--features check-entries`).
+pub fn default_check_elf_path() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("firmware/target/armv7r-none-eabihf/release/mdrone-firmware-check")
 }

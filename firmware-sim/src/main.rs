@@ -1,15 +1,20 @@
 //! `mdrone-fwsim`: run the mdrone firmware in the emulated IWR6843 MSS.
 //!
-//! `mdrone-fwsim report` runs every estimator on the standard frames and the multi-target
-//! tracker on its scene, and prints the budget tables; it exits non-zero when an estimate or a
-//! track differs from the host or a budget (the tracker's cycle goal) is exceeded.
+//! `mdrone-fwsim report` runs every estimator on the standard frames, the whole product path
+//! (`OP_PIPELINE`: estimator, tracker, reports, wire bytes) for every estimator single-target
+//! and for those that yield candidates multi-target, and the multi-target tracker alone on its
+//! scene (the test image), and prints the budget tables; it exits non-zero when an estimate,
+//! a wire byte or a track differs from the host or a budget (the tracker's cycle goal) is
+//! exceeded.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use mdrone_core::Method;
-use mdrone_fwsim::{default_elf_path, elf::Firmware, frames, multitrack, report};
+use mdrone_fwsim::{
+    default_check_elf_path, default_elf_path, elf::Firmware, frames, multitrack, pipeline, report,
+};
 
 /// `report --only`'s name of the multi-target tracker.
 const MULTITRACK: &str = "multitrack";
@@ -20,9 +25,14 @@ const MULTITRACK: &str = "multitrack";
     about = "Run the mdrone Cortex-R4F firmware in an emulated IWR6843 MSS"
 )]
 struct Cli {
-    /// The firmware ELF (default: where firmware-sim/build-firmware.sh puts it).
+    /// The firmware ELF, the product image (default: where firmware-sim/build-firmware.sh puts
+    /// it).
     #[arg(long, global = true)]
     elf: Option<PathBuf>,
+    /// The test image, for the multi-target tracker on its own (default: where
+    /// firmware-sim/build-firmware.sh puts it).
+    #[arg(long, global = true)]
+    check_elf: Option<PathBuf>,
     #[command(subcommand)]
     command: Command,
 }
@@ -32,8 +42,8 @@ enum Command {
     /// Every estimator on the standard frames, and the multi-target tracker on its scene:
     /// cycles, memory, stack, parity with the host.
     Report {
-        /// Only these estimators (e.g. fft3d), or `multitrack` for the multi-target tracker;
-        /// default all of them.
+        /// Only these estimators (e.g. fft3d; their estimator and pipeline rows), or
+        /// `multitrack` for the multi-target tracker; default all of them.
         #[arg(long, value_delimiter = ',')]
         only: Vec<String>,
         /// Only the first N frames of the standard set.
@@ -77,6 +87,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let path = cli.elf.unwrap_or_else(default_elf_path);
+    let check_path = cli.check_elf.unwrap_or_else(default_check_elf_path);
     let cli_elf = path.clone();
     let fw = match Firmware::load(&path) {
         Ok(f) => f,
@@ -171,8 +182,27 @@ fn main() -> ExitCode {
             if !reports.is_empty() {
                 print!("{}", report::render(&reports, verbose));
             }
+            let methods: Vec<Method> = reports.iter().map(|r| r.method).collect();
+            let paths = match pipeline::run_all(&fw, &methods, &set, calibration) {
+                Ok(p) => p,
+                Err(e) => {
+                    eprintln!("error: pipeline: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            if !paths.is_empty() {
+                println!();
+                print!("{}", pipeline::render(&paths, verbose));
+            }
             let multitrack = if with_multitrack {
-                match multitrack::run_standard(&fw) {
+                let check = match Firmware::load(&check_path) {
+                    Ok(f) => f,
+                    Err(e) => {
+                        eprintln!("error: the test image: {e}");
+                        return ExitCode::from(2);
+                    }
+                };
+                match multitrack::run_standard(&check) {
                     Ok(r) => {
                         if !reports.is_empty() {
                             println!();
@@ -210,12 +240,14 @@ fn main() -> ExitCode {
                     return ExitCode::from(2);
                 }
             }
-            if reports.iter().all(|r| r.passed()) && multitrack.as_ref().is_none_or(|r| r.passed())
+            if reports.iter().all(|r| r.passed())
+                && paths.iter().all(|r| r.passed())
+                && multitrack.as_ref().is_none_or(|r| r.passed())
             {
                 let what = match (reports.is_empty(), multitrack.is_some()) {
-                    (false, true) => "every estimate and track",
+                    (false, true) => "every estimate, wire byte and track",
                     (true, _) => "every track",
-                    (false, false) => "every estimate",
+                    (false, false) => "every estimate and wire byte",
                 };
                 println!("\nall budgets met, {what} bit-identical to the host");
                 ExitCode::SUCCESS

@@ -8,7 +8,7 @@
 
 use mdrone_core::dsp::fft::{fft, Scaling};
 use mdrone_core::Cq15;
-use mdrone_fwsim::default_elf_path;
+use mdrone_fwsim::default_check_elf_path;
 use mdrone_fwsim::elf::Firmware;
 use mdrone_fwsim::machine::Machine;
 use std::sync::OnceLock;
@@ -63,7 +63,8 @@ fn l1_bounds(x: &[Cq15]) -> (usize, u32, u64) {
 /// The machine reset, and the firmware's check entry `name`.
 fn check_entry(name: &str) -> (Machine, u64) {
     static FW: OnceLock<Firmware> = OnceLock::new();
-    let fw = FW.get_or_init(|| Firmware::load(&default_elf_path()).expect("the firmware ELF"));
+    let fw =
+        FW.get_or_init(|| Firmware::load(&default_check_elf_path()).expect("the firmware ELF"));
     let entry = fw
         .symbol(name)
         .unwrap_or_else(|e| panic!("the check entry {name}: {e}"));
@@ -91,7 +92,7 @@ fn i64_words(v: (i64, i64)) -> Vec<Cq15> {
 
 #[test]
 fn assembly_fft_kernels_match_the_portable_reference_word_for_word() {
-    let path = default_elf_path();
+    let path = default_check_elf_path();
     let fw = Firmware::load(&path).unwrap_or_else(|e| {
         panic!(
             "{e}\n(the firmware ELF {} is missing: run firmware-sim/build-firmware.sh first)",
@@ -139,7 +140,7 @@ fn assembly_fft_kernels_match_the_portable_reference_word_for_word() {
 
 #[test]
 fn the_fft_check_entry_refuses_bad_sizes() {
-    let fw = Firmware::load(&default_elf_path()).expect("the firmware ELF");
+    let fw = Firmware::load(&default_check_elf_path()).expect("the firmware ELF");
     let entry = fw.symbol("mdrone_check_fft").unwrap();
     let mut m = Machine::new(&fw).unwrap();
     m.reset().unwrap();
@@ -163,7 +164,7 @@ fn pack(bytes: &[u8], words: &mut Vec<Cq15>) {
 #[test]
 fn int8_dot_product_kernel_matches_the_portable_reference_word_for_word() {
     use mdrone_core::nn::conv::fully_connected_add_s8;
-    let fw = Firmware::load(&default_elf_path()).expect("the firmware ELF");
+    let fw = Firmware::load(&default_check_elf_path()).expect("the firmware ELF");
     let entry = fw.symbol("mdrone_check_dot").expect("the dot check entry");
     let mut m = Machine::new(&fw).unwrap();
     m.reset().unwrap();

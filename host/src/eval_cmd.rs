@@ -3,6 +3,10 @@
 //! point-cloud stream or a track log instead with `--input`.
 
 use crate::*;
+use mdrone::output::text::{TextFormat, TextSink};
+use mdrone::output::Sink;
+use mdrone_core::pipeline::{PipelineConfig, TrackStage};
+use mdrone_core::tracker::TrackerConfig;
 
 #[derive(Args, Clone)]
 pub(crate) struct EvalArgs {
@@ -50,6 +54,10 @@ pub(crate) struct EvalArgs {
     /// out of every variant's estimates before scoring.
     #[arg(long, requires = "input", value_name = "FILE")]
     pub(crate) registration: Option<PathBuf>,
+    /// With --input: several drones: each variant's candidates through the multi-target
+    /// pipeline (as `mdrone track --multi`), its track log written (no single-drone scoring).
+    #[arg(long, requires = "input")]
+    pub(crate) multi: bool,
     /// With --input: the radar .cfg the capture was recorded with (for a .bin without sidecar).
     #[arg(long, requires = "input")]
     pub(crate) input_cfg: Option<PathBuf>,
@@ -321,13 +329,14 @@ pub(crate) fn scored_split(a: &EvalArgs, vs: &[Variant]) -> Result<ScoredSplit> 
         Some(_) => Some(register_split(a, &vs, &mut all)?),
         None => None,
     };
+    let period = a.data.spec(&a.radar)?.radar.frame_period_s();
     if a.tune_tracker {
-        tune_tracker(&vs, &all, &a.out.join("tracker_tuning.md"))?;
+        tune_tracker(&vs, &all, period, &a.out.join("tracker_tuning.md"))?;
     }
     if let Some(raw) = &mut raw {
-        with_tracker(&vs, raw, a.no_tracker)?;
+        with_tracker(&vs, raw, period, a.no_tracker)?;
     }
-    let vs = with_tracker(&vs, &mut all, a.no_tracker)?;
+    let vs = with_tracker(&vs, &mut all, period, a.no_tracker)?;
     let raw = raw.unwrap_or_else(|| all.clone());
     Ok(ScoredSplit {
         vs,
@@ -440,9 +449,11 @@ pub(crate) fn eval_oob_stream(input: &std::path::Path, a: &EvalArgs) -> Result<(
 }
 
 /// The variants with their tracked rows (unless `skip`), the tracked outcomes appended.
+/// Frames `frame_period_s` apart.
 pub(crate) fn with_tracker(
     vs: &[Variant],
     results: &mut [FrameResult],
+    frame_period_s: f64,
     skip: bool,
 ) -> Result<Vec<Variant>> {
     if skip {
@@ -451,6 +462,7 @@ pub(crate) fn with_tracker(
     eval::add_tracked(
         vs,
         results,
+        frame_period_s,
         &mdrone_core::tracker::TrackerConfig::for_method,
     )
 }
@@ -459,6 +471,7 @@ pub(crate) fn with_tracker(
 pub(crate) fn tune_tracker(
     vs: &[Variant],
     results: &[FrameResult],
+    frame_period_s: f64,
     path: &std::path::Path,
 ) -> Result<()> {
     let tuned = eval::tune_tracker(vs, results)?;
@@ -470,6 +483,7 @@ pub(crate) fn tune_tracker(
     let now = eval::add_tracked(
         vs,
         &mut rs,
+        frame_period_s,
         &mdrone_core::tracker::TrackerConfig::for_method,
     )?;
     let current = eval::statistics(&now, &rs);
@@ -557,13 +571,54 @@ pub(crate) fn eval_capture(
     let settings = a
         .pointcloud
         .settings_with_cfg(cfg, a.radar.radar()?.array)?;
+    let registration = match &a.registration {
+        Some(path) => Some(mdrone::io::registration::Registration::read(path)?),
+        None => None,
+    };
+    let period = eval::FrameSource::radar(&src).frame_period_s();
+    std::fs::create_dir_all(&a.out)?;
+    if a.multi {
+        let rows = eval::run_frames(&src, vs, &settings, true, &|| pb.inc(1), &|r, f| {
+            let e = r.locate(f);
+            (e, r.candidates().to_vec())
+        })?;
+        pb.finish_and_clear();
+        for (vi, v) in vs.iter().enumerate().filter(|(_, v)| !v.tracked) {
+            let cfg = PipelineConfig {
+                multi_target: true,
+                registration: registration.map(|r| r.to_core()),
+                ..PipelineConfig::for_method(v.method, period)
+            };
+            let mut stage = TrackStage::new(cfg).map_err(|e| anyhow::anyhow!("{e}"))?;
+            let mut log = TextSink::new(Vec::new(), TextFormat::Csv);
+            for row in &rows {
+                let (e, cands) = &row.answers[vi];
+                for r in stage.track(row.index as u64, row.lossy, e, cands) {
+                    log.write(&r)?;
+                }
+            }
+            write_track_log(a, v, log)?;
+        }
+        println!("{} frames processed.", rows.len());
+        return Ok(());
+    }
     let mut results = eval::run_source(&src, 0, vs, &settings, &|| pb.inc(1))?;
     pb.finish_and_clear();
-    if let Some(path) = &a.registration {
-        let r = mdrone::register::Registration::read(path)?;
+    if let Some(r) = registration {
         mdrone::register::apply(&mut results, &vec![Ok(r); vs.len()]);
     }
-    let vs = &with_tracker(vs, &mut results, a.no_tracker)?;
+    // The tracked per-frame results as `mdrone track` writes them, one log per method.
+    if !a.no_tracker {
+        for (vi, v) in vs.iter().enumerate().filter(|(_, v)| !v.tracked) {
+            let cfg = eval::tracked_config(v.method, period, TrackerConfig::for_method(v.method));
+            let mut log = TextSink::new(Vec::new(), TextFormat::Csv);
+            for r in eval::tracked_reports(&results, vi, cfg)?.iter().flatten() {
+                log.write(r)?;
+            }
+            write_track_log(a, v, log)?;
+        }
+    }
+    let vs = &with_tracker(vs, &mut results, period, a.no_tracker)?;
     let stats = eval::table_order(eval::statistics(vs, &results));
     if stats.iter().all(|s| s.frames == 0) {
         println!(
@@ -573,7 +628,6 @@ pub(crate) fn eval_capture(
     } else {
         println!("{}", eval::markdown(&stats, true));
     }
-    std::fs::create_dir_all(&a.out)?;
     std::fs::write(
         a.out.join("capture_frames.csv"),
         eval::frames_csv(vs, &results),
@@ -582,5 +636,16 @@ pub(crate) fn eval_capture(
         "per-frame estimates: {}/capture_frames.csv",
         a.out.display()
     );
+    Ok(())
+}
+
+/// `OUT/capture_track_<method>.csv`: a variant's tracked reports, the CSV `mdrone track --out
+/// csv` writes.
+fn write_track_log(a: &EvalArgs, v: &Variant, mut log: TextSink<Vec<u8>>) -> Result<()> {
+    log.flush()?;
+    let path = a.out.join(format!("capture_track_{}.csv", v.method.name()));
+    std::fs::write(&path, log.into_inner())
+        .with_context(|| format!("writing {}", path.display()))?;
+    println!("{} tracked: {}", v.label(), path.display());
     Ok(())
 }

@@ -12,8 +12,10 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use mdrone_core::estimators::{Estimate, Validity, MAX_CANDIDATES};
-use mdrone_core::tracker::multi::{IdTrack, MultiTracker, MultiTrackerConfig};
+use mdrone_core::estimators::{Estimate, Validity};
+use mdrone_core::output::Report;
+use mdrone_core::pipeline::{PipelineConfig, TrackStage};
+use mdrone_core::tracker::multi::MultiTrackerConfig;
 use mdrone_core::tracker::TrackerConfig;
 use mdrone_core::Method;
 
@@ -26,9 +28,6 @@ use crate::sim::{DroneTruth, Simulator};
 /// The version of the stored candidates: raised whenever an estimator's candidates change,
 /// so stored ones of an older rule are never reused.
 pub const CANDIDATES_VERSION: u32 = 2;
-
-/// Most tracks the evaluation's tracker holds: the R4F's budgeted four.
-pub const TRACKS: usize = 4;
 
 /// One frame of a multi-drone sequence: every drone's truth and each variant's candidates.
 #[derive(Clone, Debug, PartialEq)]
@@ -48,17 +47,16 @@ pub fn run_sequence(
     settings: &Settings,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Vec<MultiFrame>> {
-    let rows = eval::run_frames(sim, variants, settings, tick, &|r, frame| {
-        let mut out = [Estimate::invalid(Validity::NoTarget); MAX_CANDIDATES];
-        let (_, n) = r.estimate_candidates(frame, &mut out);
-        out[..n].to_vec()
+    let rows = eval::run_frames(sim, variants, settings, true, tick, &|r, frame| {
+        r.locate(frame);
+        r.candidates().to_vec()
     })?;
     Ok(rows
         .into_iter()
-        .map(|(frame, _, candidates)| MultiFrame {
-            frame,
-            truth: sim.drones_truth(frame),
-            candidates,
+        .map(|row| MultiFrame {
+            frame: row.index,
+            truth: sim.drones_truth(row.index),
+            candidates: row.answers,
         })
         .collect())
 }
@@ -76,53 +74,35 @@ pub fn register(frames: &mut [MultiFrame], registrations: &[Result<Registration,
     }
 }
 
-/// The multi-target tracker's settings for `method`: the single-target tracker's filter
-/// ([`TrackerConfig::for_method`], chosen on the single-drone validation split), and the
-/// track life chosen on the multi-drone validation split (`mdrone eval --drones 2-3 --split
-/// val --methods pointcloud,fft3d,learned --tune-tracker`: the [`tuning_grid`]'s highest MOTA
-/// over 10 flights, 6 000 frames, 13 800 drone-frames). The other methods take the
-/// defaults ([`MultiTrackerConfig::default`]) with their own filter.
-pub fn tracker_config(method: Method) -> MultiTrackerConfig {
-    // (birth SNR dB, confirm hits, tentative misses, max misses, birth exclusion m)
-    let life = match method {
-        // The point cloud's SNR is its CFAR's (cell over its neighbours), not the cube's.
-        Method::PointCloud => Some((26.0, 2, 1, 3, 0.75)),
-        Method::Fft3d => Some((14.0, 2, 1, 5, 1.0)),
-        Method::Learned => Some((14.0, 2, 2, 5, 1.0)),
-        _ => None,
-    };
-    let mut c = MultiTrackerConfig {
-        track: TrackerConfig::for_method(method),
-        ..MultiTrackerConfig::default()
-    };
-    if let Some((birth, confirm, tentative, misses, exclusion)) = life {
-        c.birth_min_snr_db = birth;
-        c.track.confirm_hits = confirm;
-        c.tentative_max_misses = tentative;
-        c.track.max_misses = misses;
-        c.birth_exclusion_m = exclusion;
-    }
-    c
-}
-
-/// Per frame, the confirmed tracks of variant `vi` over one sequence.
+/// Per frame, the confirmed tracks of variant `vi` (of `method`) over one sequence, as the
+/// pipeline's track stage gives them in multi-target mode ([`TrackStage`], what `mdrone track
+/// --multi` runs after the estimator), with tracker settings `cfg` (frames `cfg.track.dt_s`
+/// apart): each confirmed track's report.
 pub fn track_sequence(
     frames: &[MultiFrame],
     vi: usize,
+    method: Method,
     cfg: MultiTrackerConfig,
-) -> Result<Vec<Vec<IdTrack>>> {
-    let mut tracker = MultiTracker::<TRACKS>::new(cfg)
-        .map_err(|_| anyhow::anyhow!("multi-target tracker settings refused"))?;
-    let mut prev: Option<usize> = None;
+) -> Result<Vec<Vec<Report>>> {
+    let period = f64::from(cfg.track.dt_s);
+    let pipeline = PipelineConfig {
+        multi_target: true,
+        multi: cfg,
+        ..PipelineConfig::for_method(method, period)
+    };
+    let mut stage = TrackStage::new(pipeline)
+        .map_err(|e| anyhow::anyhow!("multi-target tracker settings refused: {e}"))?;
     let mut out = Vec::with_capacity(frames.len());
+    let none = Estimate::invalid(Validity::NoTarget);
     for f in frames {
-        if prev.is_some_and(|p| p + 1 != f.frame) {
-            tracker.reset();
-        }
-        prev = Some(f.frame);
         let cands = f.candidates.get(vi).map(Vec::as_slice).unwrap_or(&[]);
-        tracker.step(cands);
-        out.push(tracker.tracks().filter(|t| t.track.is_valid()).collect());
+        let reports = stage.track(f.frame as u64, false, &none, cands);
+        out.push(
+            reports
+                .into_iter()
+                .filter(Report::is_multi_target)
+                .collect(),
+        );
     }
     Ok(out)
 }
@@ -151,7 +131,7 @@ pub fn score(
     for (vi, v) in variants.iter().enumerate() {
         let mut acc = MotAccumulator::new(mot);
         for (seq, frames) in sequences {
-            let tracks = track_sequence(frames, vi, config(v.method))?;
+            let tracks = track_sequence(frames, vi, v.method, config(v.method))?;
             for (f, t) in frames.iter().zip(&tracks) {
                 // Ids unique over the split: the sequence's number in front.
                 let truth: Vec<TruthObject> = f
@@ -166,8 +146,8 @@ pub fn score(
                 let hyps: Vec<Hypothesis> = t
                     .iter()
                     .map(|h| Hypothesis {
-                        id: seq * 100_000 + u32::from(h.id),
-                        position_m: h.track.position_m.map(f64::from),
+                        id: seq * 100_000 + u32::from(h.track_id),
+                        position_m: h.position_m.map(f64::from),
                     })
                     .collect();
                 acc.frame(&truth, &hyps);
@@ -458,7 +438,7 @@ pub fn sequence_frames(
 pub fn plot_trajectories(
     path: &Path,
     frames: &[MultiFrame],
-    tracks: &[Vec<IdTrack>],
+    tracks: &[Vec<Report>],
     title: &str,
     note: &str,
 ) -> Result<()> {
@@ -516,9 +496,9 @@ pub fn plot_trajectories(
     // The longest tracks get a colour and a legend entry each, the rest one grey entry.
     let mut lengths: Vec<(u16, usize)> = Vec::new();
     for t in tracks.iter().flatten() {
-        match lengths.iter_mut().find(|l| l.0 == t.id) {
+        match lengths.iter_mut().find(|l| l.0 == t.track_id) {
             Some(l) => l.1 += 1,
-            None => lengths.push((t.id, 1)),
+            None => lengths.push((t.track_id, 1)),
         }
     }
     lengths.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
@@ -526,13 +506,8 @@ pub fn plot_trajectories(
         tracks
             .iter()
             .flatten()
-            .filter(|t| pick(t.id))
-            .map(|t| {
-                (
-                    f64::from(t.track.position_m[0]),
-                    f64::from(t.track.position_m[1]),
-                )
-            })
+            .filter(|t| pick(t.track_id))
+            .map(|t| (f64::from(t.position_m[0]), f64::from(t.position_m[1])))
             .collect()
     };
     let coloured: Vec<u16> = lengths.iter().take(colours.len()).map(|l| l.0).collect();

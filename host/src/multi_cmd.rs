@@ -9,6 +9,7 @@ use anyhow::{bail, Context, Result};
 use mdrone::eval::Variant;
 use mdrone::multi::{self, MultiFrame};
 use mdrone::score::mot::MotConfig;
+use mdrone_core::tracker::MultiTrackerConfig;
 
 use crate::{progress, split_ids, split_tag, stored_registration, EvalArgs};
 
@@ -68,7 +69,7 @@ pub(crate) fn eval_multi(
         std::fs::write(&path, &md).with_context(|| format!("writing {}", path.display()))?;
         println!("tracker tuning ({} split):{md}", a.split);
     }
-    let scores = multi::score(&sequences, &vs, &multi::tracker_config, mot)?;
+    let scores = multi::score(&sequences, &vs, &MultiTrackerConfig::for_method, mot)?;
     let mut md = String::new();
     let count = |n: usize| drones.iter().filter(|&&d| d == n).count();
     let _ = writeln!(
@@ -111,7 +112,12 @@ pub(crate) fn eval_multi(
             .enumerate()
             .max_by(|a, b| a.1.summary.mota.total_cmp(&b.1.summary.mota))
             .map_or(0, |(i, _)| i);
-        let tracks = multi::track_sequence(frames, best, multi::tracker_config(vs[best].method))?;
+        let tracks = multi::track_sequence(
+            frames,
+            best,
+            vs[best].method,
+            MultiTrackerConfig::for_method(vs[best].method),
+        )?;
         let title = format!(
             "Sequence {id}: {} drones, {} + multi-target tracker",
             frames.first().map_or(0, |f| f.truth.len()),

@@ -7,8 +7,8 @@
 //! point it is plain: the estimates' direction against the surveyed direction. The fit is
 //! that model and nothing more: two numbers, the mean over the points of the estimated minus
 //! the surveyed direction cosines; an estimate is corrected by moving its direction back by
-//! them, its range kept ([`crate::eval::without_board_offset`], the same correction the
-//! board table applies with the simulation's true offset). A rotation would also fit a roll
+//! them, its range kept ([`mdrone_core::pipeline::Registration`], applied by the product's
+//! pipeline; the board table applies the same correction with the simulation's true offset). A rotation would also fit a roll
 //! about the boresight, which the board does not have, and turn the points' noise into
 //! errors at the edges of the field of view.
 //!
@@ -23,20 +23,12 @@ use anyhow::Result;
 use core::fmt;
 use mdrone_core::{Estimate, Validity};
 
+pub use crate::io::registration::{Registration, RegistrationFileError};
+
 /// Valid estimates a point's window needs.
 pub const MIN_VALID: usize = 8;
 /// A point whose median estimate is farther than this from its surveyed position is left out, m.
 pub const MAX_POINT_ERROR_M: f64 = 0.3;
-
-/// The boresight correction a registration found.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Registration {
-    /// The estimated boresight offset: mean estimated minus surveyed direction cosine,
-    /// `[Δu, Δw]`.
-    pub offset: [f64; 2],
-    /// Points it was fitted on.
-    pub points: usize,
-}
 
 /// Why a registration could not be fitted.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -131,110 +123,6 @@ impl Registration {
             points: n,
         })
     }
-
-    /// `e` with its direction moved back by the offset, its range kept; an estimate without
-    /// a finite position is returned as it is.
-    pub fn apply(&self, e: &Estimate) -> Estimate {
-        eval::without_board_offset(e.position_m, self.offset).map_or(*e, |p| e.at_position(p))
-    }
-
-    /// The offset as an angle, degrees (the direction shift at the boresight).
-    pub fn angle_deg(&self) -> f64 {
-        self.offset[0].hypot(self.offset[1]).asin().to_degrees()
-    }
-}
-
-/// Why a registration file could not be read.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum RegistrationFileError {
-    /// The first line is not `mdrone registration 1`.
-    NotARegistration,
-    /// A field is missing, repeated or not a finite number (its name).
-    Field(&'static str),
-}
-
-impl fmt::Display for RegistrationFileError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::NotARegistration => {
-                write!(
-                    f,
-                    "not an mdrone registration (no 'mdrone registration 1' line)"
-                )
-            }
-            Self::Field(name) => write!(
-                f,
-                "registration field '{name}' missing, repeated or not a finite number"
-            ),
-        }
-    }
-}
-
-impl std::error::Error for RegistrationFileError {}
-
-impl Registration {
-    /// The registration file `mdrone register` writes: a header line, then `du`, `dw` and
-    /// `points`, one per line.
-    pub fn to_text(&self) -> String {
-        format!(
-            "mdrone registration 1\ndu {:.9}\ndw {:.9}\npoints {}\n",
-            self.offset[0], self.offset[1], self.points
-        )
-    }
-
-    /// A registration file ([`Registration::to_text`]); `#` lines and blank lines are skipped.
-    pub fn parse(text: &str) -> Result<Registration, RegistrationFileError> {
-        let mut lines = text
-            .lines()
-            .map(str::trim)
-            .filter(|l| !l.is_empty() && !l.starts_with('#'));
-        if lines.next() != Some("mdrone registration 1") {
-            return Err(RegistrationFileError::NotARegistration);
-        }
-        let (mut du, mut dw, mut points) = (None, None, None);
-        for l in lines {
-            let (key, value) = l.split_once(' ').unwrap_or((l, ""));
-            let value = value.trim();
-            // Each field once, a direction cosine below 1 in size, a positive point count.
-            let (name, set) = match key {
-                "du" => ("du", number(value).map(|v| du.replace(v).is_none())),
-                "dw" => ("dw", number(value).map(|v| dw.replace(v).is_none())),
-                "points" => (
-                    "points",
-                    value
-                        .parse::<usize>()
-                        .ok()
-                        .filter(|&n| n > 0)
-                        .map(|n| points.replace(n).is_none()),
-                ),
-                _ => continue,
-            };
-            if set != Some(true) {
-                return Err(RegistrationFileError::Field(name));
-            }
-        }
-        let missing = RegistrationFileError::Field;
-        Ok(Registration {
-            offset: [du.ok_or(missing("du"))?, dw.ok_or(missing("dw"))?],
-            points: points.ok_or(missing("points"))?,
-        })
-    }
-
-    /// [`Registration::parse`] of the file at `path`, the path in the error.
-    pub fn read(path: &std::path::Path) -> Result<Registration> {
-        use anyhow::Context;
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        Registration::parse(&text).with_context(|| path.display().to_string())
-    }
-}
-
-/// A direction cosine of a registration file: finite, below 1 in size.
-fn number(value: &str) -> Option<f64> {
-    value
-        .parse::<f64>()
-        .ok()
-        .filter(|v| v.is_finite() && v.abs() < 1.0)
 }
 
 /// What [`register_captures`] found: the fit, and each point's estimate (`None`: too few

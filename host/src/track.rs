@@ -1,30 +1,26 @@
-//! The live tracker: frames in ([`crate::live`]), an estimator and the [`Tracker`] at the
-//! frame rate, [`Report`]s out to every [`Sink`] ([`crate::output`]). What `mdrone track`
-//! runs.
+//! The live tracker: frames in ([`crate::live`]), the product's per-frame path
+//! ([`mdrone_core::pipeline`]: the gap policy, the estimator, the tracker, the reports; the
+//! same code the R4F runs) at the frame rate, [`Report`]s out to every [`Sink`]
+//! ([`crate::output`]). What `mdrone track` runs.
 //!
-//! Per frame:
-//! 1. A frame with lost bytes is flagged [`flags::FRAME_LOSSY`] and not given to the
-//!    estimator (its zero-filled samples would enter the static background, which the
-//!    estimator keeps across frames): it counts as one missing frame, its estimate is a bad
-//!    frame and the tracker treats it as a miss. Zero-filled samples are never used as good.
-//! 2. Frames missing altogether (gaps in the frame numbers) are predicted over: the tracker
-//!    takes one miss per missing frame, so a long gap drops the track.
-//! 3. The report goes to every sink; the latency, from the frame's completion on the host
-//!    ([`LiveFrame::completed_at`]) to the last sink's write, is recorded.
+//! Per frame the pipeline applies its one gap policy
+//! ([`mdrone_core::pipeline::sequence`]): a frame with lost bytes is flagged
+//! [`flags::FRAME_LOSSY`] and not given to the estimator; frames missing altogether are
+//! predicted over, one miss each; a stream that starts again starts a new sequence. The
+//! reports go to every sink; the latency, from the frame's completion on the host
+//! ([`LiveFrame::completed_at`]) to the last sink's write, is recorded.
 //!
-//! The timestamp of a report is the frame number (since the first frame) × the frame period:
-//! the radar's own clock, not the host's arrival time, so jitter on the link does not reach the
-//! velocity estimate.
+//! The timestamp of a report is the frame number (since the sequence's first frame) × the
+//! frame period: the radar's own clock, not the host's arrival time, so jitter on the link
+//! does not reach the velocity estimate.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use mdrone_core::estimators::dbscan::{Dbscan, DbscanParams, MAX_POINTS};
-use mdrone_core::estimators::MAX_CANDIDATES;
 use mdrone_core::output::{flags, Report};
-use mdrone_core::tracker::multi::{MultiTracker, MultiTrackerConfig};
-use mdrone_core::tracker::{Track, TrackState, Tracker, TrackerConfig};
+use mdrone_core::pipeline::{self, FrameIn, PipelineConfig};
 use mdrone_core::{AdcFrame, Estimate, Estimator, Method, RadarConfig, Validity};
 
 use crate::estimators::{largest_cluster, make_estimator, Arith, Settings, Variant};
@@ -46,240 +42,95 @@ enum Locator {
     },
 }
 
-/// One frame's processing: estimator, tracker, report. Reusable on its own (the latency
-/// benchmark drives it directly).
+/// One frame's processing: the locator, then the core's pipeline. Reusable on its own (the
+/// latency benchmark drives it directly).
 pub struct Pipeline {
     locator: Locator,
-    method: Method,
-    tracker: Tracker,
-    tracker_cfg: TrackerConfig,
-    frame_period_s: f64,
-    first: Option<u64>,
-    last: Option<u64>,
-    tracking: bool,
-    registration: Option<crate::register::Registration>,
-    /// Several drones: the multi-target tracker (raw ADC only), one report per track.
-    multi: Option<Box<MultiTracker<{ crate::multi::TRACKS }>>>,
+    core: Box<pipeline::Pipeline>,
 }
 
 impl Pipeline {
-    /// A pipeline on raw ADC frames of `radar` with `method` (Q15; the network int8).
+    /// A pipeline on raw ADC frames of `radar` with `method` (Q15; the network int8) and the
+    /// pipeline settings `cfg` (its method is `method`'s, its frame period the radar's).
     pub fn adc(
         method: Method,
         radar: &RadarConfig,
         settings: &Settings,
-        tracker: TrackerConfig,
+        cfg: PipelineConfig,
     ) -> Result<Self> {
         let estimator = make_estimator(Variant::new(method, Arith::Q15), radar, settings)?;
+        let cfg = PipelineConfig { method, ..cfg }.with_frame_period(radar.frame_period_s());
         Self::with_locator(
             Locator::Adc {
                 estimator,
                 radar: *radar,
             },
-            method,
-            radar.frame_period_s(),
-            tracker,
+            cfg,
         )
     }
 
     /// A pipeline on device point clouds arriving every `frame_period_s`, located with DBSCAN
-    /// (`params`) as `mdrone eval --tlv` does.
-    pub fn points(
-        params: DbscanParams,
-        frame_period_s: f64,
-        tracker: TrackerConfig,
-    ) -> Result<Self> {
+    /// (`params`) as `mdrone eval --tlv` does; single-target only.
+    pub fn points(params: DbscanParams, frame_period_s: f64, cfg: PipelineConfig) -> Result<Self> {
+        anyhow::ensure!(
+            !cfg.multi_target,
+            "several drones need raw ADC frames (the point clouds give one drone)"
+        );
+        let cfg = PipelineConfig {
+            method: Method::PointCloud,
+            ..cfg
+        }
+        .with_frame_period(frame_period_s);
         Self::with_locator(
             Locator::Points {
                 dbscan: Box::new(Dbscan::new()),
                 params,
             },
-            Method::PointCloud,
-            frame_period_s,
-            tracker,
+            cfg,
         )
     }
 
-    fn with_locator(
-        locator: Locator,
-        method: Method,
-        frame_period_s: f64,
-        tracker_cfg: TrackerConfig,
-    ) -> Result<Self> {
-        anyhow::ensure!(
-            frame_period_s.is_finite() && frame_period_s > 0.0,
-            "frame period {frame_period_s} s: must be positive"
-        );
-        let tracker_cfg = TrackerConfig {
-            dt_s: frame_period_s as f32,
-            ..tracker_cfg
-        };
-        let tracker = Tracker::new(tracker_cfg)
-            .map_err(|_| anyhow::anyhow!("tracker settings refused: {tracker_cfg:?}"))?;
+    fn with_locator(locator: Locator, cfg: PipelineConfig) -> Result<Self> {
+        let core = pipeline::Pipeline::new(cfg)
+            .map_err(|e| anyhow::anyhow!("pipeline settings refused: {e}: {cfg:?}"))?;
         Ok(Self {
             locator,
-            method,
-            tracker,
-            tracker_cfg,
-            frame_period_s,
-            first: None,
-            last: None,
-            tracking: true,
-            registration: None,
-            multi: None,
+            core: Box::new(core),
         })
-    }
-
-    /// Several drones (raw ADC frames only): each frame's candidates
-    /// ([`Estimator::estimate_candidates`]) go through the multi-target tracker with `cfg`
-    /// (its time step the frame period), and [`Pipeline::process_adc_all`] gives one report
-    /// per confirmed track, each with its [`Report::track_id`].
-    pub fn with_multi_target(mut self, cfg: MultiTrackerConfig) -> Result<Self> {
-        anyhow::ensure!(
-            matches!(self.locator, Locator::Adc { .. }),
-            "several drones need raw ADC frames (the point clouds give one drone)"
-        );
-        let cfg = MultiTrackerConfig {
-            track: TrackerConfig {
-                dt_s: self.frame_period_s as f32,
-                ..cfg.track
-            },
-            ..cfg
-        };
-        let t = MultiTracker::new(cfg)
-            .map_err(|_| anyhow::anyhow!("multi-target tracker settings refused: {cfg:?}"))?;
-        self.multi = Some(Box::new(t));
-        Ok(self)
-    }
-
-    /// Process one raw ADC frame: its reports. One report as [`Pipeline::process_adc`] gives
-    /// it; with [`Pipeline::with_multi_target`] one per confirmed track (ids ≥ 1), or, with no
-    /// confirmed track, one report without a track (id 0) that says what the frame was.
-    pub fn process_adc_all(&mut self, frame: &LiveFrame) -> Result<Vec<Report>> {
-        if self.multi.is_none() {
-            return Ok(vec![self.process_adc(frame)?]);
-        }
-        let restarted = self.last.is_some_and(|last| frame.index <= last);
-        let lossy = frame.is_lossy();
-        let mut cands = [Estimate::invalid(Validity::NoTarget); MAX_CANDIDATES];
-        let (estimate, n) = self.estimate_adc(frame, &mut cands)?;
-        let (estimate, cands) = match &self.registration {
-            Some(r) => {
-                for c in &mut cands[..n] {
-                    *c = r.apply(c);
-                }
-                (r.apply(&estimate), &cands[..n])
-            }
-            None => (estimate, &cands[..n]),
-        };
-        let index = frame.index;
-        self.first.get_or_insert(index);
-        let tracker = self.multi.as_mut().expect("checked above");
-        if restarted {
-            tracker.reset();
-            self.first = Some(index);
-        } else if let Some(last) = self.last {
-            // Frames the link lost entirely: a frame without candidates each.
-            let gap = index.saturating_sub(last).saturating_sub(1);
-            let limit = u64::from(tracker.config().track.max_misses) + 1;
-            for _ in 0..gap.min(limit) {
-                tracker.step(&[]);
-            }
-        }
-        self.last = Some(index);
-        tracker.step(cands);
-        let since = index.saturating_sub(self.first.unwrap_or(index));
-        let timestamp_us = (since as f64 * self.frame_period_s * 1e6).round() as u64;
-        let report = |track: &Track| {
-            Report::new(
-                index as u32,
-                timestamp_us,
-                self.method,
-                &estimate,
-                track,
-                lossy,
-            )
-        };
-        let mut out: Vec<Report> = tracker
-            .tracks()
-            .filter(|t| t.track.is_valid())
-            .map(|t| report(&t.track).with_track_id(t.id))
-            .collect();
-        if out.is_empty() {
-            out.push(report(&Track {
-                position_m: estimate.position_m,
-                velocity_mps: [0.0; 3],
-                position_cov_m2: [0.0; 9],
-                state: TrackState::None,
-                updated: false,
-                misses: 0,
-            }));
-        }
-        Ok(out)
-    }
-
-    /// Without the tracker: each report carries the raw estimate, "confirmed" exactly when the
-    /// estimate is valid (and the frame not lossy), with zero velocity and covariance.
-    pub fn without_tracker(mut self) -> Self {
-        self.tracking = false;
-        self
-    }
-
-    /// With the radar registered to the room (`mdrone register`): every estimate's direction
-    /// is corrected by the registration's boresight offset before the tracker and the outputs.
-    pub fn with_registration(mut self, registration: crate::register::Registration) -> Self {
-        self.registration = Some(registration);
-        self
     }
 
     /// The method.
     pub fn method(&self) -> Method {
-        self.method
+        self.core.config().method
     }
 
-    /// The tracker's settings (with the frame period as its time step).
-    pub fn tracker_config(&self) -> &TrackerConfig {
-        &self.tracker_cfg
+    /// The pipeline's settings (the trackers' time step the frame period).
+    pub fn config(&self) -> &PipelineConfig {
+        self.core.config()
     }
 
-    /// Process one raw ADC frame. Errors only when the pipeline is a point-cloud one.
-    pub fn process_adc(&mut self, frame: &LiveFrame) -> Result<Report> {
-        let (estimate, _) = self.estimate_adc(frame, &mut [])?;
-        Ok(self.finish(frame.index, &estimate, frame.is_lossy()))
-    }
-
-    /// The estimator's answer to one raw ADC frame and, when `out` is not empty, its
-    /// candidates into `out` (how many). The estimator keeps a background across frames: it
-    /// is told what the link lost and started again when the stream restarts; a lossy frame
-    /// counts as missing (its zero-filled samples would enter the background) and is a bad
-    /// frame without candidates. Errors only when the pipeline is a point-cloud one.
-    fn estimate_adc(
-        &mut self,
-        frame: &LiveFrame,
-        out: &mut [Estimate],
-    ) -> Result<(Estimate, usize)> {
+    /// Process one raw ADC frame: its reports (one; in multi-target mode one per confirmed
+    /// track, or one without a track that says what the frame was). Errors only when the
+    /// pipeline is a point-cloud one.
+    pub fn process_adc_all(&mut self, frame: &LiveFrame) -> Result<Vec<Report>> {
         let Locator::Adc { estimator, radar } = &mut self.locator else {
             anyhow::bail!("this pipeline takes point clouds, not ADC frames");
         };
-        match self.last {
-            Some(last) if frame.index <= last => estimator.reset(),
-            Some(last) => {
-                let missing = frame.index.saturating_sub(last).saturating_sub(1);
-                if missing > 0 {
-                    estimator.gap(missing.min(u64::from(u32::MAX)) as u32);
-                }
-            }
-            None => {}
-        }
-        Ok(match AdcFrame::new(radar, &frame.samples) {
-            Ok(_) if frame.is_lossy() => {
-                estimator.gap(1);
-                (Estimate::invalid(Validity::BadFrame), 0)
-            }
-            Ok(f) if out.is_empty() => (estimator.estimate(&f), 0),
-            Ok(f) => estimator.estimate_candidates(&f, out),
-            Err(_) => (Estimate::invalid(Validity::BadFrame), 0),
-        })
+        let f = FrameIn {
+            number: frame.index,
+            lossy: frame.is_lossy(),
+            frame: AdcFrame::new(radar, &frame.samples).ok(),
+        };
+        Ok(self.core.process(estimator.as_mut(), &f).to_vec())
+    }
+
+    /// Process one raw ADC frame: its first report. Errors only when the pipeline is a
+    /// point-cloud one.
+    pub fn process_adc(&mut self, frame: &LiveFrame) -> Result<Report> {
+        self.process_adc_all(frame)?
+            .into_iter()
+            .next()
+            .ok_or_else(|| anyhow::anyhow!("the pipeline gave no report"))
     }
 
     /// Process one device point cloud. Errors only when the pipeline is an ADC one.
@@ -288,59 +139,12 @@ impl Pipeline {
             anyhow::bail!("this pipeline takes ADC frames, not point clouds");
         };
         let estimate = locate_points(dbscan, params, &frame.points);
-        Ok(self.finish(u64::from(frame.frame_number), &estimate, false))
-    }
-
-    fn finish(&mut self, index: u64, estimate: &Estimate, lossy: bool) -> Report {
-        let registered = self.registration.map(|r| r.apply(estimate));
-        let estimate = registered.as_ref().unwrap_or(estimate);
-        self.first.get_or_insert(index);
-        // Frames the link lost entirely: one miss each (beyond the drop limit nothing changes).
-        if let Some(last) = self.last {
-            let gap = index.saturating_sub(last).saturating_sub(1);
-            let limit = u64::from(self.tracker_cfg.max_misses) + 1;
-            for _ in 0..gap.min(limit) {
-                self.tracker.step(&Estimate::invalid(Validity::NoTarget));
-            }
-            if index <= last {
-                // The stream restarted (a replay looped, the DCA1000 was reset): a new track.
-                self.tracker.reset();
-                self.first = Some(index);
-            }
-        }
-        self.last = Some(index);
-        let given = if lossy {
-            Estimate::invalid(Validity::NoTarget)
-        } else {
-            *estimate
-        };
-        let track = if self.tracking {
-            self.tracker.step(&given)
-        } else {
-            let ok = given.is_valid() && given.position_m.iter().all(|v| v.is_finite());
-            Track {
-                position_m: given.position_m,
-                velocity_mps: [0.0; 3],
-                position_cov_m2: [0.0; 9],
-                state: if ok {
-                    TrackState::Confirmed
-                } else {
-                    TrackState::None
-                },
-                updated: ok,
-                misses: 0,
-            }
-        };
-        let since = index.saturating_sub(self.first.unwrap_or(index));
-        let timestamp_us = (since as f64 * self.frame_period_s * 1e6).round() as u64;
-        Report::new(
-            index as u32,
-            timestamp_us,
-            self.method,
-            estimate,
-            &track,
-            lossy,
-        )
+        self.core
+            .track
+            .track(u64::from(frame.frame_number), false, &estimate, &[])
+            .into_iter()
+            .next()
+            .ok_or_else(|| anyhow::anyhow!("the pipeline gave no report"))
     }
 }
 

@@ -12,14 +12,15 @@ use mdrone::live::replay::{Pace, Replay};
 use mdrone::output::text::{TextFormat, TextSink};
 use mdrone::output::Sink;
 use mdrone::track::{self, Input, Pipeline, RunOptions};
-use mdrone_core::tracker::TrackerConfig;
+use mdrone_core::pipeline::PipelineConfig;
+use mdrone_core::tracker::TRACKS;
 use mdrone_core::Method;
 
 use crate::{EstimatorArgs, RadarArgs};
 
 #[derive(Args)]
 #[command(
-    after_help = "Inputs (one of):\n  --dca1000                  raw ADC from a DCA1000EVM over Ethernet (radar profile: --cfg; radar set up over --cli-port when given)\n  --uart DATA_PORT           TI out-of-box demo point clouds from the radar's data UART (--cli-port + --cfg configure it first)\n  --replay PATH              a recorded capture (DCA1000 folder / sidecar / .bin with --cfg) or a TI UART stream (.dat)\n\nOutputs (--out, repeatable):\n  csv | json                 CSV / JSON lines on stdout\n  csv:FILE | json:FILE       the same into a file (a CSV file is a track log: mdrone eval --log FILE --input CAPTURE)\n  serial:PATH[:BAUD]         mdrone's wire format (COBS + postcard + CRC-32; decoder: mdrone_core::output::wire), default 115200 baud\n  mavlink:udp:HOST:PORT      MAVLink 2 to an autopilot / MAVProxy (VISION_POSITION_ESTIMATE or ATT_POS_MOCAP)\n  mavlink:serial:PATH[:BAUD] MAVLink 2 on a serial link (default 921600 baud)\n\nExamples:\n  mdrone track --dca1000 --cfg profile.cfg --cli-port /dev/ttyUSB0 --method net --out mavlink:udp:127.0.0.1:14540\n  mdrone track --uart /dev/ttyUSB1 --cli-port /dev/ttyUSB0 --cfg oob.cfg --out csv\n  mdrone track --replay data/seq_009 --pace fast --out csv:track.csv"
+    after_help = "Inputs (one of):\n  --dca1000                  raw ADC from a DCA1000EVM over Ethernet (radar profile: --cfg; radar set up over --cli-port when given)\n  --uart DATA_PORT           TI out-of-box demo point clouds from the radar's data UART (--cli-port + --cfg configure it first)\n  --replay PATH              a recorded capture (DCA1000 folder / sidecar / .bin with --cfg) or a TI UART stream (.dat)\n\nOutputs (--out, repeatable):\n  csv | json                 CSV / JSON lines on stdout\n  csv:FILE | json:FILE       the same into a file (a CSV file is a track log: mdrone eval --log FILE --input CAPTURE)\n  serial:PATH[:BAUD]         mdrone's wire format (COBS + postcard + CRC-32; decoder: mdrone_core::output::wire), default 115200 baud\n  mavlink:udp:HOST:PORT      MAVLink 2 to an autopilot / MAVProxy (VISION_POSITION_ESTIMATE or ATT_POS_MOCAP)\n  mavlink:serial:PATH[:BAUD] MAVLink 2 on a serial link (default 921600 baud)\n\nExamples:\n  mdrone track --dca1000 --cfg profile.cfg --cli-port /dev/ttyUSB0 --method learned --out mavlink:udp:127.0.0.1:14540\n  mdrone track --uart /dev/ttyUSB1 --cli-port /dev/ttyUSB0 --cfg oob.cfg --out csv\n  mdrone track --replay data/seq_009 --pace fast --out csv:track.csv"
 )]
 pub struct TrackArgs {
     /// Raw ADC frames from a DCA1000EVM over UDP (see --dca-addr, --data-addr).
@@ -56,9 +57,10 @@ pub struct TrackArgs {
     /// Replay pace: realtime (the radar's frame rate) or fast.
     #[arg(long, default_value = "realtime")]
     pace: String,
-    /// The estimator on raw ADC: pointcloud, fft2d, fft3d, music2d, music3d or net (point
-    /// clouds from --uart are always located with DBSCAN).
-    #[arg(long, default_value = "net")]
+    /// The estimator on raw ADC: learned (the product's: the 3D FFT's candidates refined by
+    /// its int8 network), pointcloud, fft2d, fft3d, music2d, music3d or net (the paper's
+    /// network); point clouds from --uart are always located with DBSCAN.
+    #[arg(long, default_value = "learned")]
     method: String,
     /// MAVLink message: vision (VISION_POSITION_ESTIMATE, what PX4's EKF2 fuses) or mocap
     /// (ATT_POS_MOCAP).
@@ -171,10 +173,41 @@ impl OutSpec {
     }
 }
 
+/// The pipeline's settings from the flags: the method's tuned trackers, --no-tracker,
+/// --multi, --registration (read before the radar is started, so a bad file stops nothing).
+fn pipeline_config(a: &TrackArgs, method: Method) -> Result<PipelineConfig> {
+    let mut cfg = PipelineConfig::for_method(method, a.radar.radar()?.frame_period_s());
+    if a.no_tracker {
+        cfg.tracking = false;
+    }
+    if a.multi {
+        if a.no_tracker {
+            bail!("--multi is the multi-target tracker: it cannot go with --no-tracker");
+        }
+        if a.uart.is_some() {
+            bail!("several drones need raw ADC frames (the point clouds give one drone)");
+        }
+        cfg.multi_target = true;
+        eprintln!("several drones: up to {TRACKS} tracks, one report per confirmed track");
+    }
+    if let Some(path) = &a.registration {
+        let r = mdrone::io::registration::Registration::read(path)?;
+        eprintln!(
+            "registered: boresight offset du {:+.4}, dw {:+.4} ({:.2}°, {} points)",
+            r.offset[0],
+            r.offset[1],
+            r.angle_deg(),
+            r.points
+        );
+        cfg.registration = Some(r.to_core());
+    }
+    Ok(cfg)
+}
+
 pub fn track(a: TrackArgs) -> Result<()> {
     let method = Method::from_name(&a.method).with_context(|| {
         format!(
-            "unknown method '{}' (pointcloud, fft2d, fft3d, music2d, music3d, net)",
+            "unknown method '{}' (learned, pointcloud, fft2d, fft3d, music2d, music3d, net)",
             a.method
         )
     })?;
@@ -191,7 +224,7 @@ pub fn track(a: TrackArgs) -> Result<()> {
     let settings = a
         .estimator
         .settings_with_cfg(a.radar.cfg.as_deref(), a.radar.radar()?.array)?;
-    let tracker = TrackerConfig::for_method(method);
+    let cfg = pipeline_config(&a, method)?;
     let mav = mavlink_options(&a)?;
     // Outputs first: a busy port or a bad address fails before the radar is started.
     let mut sinks = outs
@@ -218,7 +251,7 @@ pub fn track(a: TrackArgs) -> Result<()> {
             eprintln!("replaying the UART stream {}", path.display());
             (
                 Input::Points(Box::new(src)),
-                Pipeline::points(settings.pointcloud.dbscan, period, tracker)?,
+                Pipeline::points(settings.pointcloud.dbscan, period, cfg)?,
             )
         } else {
             let capture = match &a.radar.cfg {
@@ -246,7 +279,7 @@ pub fn track(a: TrackArgs) -> Result<()> {
             );
             (
                 Input::Adc(Box::new(replay)),
-                Pipeline::adc(method, &radar, &settings, tracker)?,
+                Pipeline::adc(method, &radar, &settings, cfg)?,
             )
         }
     } else if a.dca1000 {
@@ -273,7 +306,7 @@ pub fn track(a: TrackArgs) -> Result<()> {
         live.dca = Some(control);
         (
             Input::Adc(Box::new(receiver)),
-            Pipeline::adc(method, &radar, &settings, tracker)?,
+            Pipeline::adc(method, &radar, &settings, cfg)?,
         )
     } else if let Some(port) = &a.uart {
         if a.method != "net" && a.method != "pointcloud" {
@@ -283,7 +316,7 @@ pub fn track(a: TrackArgs) -> Result<()> {
         let period = a.radar.radar()?.frame_period_s();
         (
             Input::Points(Box::new(src)),
-            Pipeline::points(settings.pointcloud.dbscan, period, tracker)?,
+            Pipeline::points(settings.pointcloud.dbscan, period, cfg)?,
         )
     } else {
         bail!("no input: give --dca1000, --uart DATA_PORT or --replay CAPTURE");
@@ -311,30 +344,6 @@ pub fn track(a: TrackArgs) -> Result<()> {
             }
         );
         live.cli = Some(cli);
-    }
-    if a.no_tracker {
-        pipeline = pipeline.without_tracker();
-    }
-    if a.multi {
-        if a.no_tracker {
-            bail!("--multi is the multi-target tracker: it cannot go with --no-tracker");
-        }
-        pipeline = pipeline.with_multi_target(mdrone::multi::tracker_config(method))?;
-        eprintln!(
-            "several drones: up to {} tracks, one report per confirmed track",
-            mdrone::multi::TRACKS
-        );
-    }
-    if let Some(path) = &a.registration {
-        let r = mdrone::register::Registration::read(path)?;
-        eprintln!(
-            "registered: boresight offset du {:+.4}, dw {:+.4} ({:.2}°, {} points)",
-            r.offset[0],
-            r.offset[1],
-            r.angle_deg(),
-            r.points
-        );
-        pipeline = pipeline.with_registration(r);
     }
     let stop = Arc::new(AtomicBool::new(false));
     {

@@ -7,6 +7,7 @@ use mdrone::multi;
 use mdrone::score::mot::MotConfig;
 use mdrone::sim::{Drone, DroneClass, Flyer, Scenario, Simulator, Trajectory};
 use mdrone_core::estimators::{Estimate, Validity, MAX_CANDIDATES};
+use mdrone_core::tracker::MultiTrackerConfig;
 use mdrone_core::{AdcFrame, Cq15, Method, RadarConfig};
 
 /// Two drones hovering 1.6 m apart (radar frame = room frame), with thermal noise.
@@ -96,14 +97,20 @@ fn two_hovering_drones_are_tracked_with_their_own_ids() {
     let sim = Simulator::new(two_hovering(4.0));
     let vs = [Variant::new(Method::Fft3d, Arith::Q15)];
     let frames = multi::run_sequence(&sim, &vs, &Settings::default(), &|| {}).unwrap();
-    let tracks = multi::track_sequence(&frames, 0, multi::tracker_config(Method::Fft3d)).unwrap();
+    let tracks = multi::track_sequence(
+        &frames,
+        0,
+        Method::Fft3d,
+        MultiTrackerConfig::for_method(Method::Fft3d),
+    )
+    .unwrap();
     // Over the last two seconds: two confirmed tracks, one on each drone, the same ids.
     let mut ids: Vec<(u16, u16)> = Vec::new();
     for (f, t) in frames.iter().zip(&tracks).skip(20) {
         let on = |d: usize| {
             t.iter()
-                .find(|h| dist(h.track.position_m, f.truth[d].position_m) < 0.3)
-                .map(|h| h.id)
+                .find(|h| dist(h.position_m, f.truth[d].position_m) < 0.3)
+                .map(|h| h.track_id)
         };
         if let (Some(a), Some(b)) = (on(0), on(1)) {
             ids.push((a, b));
@@ -118,7 +125,7 @@ fn two_hovering_drones_are_tracked_with_their_own_ids() {
     let scores = multi::score(
         &[(0, frames.clone())],
         &vs,
-        &multi::tracker_config,
+        &MultiTrackerConfig::for_method,
         MotConfig::default(),
     )
     .unwrap();
@@ -221,7 +228,7 @@ fn track_multi_reports_each_drone_with_its_own_id() {
             .iter()
             .filter(|r| r.frame as usize == f && r.track_id > 0)
             .collect();
-        assert!(tracks.len() <= multi::TRACKS);
+        assert!(tracks.len() <= mdrone_core::tracker::TRACKS);
         for d in drones.iter().filter(|d| d.in_view) {
             let near = tracks.iter().find(|r| {
                 (0..3)

@@ -219,7 +219,7 @@ use mdrone::live::LiveFrame;
 use mdrone::output::text::LogRow;
 use mdrone::track::Pipeline;
 use mdrone_core::output::wire::Decoder;
-use mdrone_core::tracker::TrackerConfig;
+use mdrone_core::pipeline::PipelineConfig;
 use mdrone_core::{Cq15, RadarConfig};
 use serialport::{SerialPort, TTYPort};
 
@@ -349,7 +349,7 @@ fn dca1000_live_against_the_fake_matches_offline() {
         Method::Fft3d,
         &radar,
         &EvalSettings::default(),
-        TrackerConfig::for_method(Method::Fft3d),
+        PipelineConfig::for_method(Method::Fft3d, radar.frame_period_s()),
     )
     .unwrap();
     for (i, row) in rows.iter().enumerate() {

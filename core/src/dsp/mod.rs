@@ -114,6 +114,31 @@ pub enum SetupError {
     Calibration(crate::radar::CalibrationError),
 }
 
+impl SetupError {
+    /// A stable code for each kind (the firmware's result block): 1 ..= 13; codes are never
+    /// reused.
+    pub const fn code(&self) -> u32 {
+        match self {
+            Self::Config(_) => 1,
+            Self::AngleGrid => 2,
+            Self::RangeWindow => 3,
+            Self::Storage { .. } => 4,
+            Self::DopplerLoops(_) => 5,
+            Self::Cfar => 6,
+            Self::MusicGrid => 7,
+            Self::MusicArray => 8,
+            Self::HeatmapShape => 9,
+            Self::HeatmapArray => 10,
+            Self::Model(_) => 11,
+            Self::KeptLoops => 12,
+            Self::Calibration(_) => 13,
+        }
+    }
+    /// The code of a setup that failed after the estimator: the pipeline's settings (its
+    /// trackers') were refused.
+    pub const PIPELINE_CODE: u32 = 14;
+}
+
 impl core::fmt::Display for SetupError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {

@@ -116,6 +116,25 @@ pub enum Validity {
     BadFrame,
 }
 
+impl Validity {
+    /// A stable code (the firmware's result block): 0 valid, 1 no target, 2 bad frame.
+    pub const fn code(self) -> u32 {
+        match self {
+            Self::Valid => 0,
+            Self::NoTarget => 1,
+            Self::BadFrame => 2,
+        }
+    }
+    /// The validity of a [`Validity::code`]; any other code is a bad frame.
+    pub const fn from_code(code: u32) -> Self {
+        match code {
+            0 => Self::Valid,
+            1 => Self::NoTarget,
+            _ => Self::BadFrame,
+        }
+    }
+}
+
 /// One position estimate, in the radar frame (y forward, x right, z up).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]

@@ -35,8 +35,9 @@ use crate::estimators::{Estimate, Validity};
 
 mod assign;
 pub mod multi;
+mod tuned;
 
-pub use multi::{IdTrack, MultiTracker, MultiTracker4, MultiTrackerConfig, MAX_CANDIDATES};
+pub use multi::{IdTrack, MultiTracker, MultiTracker4, MultiTrackerConfig, MAX_CANDIDATES, TRACKS};
 
 type M6 = SMatrix<f32, 6, 6>;
 type V6 = SVector<f32, 6>;
@@ -89,34 +90,6 @@ impl Default for TrackerConfig {
 }
 
 impl TrackerConfig {
-    /// The settings for the estimates of `method`, chosen on the simulated validation split
-    /// (6 000 frames) by `mdrone eval --split val --tune-tracker`: a grid over `accel_psd`,
-    /// `meas_std_m`, `gate_chi2` and `max_misses` (at most 10: a track coasts 1 s at most),
-    /// minimising the mean 3-D error; for the learned estimator, which predicts its own
-    /// error, also over `error_scale`. The rest are the defaults.
-    pub fn for_method(method: crate::estimators::Method) -> Self {
-        use crate::estimators::Method;
-        // (accel_psd, meas_std_m, gate_chi2, max_misses, error_scale)
-        let (accel_psd, meas_std_m, gate_chi2, max_misses, error_scale) = match method {
-            Method::PointCloud => (4.0, 0.25, 50.0, 10, 0.0),
-            Method::Fft2d => (4.0, 0.25, 7.81, 10, 0.0),
-            Method::Fft3d => (4.0, 0.25, 25.0, 10, 0.0),
-            Method::Music2d => (16.0, 0.6, 7.81, 10, 0.0),
-            Method::Music3d => (16.0, 0.6, 11.34, 10, 0.0),
-            Method::Net => (1.0, 0.25, 7.81, 10, 0.0),
-            // On the 30 validation flights its network was selected on (`--sequences 300`,
-            // 18 000 frames): 4.65 cm, against 4.70 with a fixed noise (32, 0.1 m, 7.81, 3).
-            Method::Learned => (1.0, 0.15, 25.0, 3, 0.5),
-        };
-        Self {
-            accel_psd,
-            meas_std_m,
-            gate_chi2,
-            max_misses,
-            error_scale,
-            ..Self::default()
-        }
-    }
     /// The measurement standard deviation per axis of estimate `e`, m.
     pub fn meas_std_of(&self, e: &Estimate) -> f32 {
         match e.error_m {

@@ -165,8 +165,12 @@ pub struct MultiTracker<const N: usize> {
     next_id: u16,
 }
 
-/// The firmware's multi-target tracker: 4 tracks.
-pub type MultiTracker4 = MultiTracker<4>;
+/// Tracks the product's multi-target tracker holds: the R4F's budgeted four (the firmware's,
+/// `mdrone track --multi`'s and the multi-drone evaluation's).
+pub const TRACKS: usize = 4;
+
+/// The product's multi-target tracker: [`TRACKS`] tracks.
+pub type MultiTracker4 = MultiTracker<TRACKS>;
 
 /// One frame's usable candidates.
 struct Candidates {

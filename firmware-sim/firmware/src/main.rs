@@ -16,18 +16,26 @@
 //! - `op = 1` ([`OP_FRAME`]): process the frame in L3 and write the estimate to the result
 //!   block. Frames of one sequence come in order: the estimator keeps a static background
 //!   across frames (its cells after the range cube in L3);
-//! - `op = 2` ([`OP_RESET`]): forget that background (a new sequence starts).
+//! - `op = 2` ([`OP_RESET`]): forget that background and the pipeline's tracks (a new
+//!   sequence starts);
+//! - `op = 3` ([`OP_PIPELINE`]): the frame through the whole product path
+//!   ([`mdrone_core::pipeline`]: the gap policy, the estimator, the tracker with the method's
+//!   settings, the registration, the reports) and its wire messages into `MDRONE_WIRE_OUT`,
+//!   what the data UART sends (`pipeline.rs`). The host writes the frame's number and loss
+//!   flag before the call, and the pipeline's settings (several drones, registration) before
+//!   the setup.
 //!
 //! The entry returns the status word it also writes (see `result.rs`). Logs go through defmt to
 //! a RAM buffer (`log.rs`). A panic records its location in the result block and stops in
 //! `mdrone_halt`.
 //!
-//! ## The multi-target tracker
+//! ## The test image
 //!
-//! `mdrone_entry_multitrack` (`multitrack.rs`) steps a `MultiTracker<4>` on up to 16 candidates
-//! a frame that the host writes into `MDRONE_MT_INPUT`, and writes the live tracks into
-//! `MDRONE_MT_OUTPUT`; same operations and status words as the estimators' entries. It does
-//! not touch the L3 cubes nor the estimator that owns them.
+//! Built with `--features check-entries` (`mdrone-firmware-check`, by
+//! `firmware-sim/build-firmware.sh`): the product's entries plus the kernel checks
+//! (`check.rs`) and `mdrone_entry_multitrack` (`multitrack.rs`, the multi-target tracker on
+//! candidates the host writes into `MDRONE_MT_INPUT`, its tracks out in `MDRONE_MT_OUTPUT`).
+//! The product image has neither, so its memory figures are the product's.
 //!
 //! ## Adding an estimator
 //!
@@ -36,15 +44,20 @@
 //!
 //! ## The networks
 //!
-//! The shipped model blobs (`models/mdrone.mdnn`, the paper's network; `models/learned.mdln`,
-//! the learned estimator's) are linked into `.rodata` in TCMA and read in place; the paper
+//! The shipped model blobs are read in place: `models/mdrone.mdnn` (the paper's network) from
+//! `.rodata` in TCMA, `models/learned.mdln` (the learned estimator's) from L3's read-only
+//! part (`.l3_rodata`, loaded with the image like TCMA, not zeroed at start-up); the paper
 //! network's int8 input (the heatmaps of one frame) lives in L3 beside the cubes, the learned
 //! estimator's (229 bytes) in its state in TCMB.
 #![no_std]
 #![no_main]
 
+#[cfg(feature = "check-entries")]
+mod check;
 mod log;
+#[cfg(feature = "check-entries")]
 mod multitrack;
+mod pipeline;
 mod result;
 mod startup;
 
@@ -52,7 +65,6 @@ use core::panic::PanicInfo;
 use core::ptr::{addr_of, addr_of_mut};
 use core::sync::atomic::{compiler_fence, Ordering};
 
-use mdrone_core::dsp::fft::{fft, Scaling};
 use mdrone_core::dsp::{ProcessingConfig, SetupError};
 use mdrone_core::estimators::{Fft2d, Fft3d, Learned, Music2d, Music3d, Network, PointCloud};
 use mdrone_core::nn::mlp::Mlp;
@@ -77,13 +89,17 @@ pub const RANGE_CUBE_CAPACITY: usize = 42 * 1024;
 pub const OP_SETUP: u32 = 0;
 /// Entry operation: process the frame in L3.
 pub const OP_FRAME: u32 = 1;
-/// Entry operation: forget the static background (the next frame starts a new sequence).
+/// Entry operation: forget the static background and the tracks (the next frame starts a new
+/// sequence).
 pub const OP_RESET: u32 = 2;
+/// Entry operation: the frame in L3 through the whole product path, its wire messages out
+/// (`pipeline.rs`).
+pub const OP_PIPELINE: u32 = 3;
 
 /// The raw ADC cube of one frame, `[loop][tx][rx][sample]` complex int16, in L3.
 #[unsafe(no_mangle)]
 #[unsafe(link_section = ".l3.adc_cube")]
-static mut MDRONE_ADC_CUBE: [Cq15; FRAME_SAMPLES] = [Cq15::new(0, 0); FRAME_SAMPLES];
+pub(crate) static mut MDRONE_ADC_CUBE: [Cq15; FRAME_SAMPLES] = [Cq15::new(0, 0); FRAME_SAMPLES];
 
 /// The range cube's storage, in L3, lent to the active estimator.
 #[unsafe(no_mangle)]
@@ -103,10 +119,13 @@ static MODEL_WORDS: WordAligned<{ MODEL_BYTES.len() }> = WordAligned(*include_by
 static MDRONE_MODEL: &[u8] = &MODEL_WORDS.0;
 
 const LEARNED_BYTES: &[u8] = include_bytes!("../../../models/learned.mdln");
+/// In L3's read-only part (`.l3_rodata`, loaded with the image and never zeroed): TCMA keeps
+/// room for code. Its weights are read once a frame, 20 K word loads at L3's wait states.
+#[unsafe(link_section = ".l3_rodata.learned")]
 static LEARNED_WORDS: WordAligned<{ LEARNED_BYTES.len() }> = WordAligned(*include_bytes!(
     "../../../models/learned.mdln"
 ));
-/// The shipped learned estimator's int8 network, read in place from TCMA.
+/// The shipped learned estimator's int8 network, read in place from L3.
 static MDRONE_LEARNED_MODEL: &[u8] = &LEARNED_WORDS.0;
 
 /// Bytes of the network's input buffer: the shipped model's heatmaps and their scratch,
@@ -190,7 +209,7 @@ macro_rules! estimators {
         }
 
         $(
-            #[doc = concat!("Entry of ", stringify!($ty), ": `op` is OP_SETUP or OP_FRAME; returns the status word.")]
+            #[doc = concat!("Entry of ", stringify!($ty), ": `op` is OP_SETUP, OP_FRAME, OP_RESET or OP_PIPELINE; returns the status word.")]
             #[unsafe(no_mangle)]
             pub extern "C" fn $entry(op: u32) -> u32 {
                 run(
@@ -210,9 +229,23 @@ macro_rules! estimators {
         /// them by their symbols.
         #[used]
         #[unsafe(link_section = ".mdrone.entries")]
-        static MDRONE_ENTRIES: [extern "C" fn(u32) -> u32; [$(stringify!($entry)),+].len() + 7] =
-            [$($entry,)+ multitrack::mdrone_entry_multitrack, mdrone_check_fft, mdrone_check_dot,
-                mdrone_check_rails, mdrone_check_cross, mdrone_check_clutter, mdrone_check_window];
+        static MDRONE_ENTRIES: [extern "C" fn(u32) -> u32; [$(stringify!($entry)),+].len()] =
+            [$($entry,)+];
+
+        /// The test image's entries besides (the kernel checks and the multi-target tracker on
+        /// its own).
+        #[cfg(feature = "check-entries")]
+        #[used]
+        #[unsafe(link_section = ".mdrone.entries")]
+        static MDRONE_CHECK_ENTRIES: [extern "C" fn(u32) -> u32; 7] = [
+            multitrack::mdrone_entry_multitrack,
+            check::mdrone_check_fft,
+            check::mdrone_check_dot,
+            check::mdrone_check_rails,
+            check::mdrone_check_cross,
+            check::mdrone_check_clutter,
+            check::mdrone_check_window,
+        ];
     };
 }
 
@@ -235,205 +268,6 @@ estimators! {
 
 static mut ACTIVE: Active = Active::Idle;
 
-/// Kernel check for the simulator's tests (not a product entry): the FFT of the first
-/// `op & 0xffff` words of the ADC cube, in place, with schedule `Scaling(op >> 16)`. Returns
-/// `shift | saturated << 8`, or `u32::MAX` for a size the FFT refuses. The host compares the
-/// words with its own FFT: the R4F's assembly kernels against the portable reference, for
-/// every size, schedule and saturation case, not only the range FFT's.
-#[unsafe(no_mangle)]
-pub extern "C" fn mdrone_check_fft(op: u32) -> u32 {
-    let n = (op & 0xffff) as usize;
-    let scaling = Scaling((op >> 16) as u16);
-    // SAFETY: as in `frame`: no other reference to the cube exists while an entry runs; this
-    // check is the only code that writes it, and only when the host asks for it.
-    let adc: &mut [Cq15] = unsafe { &mut *addr_of_mut!(MDRONE_ADC_CUBE) };
-    match adc.get_mut(..n).map(|b| fft(b, scaling)) {
-        Some(Ok(r)) => r.shift as u32 | (r.saturated as u32) << 8,
-        _ => u32::MAX,
-    }
-}
-
-/// A check entry's word as the cube holds it: I in bits 0..16, Q in 16..32.
-fn bits_of(c: Cq15) -> u32 {
-    (c.re as u16 as u32) | ((c.im as u16 as u32) << 16)
-}
-
-/// [`bits_of`] undone.
-fn word_of(v: u32) -> Cq15 {
-    Cq15::new(v as u16 as i16, (v >> 16) as u16 as i16)
-}
-
-/// Two i64 as four cube words, low half first: the sums a check entry reads or writes.
-fn read_i64s(w: &[Cq15]) -> (i64, i64) {
-    let at = |i: usize| (bits_of(w[2 * i]) as u64 | (bits_of(w[2 * i + 1]) as u64) << 32) as i64;
-    (at(0), at(1))
-}
-
-/// [`read_i64s`] undone.
-fn write_i64s(w: &mut [Cq15], v: (i64, i64)) {
-    for (i, v) in [v.0 as u64, v.1 as u64].into_iter().enumerate() {
-        w[2 * i] = word_of(v as u32);
-        w[2 * i + 1] = word_of((v >> 32) as u32);
-    }
-}
-
-/// Kernel check for the simulator's tests (not a product entry): how many I or Q words of
-/// the ADC cube's first `op` words sit at the int16 rails, by the count range processing
-/// uses (the R4F's kernel), or `u32::MAX` for more words than the cube holds.
-#[unsafe(no_mangle)]
-pub extern "C" fn mdrone_check_rails(op: u32) -> u32 {
-    // SAFETY: as in `mdrone_check_fft`; this only reads.
-    let adc: &[Cq15] = unsafe { &*addr_of!(MDRONE_ADC_CUBE) };
-    adc.get(..op as usize).map_or(u32::MAX, |x| {
-        mdrone_core::dsp::range::clipped_words(x) as u32
-    })
-}
-
-/// Kernel check for the simulator's tests (not a product entry): the angle stage's
-/// cross-correlation sum `acc += Σ x·conj(y)` over the ADC cube's words `x = [0, n)` and
-/// `y = [n, 2n)`, `n = op`, with `acc` the two i64 in words `2n..2n + 4` (low half first),
-/// which it updates in place. Returns 0, or `u32::MAX` when those words exceed the cube.
-#[unsafe(no_mangle)]
-pub extern "C" fn mdrone_check_cross(op: u32) -> u32 {
-    use mdrone_core::Kernels;
-    // SAFETY: as in `mdrone_check_fft`.
-    let adc: &mut [Cq15] = unsafe { &mut *addr_of_mut!(MDRONE_ADC_CUBE) };
-    let n = op as usize;
-    let Some(words) = adc.get_mut(..2 * n + 4) else {
-        return u32::MAX;
-    };
-    let (xy, acc_words) = words.split_at_mut(2 * n);
-    let mut acc = read_i64s(acc_words);
-    let (x, y) = xy.split_at(n);
-    Cq15::cross_sum(x, y, &mut acc);
-    write_i64s(acc_words, acc);
-    0
-}
-
-/// Kernel check for the simulator's tests (not a product entry): the clutter mean's two
-/// halves on the ADC cube's words `x = [0, n)`, `n = op`: `Σ x` (the two i64 written over
-/// words `n + 1..n + 5`, low half first) and then `x[i] −= c` in place, with `c` word `n`.
-/// Returns whether the subtraction saturated (0 or 1), or `u32::MAX` when those words exceed
-/// the cube.
-#[unsafe(no_mangle)]
-pub extern "C" fn mdrone_check_clutter(op: u32) -> u32 {
-    use mdrone_core::Kernels;
-    // SAFETY: as in `mdrone_check_fft`.
-    let adc: &mut [Cq15] = unsafe { &mut *addr_of_mut!(MDRONE_ADC_CUBE) };
-    let n = op as usize;
-    let Some(words) = adc.get_mut(..n + 5) else {
-        return u32::MAX;
-    };
-    let (x, rest) = words.split_at_mut(n);
-    let sum = Cq15::sum(x);
-    let mut sat = false;
-    Cq15::sub_each(x, rest[0], &mut sat);
-    write_i64s(&mut rest[1..], sum);
-    sat as u32
-}
-
-/// Kernel check for the simulator's tests (not a product entry): range processing's windowing
-/// into bit-reversed order, `op = n | bits << 16 | skew << 24`, of the ADC cube's words
-/// `x = [0, n)` by the `n` int16 coefficients in the words after them (two a word, low half
-/// first), placed `skew` (0 or 1) halfwords past a word boundary. Writes the `2^bits` output
-/// words over the cube's first words, then the returned bounds (largest, sum) as two words;
-/// returns 0, or `u32::MAX` for a shape it refuses.
-#[unsafe(no_mangle)]
-pub extern "C" fn mdrone_check_window(op: u32) -> u32 {
-    use mdrone_core::Kernels;
-    const MAX: usize = 1024;
-    let (n, bits, skew) = (
-        (op & 0xffff) as usize,
-        (op >> 16) & 0xff,
-        (op >> 24) as usize,
-    );
-    if n == 0 || n > MAX || bits == 0 || bits > 10 || n > 1 << bits || skew > 1 {
-        return u32::MAX;
-    }
-    // SAFETY: as in `mdrone_check_fft`.
-    let adc: &mut [Cq15] = unsafe { &mut *addr_of_mut!(MDRONE_ADC_CUBE) };
-    #[repr(C, align(4))]
-    struct Coefficients([i16; MAX + 2]);
-    let mut g = Coefficients([0; MAX + 2]);
-    for i in 0..n {
-        let w = adc.get(n + i / 2).copied().unwrap_or(Cq15::new(0, 0));
-        g.0[skew + i] = if i % 2 == 0 { w.re } else { w.im };
-    }
-    let mut work = [Cq15::new(0, 0); MAX];
-    let m = 1usize << bits;
-    let (max_l1, sum_l1) =
-        Cq15::window_bit_reversed(&adc[..n], &g.0[skew..skew + n], &mut work[..m], bits);
-    let Some(out) = adc.get_mut(..m + 2) else {
-        return u32::MAX;
-    };
-    out[..m].copy_from_slice(&work[..m]);
-    out[m] = word_of(max_l1);
-    out[m + 1] = word_of(sum_l1);
-    0
-}
-
-/// Most inputs, outputs and weights of [`mdrone_check_dot`].
-const CHECK_DOT_INPUTS: usize = 2048;
-const CHECK_DOT_OUTPUTS: usize = 64;
-const CHECK_DOT_WEIGHTS: usize = 16 * 1024;
-
-/// Kernel check for the simulator's tests (not a product entry): one
-/// `fully_connected_add_s8` (the int8 dot product of every convolution and fully connected
-/// layer) on the ADC cube's first words, little-endian: `n_in, n_out, input_offset, skew`,
-/// then `n_in` int8 inputs, `n_out · n_in` int8 weights (each section padded to whole
-/// words), then `n_out` int32 accumulators, which it updates in place. The weights are placed
-/// `skew` (0..=3) bytes past a word boundary: skewed rows take the portable path, aligned ones
-/// the SMLAD kernel. Returns 0, or `u32::MAX` for a shape it refuses.
-#[unsafe(no_mangle)]
-pub extern "C" fn mdrone_check_dot(_op: u32) -> u32 {
-    // SAFETY: as in `mdrone_check_fft`.
-    let adc: &mut [Cq15] = unsafe { &mut *addr_of_mut!(MDRONE_ADC_CUBE) };
-    let head = [0, 1, 2, 3].map(|i| adc.get(i).map_or(0, |&c| bits_of(c)));
-    let (n_in, n_out, offset, skew) = (
-        head[0] as usize,
-        head[1] as usize,
-        head[2] as i32,
-        head[3] as usize,
-    );
-    if n_in == 0 || n_in > CHECK_DOT_INPUTS || n_out > CHECK_DOT_OUTPUTS || skew > 3 {
-        return u32::MAX;
-    }
-    let n_w = n_in * n_out;
-    if n_w > CHECK_DOT_WEIGHTS {
-        return u32::MAX;
-    }
-    let bytes = |from: usize, n: usize, out: &mut [i8]| {
-        for (i, o) in out.iter_mut().take(n).enumerate() {
-            let w = adc.get(from + i / 4).map_or(0, |&c| bits_of(c));
-            *o = (w >> (8 * (i % 4))) as u8 as i8;
-        }
-    };
-    let mut input = [0i8; CHECK_DOT_INPUTS];
-    bytes(4, n_in, &mut input);
-    let w_at = 4 + n_in.div_ceil(4);
-    #[repr(C, align(4))]
-    struct Words([i8; CHECK_DOT_WEIGHTS + 4]);
-    let mut weights = Words([0; CHECK_DOT_WEIGHTS + 4]);
-    bytes(w_at, n_w, &mut weights.0[skew..]);
-    let acc_at = w_at + n_w.div_ceil(4);
-    let mut acc = [0i32; CHECK_DOT_OUTPUTS];
-    for (i, a) in acc.iter_mut().take(n_out).enumerate() {
-        *a = adc.get(acc_at + i).map_or(0, |&c| bits_of(c)) as i32;
-    }
-    let w = &weights.0[skew..skew + n_w];
-    if mdrone_core::nn::conv::fully_connected_add_s8(&input[..n_in], w, offset, &mut acc[..n_out])
-        .is_err()
-    {
-        return u32::MAX;
-    }
-    for (i, &a) in acc.iter().take(n_out).enumerate() {
-        if let Some(c) = adc.get_mut(acc_at + i) {
-            *c = Cq15::new(a as u32 as u16 as i16, (a as u32 >> 16) as u16 as i16);
-        }
-    }
-    0
-}
-
 /// What every entry does, for the estimator that `build` makes and `get` finds.
 fn run(
     op: u32,
@@ -453,7 +287,17 @@ fn run(
         OP_RESET => match get(active) {
             Some(est) => {
                 est.reset();
+                pipeline::reset();
                 Status::Done
+            }
+            None => Status::NotSetUp,
+        },
+        OP_PIPELINE => match get(active) {
+            Some(est) => {
+                // SAFETY: as in `frame`: the DMA (the host) writes the cube only while no entry
+                // runs, and nothing in the firmware writes it.
+                let adc: &[Cq15] = unsafe { &*addr_of!(MDRONE_ADC_CUBE) };
+                pipeline::frame(est, adc)
             }
             None => Status::NotSetUp,
         },
@@ -477,20 +321,21 @@ fn setup(
     *active = Active::Idle;
     // SAFETY: the line above dropped the only other token (tokens live only inside `Active`).
     let storage = unsafe { L3Storage::take() };
-    match build(storage) {
-        Ok(a) => {
-            *active = a;
+    let built = build(storage).map_err(|e| e.code()).and_then(|a| {
+        *active = a;
+        pipeline::setup(method)
+    });
+    match built {
+        Ok(()) => {
             result::set_setup_error(0);
             defmt::info!("{=str}: set up", method.name());
             Status::SetUp
         }
-        Err(e) => {
-            result::set_setup_error(result::setup_error_code(&e));
-            defmt::error!(
-                "{=str}: setup failed (code {=u32})",
-                method.name(),
-                result::setup_error_code(&e)
-            );
+        Err(code) => {
+            // A half-built path is not left behind.
+            *active = Active::Idle;
+            result::set_setup_error(code);
+            defmt::error!("{=str}: setup failed (code {=u32})", method.name(), code);
             Status::SetupFailed
         }
     }
@@ -518,7 +363,7 @@ fn frame(
         "{=str} frame {=u32}: validity {=u32} sat {=bool} range {=f32} m az {=f32} el {=f32} snr {=f32} dB",
         method.name(),
         n,
-        result::validity_code(e.validity),
+        e.validity.code(),
         e.saturated,
         e.range_m,
         e.az_deg,

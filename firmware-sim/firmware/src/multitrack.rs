@@ -15,16 +15,14 @@
 use core::ptr::{addr_of, addr_of_mut, read_volatile, write_volatile};
 use core::sync::atomic::{compiler_fence, Ordering};
 
+use mdrone_core::dsp::SetupError;
 use mdrone_core::tracker::{
-    MultiTracker, MultiTracker4, MultiTrackerConfig, TrackState, MAX_CANDIDATES,
+    MultiTracker, MultiTracker4, MultiTrackerConfig, TrackState, MAX_CANDIDATES, TRACKS,
 };
 use mdrone_core::{Estimate, Validity};
 
 use crate::result::{self, Status};
 use crate::{OP_FRAME, OP_RESET, OP_SETUP};
-
-/// Tracks the output block holds: the tracker's capacity.
-pub const MT_TRACKS: usize = 4;
 
 /// One candidate as the host writes it (24 bytes).
 #[repr(C)]
@@ -77,7 +75,7 @@ pub struct MtOutput {
     /// Live tracks in `tracks` (slot order).
     pub count: u32,
     /// The tracks.
-    pub tracks: [WireTrack; MT_TRACKS],
+    pub tracks: [WireTrack; TRACKS],
 }
 
 const ZERO_CANDIDATE: WireCandidate = WireCandidate {
@@ -109,7 +107,7 @@ static mut MDRONE_MT_INPUT: MtInput = MtInput {
 static mut MDRONE_MT_OUTPUT: MtOutput = MtOutput {
     frame_counter: 0,
     count: 0,
-    tracks: [ZERO_TRACK; MT_TRACKS],
+    tracks: [ZERO_TRACK; TRACKS],
 };
 
 /// The tracker, once set up. A tag first, `Idle` zero, so the static lives in `.bss` (as the
@@ -154,9 +152,6 @@ pub extern "C" fn mdrone_entry_multitrack(op: u32) -> u32 {
     status as u32
 }
 
-/// Setup error code of a refused tracker configuration (the estimators' codes end at 13).
-const SETUP_ERROR_TRACKER_CONFIG: u32 = 14;
-
 #[inline(never)]
 fn setup(state: &mut MtState) -> Status {
     match MultiTracker::new(MultiTrackerConfig::default()) {
@@ -176,7 +171,7 @@ fn setup(state: &mut MtState) -> Status {
             Status::SetUp
         }
         Err(_) => {
-            result::set_setup_error(SETUP_ERROR_TRACKER_CONFIG);
+            result::set_setup_error(SetupError::PIPELINE_CODE);
             Status::SetupFailed
         }
     }
@@ -194,16 +189,12 @@ fn frame(mt: &mut MultiTracker4) {
             position_m: w.position_m,
             snr_db: w.snr_db,
             error_m: Some(w.error_m).filter(|v| !v.is_nan()),
-            validity: match w.validity {
-                0 => Validity::Valid,
-                1 => Validity::NoTarget,
-                _ => Validity::BadFrame,
-            },
+            validity: Validity::from_code(w.validity),
             ..Estimate::invalid(Validity::BadFrame)
         };
     }
     mt.step(&candidates[..n]);
-    let mut out = [ZERO_TRACK; MT_TRACKS];
+    let mut out = [ZERO_TRACK; TRACKS];
     let mut count = 0;
     for (o, t) in out.iter_mut().zip(mt.tracks()) {
         *o = WireTrack {

@@ -7,12 +7,12 @@
 
 use core::ptr::{addr_of_mut, write_volatile};
 
-use mdrone_core::{Estimate, Method, Validity};
+use mdrone_core::{Estimate, Method};
 
 /// `"MDRN"`, written at start-up.
 pub const MAGIC: u32 = 0x4E52_444D;
 /// Version of this layout.
-pub const LAYOUT_VERSION: u32 = 2;
+pub const LAYOUT_VERSION: u32 = 3;
 /// Bytes of the panic file name kept.
 pub const PANIC_FILE_LEN: usize = 120;
 
@@ -54,13 +54,14 @@ pub struct ResultBlock {
     pub status: u32,
     /// Frames processed since reset.
     pub frame_counter: u32,
-    /// Method of the last estimate: index in `Method::ALL` plus one (0: none).
+    /// Method of the last estimate: its `Method::code` (0: none). Layout 3 on.
     pub method: u32,
-    /// 0 valid, 1 no target, 2 bad frame.
+    /// Its `Validity::code`: 0 valid, 1 no target, 2 bad frame.
     pub validity: u32,
     /// 1 when the estimate is flagged saturated.
     pub saturated: u32,
-    /// Code of the last setup error (0: none), see [`setup_error_code`].
+    /// Code of the last setup error (0: none): `SetupError::code`, or
+    /// `SetupError::PIPELINE_CODE`.
     pub setup_error: u32,
     /// The estimate: x, y, z, m.
     pub position_m: [f32; 3],
@@ -149,12 +150,8 @@ pub fn set_setup_error(code: u32) {
 
 /// Publish one estimate and count the frame; returns the new frame count.
 pub fn publish(method: Method, e: &Estimate) -> u32 {
-    let m = Method::ALL
-        .iter()
-        .position(|x| *x == method)
-        .map_or(0, |i| i as u32 + 1);
-    put!(method, m);
-    put!(validity, validity_code(e.validity));
+    put!(method, u32::from(method.code()));
+    put!(validity, e.validity.code());
     put!(saturated, e.saturated as u32);
     put!(position_m, e.position_m);
     put!(range_m, e.range_m);
@@ -167,35 +164,6 @@ pub fn publish(method: Method, e: &Estimate) -> u32 {
     let n = n.wrapping_add(1);
     put!(frame_counter, n);
     n
-}
-
-/// Wire code of a validity.
-pub fn validity_code(v: Validity) -> u32 {
-    match v {
-        Validity::Valid => 0,
-        Validity::NoTarget => 1,
-        Validity::BadFrame => 2,
-    }
-}
-
-/// Wire code of a setup error.
-pub fn setup_error_code(e: &mdrone_core::dsp::SetupError) -> u32 {
-    use mdrone_core::dsp::SetupError as E;
-    match e {
-        E::Config(_) => 1,
-        E::AngleGrid => 2,
-        E::RangeWindow => 3,
-        E::Storage { .. } => 4,
-        E::DopplerLoops(_) => 5,
-        E::Cfar => 6,
-        E::MusicGrid => 7,
-        E::MusicArray => 8,
-        E::HeatmapShape => 9,
-        E::HeatmapArray => 10,
-        E::KeptLoops => 12,
-        E::Model(_) => 11,
-        E::Calibration(_) => 13,
-    }
 }
 
 /// Record a panic location.

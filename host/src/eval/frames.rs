@@ -91,6 +91,8 @@ pub fn parse_frames_csv(text: &str, variants: &[Variant]) -> Result<Vec<FrameRes
             sequence: seq,
             frame,
             truth,
+            // Stored splits are simulated: no frame of theirs is lossy.
+            lossy: false,
             outcomes: vec![
                 Outcome {
                     estimate: Estimate::invalid(mdrone_core::Validity::NoTarget),

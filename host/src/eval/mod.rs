@@ -9,7 +9,9 @@
 use std::time::Instant;
 
 use anyhow::Result;
-use mdrone_core::tracker::{Track, TrackState, Tracker, TrackerConfig};
+use mdrone_core::output::{flags, Report};
+use mdrone_core::pipeline::{EstimatorStage, FrameIn, PipelineConfig, TrackStage};
+use mdrone_core::tracker::TrackerConfig;
 use mdrone_core::{AdcFrame, Cq15, Estimate, Estimator, Method, RadarConfig, Sample, Validity};
 use rayon::prelude::*;
 
@@ -40,6 +42,12 @@ pub trait FrameSource: Sync {
     fn num_frames(&self) -> usize;
     /// Frame `index` into `out` (`radar().frame_samples()` long); its truth if known.
     fn frame(&self, index: usize, out: &mut [Cq15]) -> Result<Option<Truth>>;
+    /// Bytes of frame `index` the recording lost (read as zeros): 0 for a whole frame (the
+    /// default); the frame's size when nothing of it arrived (the frame is missing: a gap,
+    /// as on a live link).
+    fn lost_bytes(&self, _index: usize) -> u64 {
+        0
+    }
 }
 
 impl FrameSource for crate::sim::Simulator {
@@ -155,6 +163,7 @@ pub fn score_log(
             sequence: 0,
             frame: r.frame as usize,
             truth: usize::try_from(r.frame).ok().and_then(|i| truth.truth(i)),
+            lossy: r.lossy,
             outcomes: vec![
                 Outcome {
                     estimate: estimate(r.estimate_m, r.estimate_valid && !r.lossy),
@@ -185,6 +194,9 @@ impl FrameSource for CaptureSource {
         cap.read_frame(index, out)?;
         Ok(self.truth.get(index).copied().flatten())
     }
+    fn lost_bytes(&self, index: usize) -> u64 {
+        self.capture.lock().map_or(0, |c| c.frame_lost_bytes(index))
+    }
 }
 
 /// What one estimator said about one frame.
@@ -205,15 +217,20 @@ pub struct FrameResult {
     pub frame: usize,
     /// Ground truth, when known.
     pub truth: Option<Truth>,
+    /// Bytes of the frame were lost in the recording (it was not given to the estimators).
+    pub lossy: bool,
     /// One outcome per variant, in the order asked.
     pub outcomes: Vec<Outcome>,
 }
 
-/// Run `variants` over every frame of `source`, in order: the estimators keep a background
-/// across frames, so each sees the sequence from its first frame to its last, one estimator
-/// per variant (reset at the start, as a new one is). Frames are read or simulated in
-/// parallel chunks, and the variants run in parallel over each chunk. `tick` is called once
-/// per finished frame (for a progress bar).
+/// Run `variants` over every frame of `source`, in order, each through the pipeline's
+/// estimator stage ([`EstimatorStage`]: the gap policy, then the estimate): the estimators
+/// keep a background across frames, so each sees the sequence from its first frame to its
+/// last, one estimator per variant (reset at the start, as a new one is). Frames the
+/// recording lost entirely are left out (a gap, as on a live link); frames it lost bytes of
+/// are flagged lossy. Frames are read or simulated in parallel chunks, and the variants run
+/// in parallel over each chunk. `tick` is called once per finished frame (for a progress
+/// bar).
 pub fn run_source(
     source: &dyn FrameSource,
     sequence: u32,
@@ -221,9 +238,9 @@ pub fn run_source(
     settings: &Settings,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Vec<FrameResult>> {
-    let rows = run_frames(source, variants, settings, tick, &|r, frame| {
+    let rows = run_frames(source, variants, settings, false, tick, &|r, frame| {
         let t0 = Instant::now();
-        let estimate = r.estimate(frame);
+        let estimate = r.locate(frame);
         Outcome {
             estimate,
             seconds: t0.elapsed().as_secs_f64(),
@@ -231,44 +248,84 @@ pub fn run_source(
     })?;
     Ok(rows
         .into_iter()
-        .map(|(frame, truth, outcomes)| FrameResult {
+        .map(|row| FrameResult {
             sequence,
-            frame,
-            truth,
-            outcomes,
+            frame: row.index,
+            truth: row.truth,
+            lossy: row.lossy,
+            outcomes: row.answers,
         })
         .collect())
 }
 
-/// One frame of [`run_frames`]: its index, its truth, each variant's answer.
-pub type FrameRow<T> = (usize, Option<Truth>, Vec<T>);
+/// One frame of [`run_frames`]: its index, its truth, whether it was lossy, each variant's
+/// answer.
+pub struct FrameRow<T> {
+    /// Frame index (its number in the sequence).
+    pub index: usize,
+    /// Its truth, when known.
+    pub truth: Option<Truth>,
+    /// Bytes of it were lost.
+    pub lossy: bool,
+    /// Each variant's answer, in the order asked.
+    pub answers: Vec<T>,
+}
 
-/// The runner behind [`run_source`]: `each(estimator, frame)` for every variant and frame, in
-/// frame order per variant; returns per frame its index, truth and the variants' answers.
+/// One variant's estimator behind the pipeline's estimator stage.
+pub struct Runner {
+    estimator: Box<dyn Estimator + Send>,
+    stage: EstimatorStage,
+}
+
+impl Runner {
+    /// The stage's answer to `frame` ([`EstimatorStage::locate`]).
+    pub fn locate(&mut self, frame: &FrameIn<'_>) -> Estimate {
+        self.stage.locate(self.estimator.as_mut(), frame)
+    }
+    /// The last frame's candidates (with `multi_target`).
+    pub fn candidates(&self) -> &[Estimate] {
+        self.stage.candidates()
+    }
+}
+
+/// The runner behind [`run_source`]: `each(runner, frame)` for every variant and frame, in
+/// frame order per variant (the stage asks for candidates when `multi_target`); returns per
+/// frame its index, truth, loss and the variants' answers.
 pub fn run_frames<T: Send>(
     source: &dyn FrameSource,
     variants: &[Variant],
     settings: &Settings,
+    multi_target: bool,
     tick: &(dyn Fn() + Sync),
-    each: &(dyn Fn(&mut (dyn Estimator + Send), &AdcFrame<'_>) -> T + Sync),
+    each: &(dyn Fn(&mut Runner, &FrameIn<'_>) -> T + Sync),
 ) -> Result<Vec<FrameRow<T>>> {
     // A chunk per thread's worth of frames: simulation dominates, estimators are a tenth.
     const CHUNK: usize = 16;
     let n = source.num_frames();
     let radar = *source.radar();
+    let frame_bytes = (radar.frame_samples() * 4) as u64;
     let mut runners = variants
         .iter()
-        .map(|v| make_estimator(*v, &radar, settings))
+        .map(|v| {
+            Ok(Runner {
+                estimator: make_estimator(*v, &radar, settings)?,
+                stage: EstimatorStage::new(multi_target),
+            })
+        })
         .collect::<Result<Vec<_>>>()?;
     let mut all = Vec::with_capacity(n);
     for a in (0..n).step_by(CHUNK) {
         let b = (a + CHUNK).min(n);
-        let frames: Vec<(Vec<Cq15>, Option<Truth>)> = (a..b)
+        let kept: Vec<(usize, u64)> = (a..b)
+            .map(|i| (i, source.lost_bytes(i)))
+            .filter(|&(_, lost)| lost < frame_bytes)
+            .collect();
+        let frames: Vec<(usize, bool, Vec<Cq15>, Option<Truth>)> = kept
             .into_par_iter()
-            .map(|i| {
+            .map(|(i, lost)| {
                 let mut buf = vec![Cq15::ZERO; radar.frame_samples()];
                 let truth = source.frame(i, &mut buf)?;
-                Ok((buf, truth))
+                Ok((i, lost > 0, buf, truth))
             })
             .collect::<Result<_>>()?;
         let mut outcomes: Vec<std::vec::IntoIter<T>> = runners
@@ -276,10 +333,15 @@ pub fn run_frames<T: Send>(
             .map(|r| {
                 frames
                     .iter()
-                    .map(|(buf, _)| {
+                    .map(|(i, lossy, buf, _)| {
                         let frame =
                             AdcFrame::new(&radar, buf).map_err(|e| anyhow::anyhow!("{e}"))?;
-                        Ok(each(r.as_mut(), &frame))
+                        let f = FrameIn {
+                            number: *i as u64,
+                            lossy: *lossy,
+                            frame: Some(frame),
+                        };
+                        Ok(each(r, &f))
                     })
                     .collect::<Result<Vec<_>>>()
             })
@@ -287,29 +349,37 @@ pub fn run_frames<T: Send>(
             .into_iter()
             .map(Vec::into_iter)
             .collect();
-        for (k, (_, truth)) in frames.into_iter().enumerate() {
-            let row = outcomes.iter_mut().filter_map(Iterator::next).collect();
-            all.push((a + k, truth, row));
+        for (index, lossy, _, truth) in frames {
+            let answers = outcomes.iter_mut().filter_map(Iterator::next).collect();
+            all.push(FrameRow {
+                index,
+                truth,
+                lossy,
+                answers,
+            });
+        }
+        for _ in a..b {
             tick();
         }
     }
     Ok(all)
 }
 
-/// The tracker's view of an estimate: the track's position where a track exists, else the
-/// estimate's own; valid only on a confirmed track; a bad frame stays a bad frame. A track's
-/// predicted error is its covariance's (the root of the trace: the expected 3-D error).
-fn tracked_estimate(e: &Estimate, t: &Track) -> Estimate {
-    let mut out = if t.state != TrackState::None {
-        let c = &t.position_cov_m2;
+/// The tracked outcome of a frame, from the pipeline's report of it: the report's position
+/// (the track's where a track exists, else the estimate's), valid only on a confirmed track,
+/// a bad frame staying a bad frame; a track's predicted error is its covariance's (the root
+/// of the trace: the expected 3-D error).
+pub fn tracked_outcome(e: &Estimate, r: &Report) -> Estimate {
+    let mut out = if r.has(flags::TRACK_EXISTS) {
+        let c = &r.covariance_m2;
         Estimate {
-            error_m: Some((c[0] + c[4] + c[8]).max(0.0).sqrt()),
-            ..e.at_position(t.position_m)
+            error_m: Some((c[0] + c[3] + c[5]).max(0.0).sqrt()),
+            ..e.at_position(r.position_m)
         }
     } else {
         *e
     };
-    out.validity = match (e.validity, t.is_valid()) {
+    out.validity = match (e.validity, r.is_valid()) {
         (Validity::BadFrame, _) => Validity::BadFrame,
         (_, true) => Validity::Valid,
         (_, false) => Validity::NoTarget,
@@ -317,44 +387,81 @@ fn tracked_estimate(e: &Estimate, t: &Track) -> Estimate {
     out
 }
 
-/// Add a tracked row for every untracked variant of `variants`: each variant's estimates run
-/// through a [`Tracker`] (settings from `config(method)`) frame by frame, restarting at every
-/// sequence and at every gap in the frame numbers. The tracked outcomes are appended to each
-/// result's `outcomes`, in the order of the returned variant list (the given ones, then the
-/// tracked ones). The tracker's time is the estimator's: the outcome's seconds are kept.
+/// The pipeline's reports of variant `vi` over `results` through its track stage
+/// ([`TrackStage`] with `cfg`, what `mdrone track` runs after the estimator): frame by frame
+/// in (sequence, frame) order, restarting at every sequence; gaps in the frame numbers and
+/// lossy frames follow the pipeline's policy. One entry per result, in `results`' order (a
+/// result without the variant's outcome gets no reports).
+///
+/// Fails only when the track stage refuses `cfg`.
+pub fn tracked_reports(
+    results: &[FrameResult],
+    vi: usize,
+    cfg: PipelineConfig,
+) -> Result<Vec<mdrone_core::pipeline::Reports>> {
+    let mut stage = TrackStage::new(cfg).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut order: Vec<usize> = (0..results.len()).collect();
+    order.sort_by_key(|&i| (results[i].sequence, results[i].frame));
+    let mut out = vec![mdrone_core::pipeline::Reports::new(); results.len()];
+    let mut prev: Option<u32> = None;
+    for i in order {
+        let r = &results[i];
+        if prev != Some(r.sequence) {
+            stage.reset();
+        }
+        prev = Some(r.sequence);
+        if let Some(o) = r.outcomes.get(vi) {
+            out[i] = stage.track(r.frame as u64, r.lossy, &o.estimate, &[]);
+        }
+    }
+    Ok(out)
+}
+
+/// The pipeline settings of the tracked rows of `method`: the product's, with the tracker's
+/// `tracker`, frames `frame_period_s` apart.
+pub fn tracked_config(
+    method: Method,
+    frame_period_s: f64,
+    tracker: TrackerConfig,
+) -> PipelineConfig {
+    PipelineConfig {
+        tracker,
+        ..PipelineConfig::for_method(method, frame_period_s)
+    }
+    .with_frame_period(frame_period_s)
+}
+
+/// Add a tracked row for every untracked variant of `variants`: each variant's estimates
+/// through the pipeline's track stage ([`tracked_reports`]; frames `frame_period_s` apart,
+/// tracker settings from `config(method)`). The tracked outcomes ([`tracked_outcome`] of each
+/// report) are appended to each result's `outcomes`, in the order of the returned variant list
+/// (the given ones, then the tracked ones). The tracker's time is the estimator's: the
+/// outcome's seconds are kept.
 ///
 /// Fails only when `config` gives settings the tracker refuses.
 pub fn add_tracked(
     variants: &[Variant],
     results: &mut [FrameResult],
+    frame_period_s: f64,
     config: &dyn Fn(Method) -> TrackerConfig,
 ) -> Result<Vec<Variant>> {
     let raw: Vec<usize> = (0..variants.len())
         .filter(|&i| !variants[i].tracked)
         .collect();
-    let mut trackers = raw
-        .iter()
-        .map(|&i| {
-            Tracker::new(config(variants[i].method))
-                .map_err(|_| anyhow::anyhow!("{}: tracker settings refused", variants[i].label()))
-        })
-        .collect::<Result<Vec<_>>>()?;
-    let mut order: Vec<usize> = (0..results.len()).collect();
-    order.sort_by_key(|&i| (results[i].sequence, results[i].frame));
-    let mut prev: Option<(u32, usize)> = None;
-    for i in order {
-        let r = &mut results[i];
-        if prev != r.frame.checked_sub(1).map(|f| (r.sequence, f)) {
-            trackers.iter_mut().for_each(Tracker::reset);
-        }
-        prev = Some((r.sequence, r.frame));
-        for (k, &vi) in raw.iter().enumerate() {
+    for &vi in &raw {
+        let v = variants[vi];
+        let cfg = tracked_config(v.method, frame_period_s, config(v.method));
+        let reports =
+            tracked_reports(results, vi, cfg).map_err(|e| anyhow::anyhow!("{}: {e}", v.label()))?;
+        for (r, reps) in results.iter_mut().zip(reports) {
             let Some(o) = r.outcomes.get(vi).copied() else {
                 continue;
             };
-            let t = trackers[k].step(&o.estimate);
+            let estimate = reps
+                .first()
+                .map_or(o.estimate, |rep| tracked_outcome(&o.estimate, rep));
             r.outcomes.push(Outcome {
-                estimate: tracked_estimate(&o.estimate, &t),
+                estimate,
                 seconds: o.seconds,
             });
         }
@@ -419,7 +526,7 @@ pub fn tune_tracker(
                 .par_iter()
                 .map(|cfg| {
                     let mut rs = one.clone();
-                    let vs = add_tracked(&[*v], &mut rs, &|_| *cfg)?;
+                    let vs = add_tracked(&[*v], &mut rs, f64::from(cfg.dt_s), &|_| *cfg)?;
                     let st = statistics(&vs, &rs);
                     Ok((*cfg, st[1].mean_cm))
                 })
@@ -475,14 +582,10 @@ pub fn error_cm(e: &Estimate, t: &Truth) -> f64 {
 /// have been on a board whose electrical boresight were exact. `None` for a non-finite or
 /// zero position.
 pub fn without_board_offset(position_m: [f32; 3], offset: [f64; 2]) -> Option<[f32; 3]> {
-    let [x, y, z] = position_m;
-    let r = (x * x + y * y + z * z).sqrt();
-    if !(r.is_finite() && r > 0.0) {
-        return None;
+    mdrone_core::pipeline::Registration {
+        boresight_offset: offset.map(|v| v as f32),
     }
-    let (u, v, w) =
-        mdrone_core::estimators::unit_direction(x / r - offset[0] as f32, z / r - offset[1] as f32);
-    Some([r * u, r * v, r * w])
+    .correct(position_m)
 }
 
 /// The mean error of each variant over the frames [`statistics`] scores, as Table II has it,

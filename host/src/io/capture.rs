@@ -762,6 +762,26 @@ impl Capture {
         self.layout.decode(&self.buf, out)
     }
 
+    /// Bytes of one frame in the stream.
+    pub fn frame_bytes(&self) -> u64 {
+        self.layout.frame_bytes() as u64
+    }
+
+    /// Bytes of frame `index` no stored packet covers (read as zeros): always 0 for a raw
+    /// stream, which has no packet headers to tell; in a headered recording the frame's
+    /// size when the host received none of it (the frame is missing, as on the live link), and
+    /// 0 for an index past the end.
+    pub fn frame_lost_bytes(&self, index: usize) -> u64 {
+        if index >= self.num_frames {
+            return 0;
+        }
+        let fb = self.layout.frame_bytes() as u64;
+        match &self.body {
+            Body::Raw => 0,
+            Body::Headered(ix) => fb - ix.covered(index as u64 * fb, fb),
+        }
+    }
+
     /// All frames in order, each a new `Vec`.
     pub fn frames(&mut self) -> Frames<'_> {
         Frames {

@@ -479,6 +479,27 @@ impl PacketIndex {
         self.len
     }
 
+    /// Bytes of payload `start..start + len` that stored packets cover.
+    pub(crate) fn covered(&self, start: u64, len: u64) -> u64 {
+        let end = start + len;
+        let first = self
+            .packets
+            .partition_point(|p| p.byte_count + MAX_PACKET_PAYLOAD_BYTES as u64 <= start);
+        let (mut covered, mut cover_end) = (0u64, start);
+        for p in self.packets[first..]
+            .iter()
+            .take_while(|p| p.byte_count < end)
+        {
+            let lo = cover_end.max(p.byte_count);
+            let hi = end.min(p.byte_count + u64::from(p.len));
+            if lo < hi {
+                covered += hi - lo;
+                cover_end = hi;
+            }
+        }
+        covered
+    }
+
     /// Fill `buf` with payload bytes `start..start + buf.len()`, zeros where no packet is.
     pub(crate) fn read(
         &self,

@@ -11,6 +11,7 @@
 //! | `<prefix>_truth.csv` | `t_s,x_m,y_m,z_m,roll_deg,pitch_deg,yaw_deg` at ~100 Hz | [`truth`] |
 //! | `<prefix>_frames.csv` | `frame,t_s`, optional | [`truth`] |
 //! | TI OOB-demo UART stream (`.dat`) | frame header + TLVs: device point clouds, or ours | [`tlv`] |
+//! | `mdrone register`'s file | the radar's boresight offset | [`registration`] |
 //!
 //! [`CaptureWriter`] writes all of them; [`Capture`] reads a capture from its directory, its
 //! sidecar, or a `.bin` — with the sidecar next to it, or with the radar `.cfg` it was recorded
@@ -39,6 +40,7 @@
 
 pub mod capture;
 pub mod dca1000;
+pub mod registration;
 pub mod serial_port;
 pub mod sidecar;
 pub mod tlv;

@@ -2,8 +2,11 @@
 //! radar `.cfg`) as a live stream: at the radar's frame rate ([`Pace::RealTime`], what a
 //! live run sees) or as fast as the processing goes ([`Pace::Fast`]).
 //!
-//! A frame that the capture cannot give (a read error in the middle of a file) ends the
-//! stream with that error; a capture that ends inside a frame was already cut to its complete
+//! A headered recording (the DCA1000's packets with their sequence numbers) replays as its
+//! link delivered it: a frame with bytes no packet covered is lossy (those bytes zero-filled),
+//! a frame of which nothing arrived is missing (a gap in the frame numbers). A frame that the
+//! capture cannot give (a read error in the middle of a file) ends the stream with that
+//! error; a capture that ends inside a frame was already cut to its complete
 //! frames when it was opened ([`crate::io::Capture::truncation`]).
 
 use std::time::{Duration, Instant};
@@ -61,6 +64,14 @@ impl Replay {
 
 impl FrameStream for Replay {
     fn next_frame(&mut self, timeout: Duration) -> Result<Option<LiveFrame>> {
+        // Frames the link lost entirely are not delivered: a gap, as live.
+        let frame_bytes = self.capture.frame_bytes();
+        while self.next < self.capture.num_frames()
+            && self.capture.frame_lost_bytes(self.next) >= frame_bytes
+        {
+            self.next += 1;
+            self.stats.missing_frames += 1;
+        }
         if self.next >= self.capture.num_frames() {
             return Err(StreamEnd.into());
         }
@@ -80,14 +91,19 @@ impl FrameStream for Replay {
         }
         let mut samples = vec![Cq15::default(); self.radar.frame_samples()];
         self.capture.read_frame(self.next, &mut samples)?;
+        let lost_bytes = self.capture.frame_lost_bytes(self.next);
         let frame = LiveFrame {
             index: self.next as u64,
             samples,
-            lost_bytes: 0,
+            lost_bytes,
             completed_at: Instant::now(),
         };
         self.next += 1;
         self.stats.frames += 1;
+        if lost_bytes > 0 {
+            self.stats.lossy_frames += 1;
+            self.stats.zero_filled_bytes += lost_bytes;
+        }
         Ok(Some(frame))
     }
     fn stats(&self) -> LinkStats {

@@ -101,9 +101,10 @@ pub use frontend::{
 };
 pub use person::Walker;
 pub use registration::{RegistrationScene, SurveyPoint};
+pub use scenario::Flyer;
 pub use scenario::{Mocap, Mount, Multipath, PointScatterer, Scenario};
 pub use simulator::{SimError, Simulator};
-pub use swarm::{Flyer, MAX_DRONES, MIN_SEPARATION_M};
+pub use swarm::{MAX_DRONES, MIN_SEPARATION_M};
 pub use trajectory::Trajectory;
 pub use truth::{DroneTruth, FrameTruth, TruthSample};
 

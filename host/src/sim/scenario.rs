@@ -13,11 +13,19 @@ use super::frontend::{
 use super::geom::{self, Mat3, Vec3};
 use super::person::Walker;
 use super::rng::{stream, Purpose, SimRng};
-use super::swarm::Flyer;
 use super::trajectory::{self, FlightLimits, Trajectory};
 use mdrone_core::RadarConfig;
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
+
+/// One extra drone of a scene and its flight (room frame); [`super::swarm`] draws them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Flyer {
+    /// The drone.
+    pub drone: Drone,
+    /// Its centre's flight, room frame.
+    pub trajectory: Trajectory,
+}
 
 /// The radar's mounting pose in the room frame (origin on the floor below the radar, z up).
 #[derive(Clone, Copy, Debug, PartialEq)]

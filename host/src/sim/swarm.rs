@@ -22,7 +22,7 @@
 use super::drone::{Drone, DroneClass};
 use super::geom;
 use super::rng::{stream, Purpose};
-use super::scenario::Scenario;
+use super::scenario::{Flyer, Scenario};
 use super::trajectory::Trajectory;
 use rand::Rng;
 
@@ -37,15 +37,6 @@ pub const PLANNING_MARGIN_M: f64 = 0.15;
 pub const ATTEMPTS: u64 = 20;
 /// Step of the final separation check, s.
 const CHECK_STEP_S: f64 = 0.02;
-
-/// One extra drone and its flight (room frame).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Flyer {
-    /// The drone.
-    pub drone: Drone,
-    /// Its centre's flight, room frame.
-    pub trajectory: Trajectory,
-}
 
 impl Scenario {
     /// This scenario with `total` drones (1 … [`MAX_DRONES`]; clamped): its own drone and
