@@ -9,7 +9,7 @@
 //! consecutive frames of one flight: every frame after its first is estimated against a
 //! background built from the frames before it.
 
-use mdrone::sim::{DroneClass, Scenario, Simulator};
+use mdrone::sim::{Drone, DroneClass, Flyer, Scenario, Simulator, Trajectory};
 use mdrone_core::{Cq15, RadarConfig};
 
 use crate::Error;
@@ -224,6 +224,45 @@ pub fn multi_drone_set(radar: &RadarConfig) -> Result<Vec<TestFrame>, Error> {
         &run,
         FrameKind::Flight,
         &format!("4 drones seed {MULTI_DRONE_SEED}"),
+        radar,
+    )
+}
+
+/// How many drones hover in [`crowded_set`]: as many as a frame's candidate list holds.
+pub const CROWDED_DRONES: usize = mdrone_core::estimators::MAX_CANDIDATES;
+
+/// A worst case for the multi-target path: [`CROWDED_DRONES`] drones hovering at different
+/// ranges (1.0 m to 6.25 m, 35 cm apart) and directions (±40° azimuth, ±10° elevation) in an
+/// empty room with noise, frames 0 … 3, one sequence, so that the estimators that yield
+/// candidates fill their list and the tracker and the candidate hook run at capacity.
+pub fn crowded_set(radar: &RadarConfig) -> Result<Vec<TestFrame>, Error> {
+    let place = |i: usize| {
+        let range = 1.0 + 0.35 * i as f64;
+        let az = (-40.0 + 80.0 * ((i * 5) % CROWDED_DRONES) as f64 / (CROWDED_DRONES - 1) as f64)
+            .to_radians();
+        let el = (if i % 2 == 0 { 10.0f64 } else { -10.0 }).to_radians();
+        [
+            range * el.cos() * az.sin(),
+            range * el.cos() * az.cos(),
+            range * el.sin(),
+        ]
+    };
+    let class = |i: usize| DroneClass::ALL[i % DroneClass::ALL.len()];
+    let mut scene = Scenario::empty(radar)
+        .with_seed(51)
+        .with_noise()
+        .with_hovering_drone(class(0), place(0), 0.0);
+    for i in 1..CROWDED_DRONES {
+        scene.extra_drones.push(Flyer {
+            drone: Drone::nominal(class(i)),
+            trajectory: Trajectory::hover(place(i), (23.0 * i as f64).to_radians()),
+        });
+    }
+    simulate(
+        scene,
+        &[0, 1, 2, 3],
+        FrameKind::Flight,
+        &format!("{CROWDED_DRONES} drones hovering"),
         radar,
     )
 }

@@ -285,11 +285,13 @@ pub fn run(
     })
 }
 
-/// The frames of the multi-target runs: `frames` and then a flight of four drones
-/// ([`crate::frames::multi_drone_set`]).
+/// The frames of the multi-target runs: `frames`, a flight of four drones
+/// ([`crate::frames::multi_drone_set`]) and sixteen drones hovering
+/// ([`crate::frames::crowded_set`]).
 pub fn multi_target_frames(frames: &[TestFrame]) -> Result<Vec<TestFrame>, Error> {
     let mut all = frames.to_vec();
     all.extend(crate::frames::multi_drone_set(&RADAR)?);
+    all.extend(crate::frames::crowded_set(&RADAR)?);
     Ok(all)
 }
 

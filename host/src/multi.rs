@@ -1,7 +1,7 @@
 //! Several drones at once: each estimator's candidates per frame
-//! ([`mdrone_core::Estimator::estimate_candidates`]) → the core's multi-target tracker
-//! ([`MultiTracker`], the same code the R4F runs) → CLEAR MOT, OSPA and per-drone errors
-//! against every drone's truth ([`crate::score::mot`]).
+//! ([`mdrone_core::Estimator::estimate_candidates`]) → the core pipeline's track stage
+//! ([`mdrone_core::pipeline::TrackStage`], the same code the R4F runs) → CLEAR MOT, OSPA and
+//! per-drone errors against every drone's truth ([`crate::score::mot`]).
 //!
 //! A multi-drone split is a [`DatasetSpec`] with [`DatasetSpec::drones`] above one: every
 //! sequence is its single-drone scene with extra drones ([`crate::sim::swarm`]). Each

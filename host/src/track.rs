@@ -76,11 +76,12 @@ impl Pipeline {
             !cfg.multi_target,
             "several drones need raw ADC frames (the point clouds give one drone)"
         );
+        // The point cloud's tuned tracker, whatever method the settings were made for.
         let cfg = PipelineConfig {
-            method: Method::PointCloud,
-            ..cfg
-        }
-        .with_frame_period(frame_period_s);
+            tracking: cfg.tracking,
+            registration: cfg.registration,
+            ..PipelineConfig::for_method(Method::PointCloud, frame_period_s)
+        };
         Self::with_locator(
             Locator::Points {
                 dbscan: Box::new(Dbscan::new()),

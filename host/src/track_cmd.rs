@@ -57,11 +57,12 @@ pub struct TrackArgs {
     /// Replay pace: realtime (the radar's frame rate) or fast.
     #[arg(long, default_value = "realtime")]
     pace: String,
-    /// The estimator on raw ADC: learned (the product's: the 3D FFT's candidates refined by
-    /// its int8 network), pointcloud, fft2d, fft3d, music2d, music3d or net (the paper's
-    /// network); point clouds from --uart are always located with DBSCAN.
-    #[arg(long, default_value = "learned")]
-    method: String,
+    /// The estimator on raw ADC: learned (the default, the product's: the 3D FFT's candidates
+    /// refined by its int8 network), pointcloud, fft2d, fft3d, music2d, music3d or net (the
+    /// paper's network). Point clouds (--uart, a .dat replay) are always pointcloud: DBSCAN on
+    /// the device's points.
+    #[arg(long)]
+    method: Option<String>,
     /// MAVLink message: vision (VISION_POSITION_ESTIMATE, what PX4's EKF2 fuses) or mocap
     /// (ATT_POS_MOCAP).
     #[arg(long, default_value = "vision")]
@@ -204,13 +205,33 @@ fn pipeline_config(a: &TrackArgs, method: Method) -> Result<PipelineConfig> {
     Ok(cfg)
 }
 
-pub fn track(a: TrackArgs) -> Result<()> {
-    let method = Method::from_name(&a.method).with_context(|| {
+/// The estimator: `--method`, or the product's default for the input (the learned estimator
+/// on raw ADC; the point cloud on the device's point clouds, the only one they allow).
+fn method_for_input(a: &TrackArgs) -> Result<Method> {
+    let points = a.uart.is_some()
+        || a.replay
+            .as_deref()
+            .is_some_and(crate::starts_with_oob_magic);
+    let Some(name) = &a.method else {
+        return Ok(if points {
+            Method::PointCloud
+        } else {
+            Method::Learned
+        });
+    };
+    let method = Method::from_name(name).with_context(|| {
         format!(
-            "unknown method '{}' (learned, pointcloud, fft2d, fft3d, music2d, music3d, net)",
-            a.method
+            "unknown method '{name}' (learned, pointcloud, fft2d, fft3d, music2d, music3d, net)"
         )
     })?;
+    if points && method != Method::PointCloud {
+        bail!("point clouds (--uart, a .dat stream) are located by DBSCAN: --method must be pointcloud");
+    }
+    Ok(method)
+}
+
+pub fn track(a: TrackArgs) -> Result<()> {
+    let method = method_for_input(&a)?;
     let pace = match a.pace.as_str() {
         "realtime" => Pace::RealTime,
         "fast" => Pace::Fast,
@@ -309,9 +330,6 @@ pub fn track(a: TrackArgs) -> Result<()> {
             Pipeline::adc(method, &radar, &settings, cfg)?,
         )
     } else if let Some(port) = &a.uart {
-        if a.method != "net" && a.method != "pointcloud" {
-            bail!("--uart gives the device's point clouds: --method must be pointcloud");
-        }
         let src = mdrone::live::tlv_uart::TlvSource::open(port, mdrone::live::cli_uart::DATA_BAUD)?;
         let period = a.radar.radar()?.frame_period_s();
         (

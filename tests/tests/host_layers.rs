@@ -107,8 +107,16 @@ fn a_planted_import_of_the_evaluation_is_found() {
             .any(|(m, lab)| m == "live::replay" && lab.contains("eval")),
         "{bad:#?}"
     );
-    // Through another product module too.
-    assert!(bad.iter().any(|(m, _)| m == "track"), "{bad:#?}");
+    // And through another product module: planted where the live pipeline's stream types
+    // are, `track` reaches the evaluation through it.
+    let planted = [("live", "use crate::eval::Variant;")];
+    let graph = module_graph(&root(), Some(&LIBRARY), true, &planted);
+    let bad = product_reaches_lab(&graph);
+    assert!(
+        bad.iter()
+            .any(|(m, lab)| m == "track" && lab.contains("eval")),
+        "{bad:#?}"
+    );
 }
 
 #[test]
