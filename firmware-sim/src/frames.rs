@@ -228,41 +228,57 @@ pub fn multi_drone_set(radar: &RadarConfig) -> Result<Vec<TestFrame>, Error> {
     )
 }
 
-/// How many drones hover in [`crowded_set`]: as many as a frame's candidate list holds.
+/// How many drones fly in [`crowded_set`]: as many as a frame's candidate list holds.
 pub const CROWDED_DRONES: usize = mdrone_core::estimators::MAX_CANDIDATES;
 
-/// A worst case for the multi-target path: [`CROWDED_DRONES`] drones hovering at different
-/// ranges (1.0 m to 6.25 m, 35 cm apart) and directions (±40° azimuth, ±10° elevation) in an
-/// empty room with noise, frames 0 … 3, one sequence, so that the estimators that yield
-/// candidates fill their list and the tracker and the candidate hook run at capacity.
+/// A worst case for the multi-target path: [`CROWDED_DRONES`] drones in an empty room with
+/// noise, each flying straight at 0.6–1.0 m/s, starting at its own range (0.8 m to 4.55 m,
+/// 25 cm apart) and direction (±40° azimuth, ±10° elevation); frames 0 … 5, one sequence, so
+/// that the estimators that yield candidates fill their list and the tracker and the candidate
+/// hook run at capacity.
 pub fn crowded_set(radar: &RadarConfig) -> Result<Vec<TestFrame>, Error> {
-    let place = |i: usize| {
-        let range = 1.0 + 0.35 * i as f64;
-        let az = (-40.0 + 80.0 * ((i * 5) % CROWDED_DRONES) as f64 / (CROWDED_DRONES - 1) as f64)
-            .to_radians();
+    use mdrone::sim::trajectory::Segment;
+    let n = CROWDED_DRONES;
+    let flight = |i: usize| {
+        let range = 0.8 + 0.25 * i as f64;
+        let az = (-40.0 + 80.0 * ((i * 5) % n) as f64 / (n - 1) as f64).to_radians();
         let el = (if i % 2 == 0 { 10.0f64 } else { -10.0 }).to_radians();
-        [
-            range * el.cos() * az.sin(),
-            range * el.cos() * az.cos(),
-            range * el.sin(),
-        ]
+        let dir = [el.cos() * az.sin(), el.cos() * az.cos(), el.sin()];
+        let p0 = dir.map(|d| range * d);
+        // Towards or away from the radar, and sideways: every drone has its own Doppler.
+        let speed = 0.6 + 0.4 * (i % 3) as f64 / 2.0;
+        let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+        let v = [
+            speed * (sign * 0.8 * dir[0] + 0.6 * az.cos()),
+            speed * (sign * 0.8 * dir[1] - 0.6 * az.sin()),
+            0.0,
+        ];
+        let t = 10.0;
+        let p1 = [p0[0] + v[0] * t, p0[1] + v[1] * t, p0[2] + v[2] * t];
+        Trajectory {
+            segments: vec![Segment::quintic(0.0, t, p0, v, p1, v)],
+            wander: Vec::new(),
+            yaw0_rad: (23.0 * i as f64).to_radians(),
+            yaw_terms: Vec::new(),
+            attitude_jitter: Vec::new(),
+        }
     };
     let class = |i: usize| DroneClass::ALL[i % DroneClass::ALL.len()];
     let mut scene = Scenario::empty(radar)
         .with_seed(51)
         .with_noise()
-        .with_hovering_drone(class(0), place(0), 0.0);
-    for i in 1..CROWDED_DRONES {
+        .with_drone(Drone::nominal(class(0)), flight(0));
+    for i in 1..n {
         scene.extra_drones.push(Flyer {
             drone: Drone::nominal(class(i)),
-            trajectory: Trajectory::hover(place(i), (23.0 * i as f64).to_radians()),
+            trajectory: flight(i),
         });
     }
     simulate(
         scene,
-        &[0, 1, 2, 3],
+        &[0, 1, 2, 3, 4, 5],
         FrameKind::Flight,
-        &format!("{CROWDED_DRONES} drones hovering"),
+        &format!("{n} drones flying"),
         radar,
     )
 }

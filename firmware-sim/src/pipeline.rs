@@ -286,8 +286,7 @@ pub fn run(
 }
 
 /// The frames of the multi-target runs: `frames`, a flight of four drones
-/// ([`crate::frames::multi_drone_set`]) and sixteen drones hovering
-/// ([`crate::frames::crowded_set`]).
+/// ([`crate::frames::multi_drone_set`]) and one of sixteen ([`crate::frames::crowded_set`]).
 pub fn multi_target_frames(frames: &[TestFrame]) -> Result<Vec<TestFrame>, Error> {
     let mut all = frames.to_vec();
     all.extend(crate::frames::multi_drone_set(&RADAR)?);
@@ -323,7 +322,8 @@ pub fn render(reports: &[PipelineReport], verbose: bool) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "The whole product path per frame (ADC frame in L3 → gap policy → estimator → candidate hook → registration → tracker → reports → wire bytes), the standard frames numbered as a live stream (gaps, a lossy frame, resets and restarts), registered; wire bytes compared with the host's pipeline:"
+        "The whole product path per frame (ADC frame in L3 → gap policy → estimator → candidate hook → registration → tracker → reports → wire bytes), the standard frames numbered as a live stream (gaps, a lossy frame, resets and restarts), registered; wire bytes compared with the host's pipeline. Multi-target runs add a flight of 4 drones and one of {} drones (the candidates column: the most an estimator gave on a frame); the tracker at its full 16 candidates is the multi-target tracker's row below:",
+        crate::frames::CROWDED_DRONES
     );
     let _ = writeln!(s);
     let _ = writeln!(
