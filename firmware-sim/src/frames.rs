@@ -242,12 +242,12 @@ pub fn crowded_set(radar: &RadarConfig) -> Result<Vec<TestFrame>, Error> {
     let flight = |i: usize| {
         let range = 0.8 + 0.25 * i as f64;
         let az = (-40.0 + 80.0 * ((i * 5) % n) as f64 / (n - 1) as f64).to_radians();
-        let el = (if i % 2 == 0 { 10.0f64 } else { -10.0 }).to_radians();
+        let el = (if i.is_multiple_of(2) { 10.0f64 } else { -10.0 }).to_radians();
         let dir = [el.cos() * az.sin(), el.cos() * az.cos(), el.sin()];
         let p0 = dir.map(|d| range * d);
         // Towards or away from the radar, and sideways: every drone has its own Doppler.
         let speed = 0.6 + 0.4 * (i % 3) as f64 / 2.0;
-        let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+        let sign = if i.is_multiple_of(2) { 1.0 } else { -1.0 };
         let v = [
             speed * (sign * 0.8 * dir[0] + 0.6 * az.cos()),
             speed * (sign * 0.8 * dir[1] - 0.6 * az.sin()),

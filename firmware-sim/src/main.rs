@@ -56,7 +56,8 @@ enum Command {
         #[arg(long)]
         csv: Option<PathBuf>,
         /// Run a calibrated board: this calibration file (`mdrone calibrate`'s .mdcal) is
-        /// written where the firmware reads it, and the host estimators use it too.
+        /// written where the firmware reads it, and the host estimators use it too; `example`
+        /// is the board of the tests (±20° channel phases, a range bias).
         #[arg(long)]
         calibration: Option<PathBuf>,
     },
@@ -135,7 +136,13 @@ fn main() -> ExitCode {
             csv,
             calibration,
         } => {
-            let calibration = match calibration.map(|p| mdrone::calibrate::read_file(&p)) {
+            let calibration = match calibration.map(|p| {
+                if p.as_os_str() == "example" {
+                    report::example_board_calibration().map_err(|e| e.to_string())
+                } else {
+                    mdrone::calibrate::read_file(&p).map_err(|e| format!("{e:#}"))
+                }
+            }) {
                 None => None,
                 Some(Ok(c)) => Some(c),
                 Some(Err(e)) => {

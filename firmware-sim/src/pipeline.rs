@@ -21,7 +21,9 @@ use crate::abi::{self, entry_symbol, pipeline as pl, Status, CLOCK_HZ, FRAME_CYC
 use crate::elf::Firmware;
 use crate::frames::{TestFrame, CONSECUTIVE_RUN};
 use crate::machine::{CallStats, Machine};
-use crate::report::{check_call, host_estimator_calibrated, RADAR};
+use crate::report::{
+    check_call, host_estimator_calibrated, over_budget, region_bytes, reset_sequence, RADAR,
+};
 use crate::Error;
 
 /// The estimators that yield several candidates a frame, run multi-target too.
@@ -198,14 +200,7 @@ pub fn run(
     let mut over_cycle_budget = Vec::new();
     for (f, a) in frames.iter().zip(numbered(frames)) {
         if a.reset_before {
-            let r = m.call(entry, abi::OP_RESET)?;
-            check_call(
-                &format!("reset before {}", f.label),
-                &r,
-                Status::Done,
-                stack_size,
-                &mut failures,
-            );
+            reset_sequence(&mut m, entry, &f.label, stack_size, &mut failures)?;
             host.reset();
         }
         m.write_frame(&f.samples)?;
@@ -246,14 +241,7 @@ pub fn run(
                 reports.len()
             ));
         }
-        if stats.cycles() > FRAME_CYCLE_BUDGET {
-            over_cycle_budget.push(format!(
-                "{}: {} cycles exceed the {} cycle budget",
-                f.label,
-                stats.cycles(),
-                FRAME_CYCLE_BUDGET
-            ));
-        }
+        over_cycle_budget.extend(over_budget(&f.label, &stats));
         out.push(PipelineFrame {
             label: f.label.clone(),
             arrival: a,
@@ -265,12 +253,7 @@ pub fn run(
             parity,
         });
     }
-    let region_bytes = [fw.used(abi::TCMA), fw.used(abi::TCMB), fw.used(abi::L3)];
-    for (u, r) in region_bytes.iter().zip(abi::REGIONS) {
-        if *u > r.size {
-            failures.push(format!("{}: {u} bytes used of {}", r.name, r.size));
-        }
-    }
+    let region_bytes = region_bytes(fw, &mut failures);
     Ok(PipelineReport {
         method,
         multi_target,

@@ -63,6 +63,26 @@ pub fn host_estimator(method: Method) -> Result<Box<dyn Estimator>, Error> {
     host_estimator_calibrated(method, None)
 }
 
+/// A board with per-channel errors of the size real boards have (±20°, gains down to about
+/// −2.4 dB) and a range bias, as `mdrone calibrate` would write its correction: the board the
+/// calibrated runs use (`mdrone-fwsim report --calibration example`).
+pub fn example_board_calibration() -> Result<Calibration, Error> {
+    let array = mdrone_core::radar::VirtualArray::new(&RADAR)
+        .map_err(|e| Error::caused_by(format!("the radar's virtual array: {e}"), e))?;
+    let mut c = Calibration::nominal(&array);
+    for (i, q) in c.coeffs_q15.iter_mut().enumerate() {
+        let phase = (((i * 7) % 13) as f32 * 3.3 - 20.0).to_radians();
+        let mag = 1.0 - 0.025 * i as f32;
+        let sign = if q[0] < 0 { -1.0 } else { 1.0 };
+        *q = [
+            (sign * mag * phase.cos() * 32767.0).round() as i16,
+            (sign * mag * phase.sin() * 32767.0).round() as i16,
+        ];
+    }
+    c.range_bias_m = -0.0087;
+    Ok(c)
+}
+
 /// As [`host_estimator`], for a board with `calibration`.
 pub fn host_estimator_calibrated(
     method: Method,
@@ -249,6 +269,46 @@ pub(crate) fn check_call(
     }
 }
 
+/// `OP_RESET` before the sequence that starts at frame `label`, checked.
+pub(crate) fn reset_sequence(
+    m: &mut Machine,
+    entry: u64,
+    label: &str,
+    stack_size: u64,
+    failures: &mut Vec<String>,
+) -> Result<(), Error> {
+    let r = m.call(entry, abi::OP_RESET)?;
+    check_call(
+        &format!("reset before {label}"),
+        &r,
+        Status::Done,
+        stack_size,
+        failures,
+    );
+    Ok(())
+}
+
+/// The frame `label`'s call against the cycle budget: why it is over, if it is.
+pub(crate) fn over_budget(label: &str, s: &CallStats) -> Option<String> {
+    (s.cycles() > FRAME_CYCLE_BUDGET).then(|| {
+        format!(
+            "{label}: {} cycles exceed the {FRAME_CYCLE_BUDGET} cycle budget",
+            s.cycles()
+        )
+    })
+}
+
+/// The image's bytes per region (TCMA, TCMB, L3), and a failure for each one over its size.
+pub(crate) fn region_bytes(fw: &Firmware, failures: &mut Vec<String>) -> [u64; 3] {
+    let used = [fw.used(abi::TCMA), fw.used(abi::TCMB), fw.used(abi::L3)];
+    for (u, r) in used.iter().zip(abi::REGIONS) {
+        if *u > r.size {
+            failures.push(format!("{}: {u} bytes used of {}", r.name, r.size));
+        }
+    }
+    used
+}
+
 /// Run `method`'s entry on `frames` in a fresh machine and check everything. Before each
 /// frame that starts a sequence ([`TestFrame::sequence_start`]) both the firmware's estimator
 /// (`OP_RESET`) and the host's forget their background; within a sequence both carry it.
@@ -306,14 +366,7 @@ pub fn run_method_calibrated(
     let mut over_cycle_budget = Vec::new();
     for f in frames {
         if f.sequence_start {
-            let r = m.call(entry, abi::OP_RESET)?;
-            check_call(
-                &format!("reset before {}", f.label),
-                &r,
-                Status::Done,
-                stack_size,
-                &mut failures,
-            );
+            reset_sequence(&mut m, entry, &f.label, stack_size, &mut failures)?;
             host.reset();
         }
         m.write_frame(&f.samples)?;
@@ -337,14 +390,7 @@ pub fn run_method_calibrated(
                 f.label, rb.estimate, host_est
             ));
         }
-        if stats.cycles() > FRAME_CYCLE_BUDGET {
-            over_cycle_budget.push(format!(
-                "{}: {} cycles exceed the {} cycle budget",
-                f.label,
-                stats.cycles(),
-                FRAME_CYCLE_BUDGET
-            ));
-        }
+        over_cycle_budget.extend(over_budget(&f.label, &stats));
         let n = stats.spans.len();
         results.push(FrameResult {
             label: f.label.clone(),
@@ -359,12 +405,7 @@ pub fn run_method_calibrated(
             stats,
         });
     }
-    let region_bytes = [fw.used(abi::TCMA), fw.used(abi::TCMB), fw.used(abi::L3)];
-    for (u, r) in region_bytes.iter().zip(abi::REGIONS) {
-        if *u > r.size {
-            failures.push(format!("{}: {u} bytes used of {}", r.name, r.size));
-        }
-    }
+    let region_bytes = region_bytes(fw, &mut failures);
     Ok(MethodReport {
         method,
         setup,

@@ -3,35 +3,17 @@
 //! first (firmware-sim/build-firmware.sh).
 
 use std::collections::HashSet;
-use std::sync::OnceLock;
 
 use mdrone_core::dsp::{storage_len, Frontend, ProcessingConfig};
-use mdrone_core::radar::{Calibration, VirtualArray};
+use mdrone_core::radar::Calibration;
 use mdrone_core::{AdcFrame, Cq15, Estimate, Method};
 use mdrone_fwsim::abi::{self, bit_identical, entry_symbol, sym, Status, FRAME_CYCLE_BUDGET};
-use mdrone_fwsim::default_elf_path;
-use mdrone_fwsim::elf::Firmware;
-use mdrone_fwsim::frames::{standard_set, FrameKind, TestFrame, CONSECUTIVE_RUN};
+use mdrone_fwsim::frames::{FrameKind, TestFrame, CONSECUTIVE_RUN};
 use mdrone_fwsim::machine::Machine;
 use mdrone_fwsim::report::{self, run_method, run_method_calibrated, MethodReport};
 
-fn firmware() -> &'static Firmware {
-    static FW: OnceLock<Firmware> = OnceLock::new();
-    FW.get_or_init(|| {
-        let path = default_elf_path();
-        Firmware::load(&path).unwrap_or_else(|e| {
-            panic!(
-                "{e}\n(the firmware ELF {} is missing or unreadable: run firmware-sim/build-firmware.sh first; scripts/test.sh does)",
-                path.display()
-            )
-        })
-    })
-}
-
-fn frames() -> &'static [TestFrame] {
-    static FRAMES: OnceLock<Vec<TestFrame>> = OnceLock::new();
-    FRAMES.get_or_init(|| standard_set(&report::RADAR).expect("the standard frames simulate"))
-}
+mod common;
+use common::{firmware, frames};
 
 /// Parity, frames, logs, memory and the cycle budget.
 fn check(method: Method) -> MethodReport {
@@ -148,22 +130,8 @@ fn learned_is_bit_identical_to_the_host_within_the_cycle_and_memory_budgets() {
     assert!(r.frames.iter().all(|f| f.stats.cycles() > 0));
 }
 
-/// A board with per-channel errors of the size real boards have (±20°, gains down to −3 dB)
-/// and a range bias, as `mdrone calibrate` would write its correction.
 fn board_calibration() -> Calibration {
-    let array = VirtualArray::new(&report::RADAR).unwrap();
-    let mut c = Calibration::nominal(&array);
-    for (i, q) in c.coeffs_q15.iter_mut().enumerate() {
-        let phase = (((i * 7) % 13) as f32 * 3.3 - 20.0).to_radians();
-        let mag = 1.0 - 0.025 * i as f32;
-        let sign = if q[0] < 0 { -1.0 } else { 1.0 };
-        *q = [
-            (sign * mag * phase.cos() * 32767.0).round() as i16,
-            (sign * mag * phase.sin() * 32767.0).round() as i16,
-        ];
-    }
-    c.range_bias_m = -0.0087;
-    c
+    report::example_board_calibration().unwrap()
 }
 
 /// The firmware reads the calibration file the host writes before setup and applies it bit

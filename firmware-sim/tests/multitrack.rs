@@ -9,23 +9,11 @@ use std::sync::OnceLock;
 use mdrone_core::tracker::{IdTrack, MultiTracker4, MultiTrackerConfig};
 use mdrone_core::{Estimate, Validity};
 use mdrone_fwsim::abi::{self, multitrack as mt, Status};
-use mdrone_fwsim::default_check_elf_path;
-use mdrone_fwsim::elf::Firmware;
 use mdrone_fwsim::machine::Machine;
 use mdrone_fwsim::multitrack::{self, MultiTrackReport, ROW, SCENE_FRAMES};
 
-fn firmware() -> &'static Firmware {
-    static FW: OnceLock<Firmware> = OnceLock::new();
-    FW.get_or_init(|| {
-        let path = default_check_elf_path();
-        Firmware::load(&path).unwrap_or_else(|e| {
-            panic!(
-                "{e}\n(the firmware ELF {} is missing or unreadable: run firmware-sim/build-firmware.sh first; scripts/test.sh does)",
-                path.display()
-            )
-        })
-    })
-}
+mod common;
+use common::check_firmware as firmware;
 
 fn standard() -> &'static MultiTrackReport {
     static R: OnceLock<MultiTrackReport> = OnceLock::new();

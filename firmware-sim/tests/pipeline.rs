@@ -5,29 +5,14 @@
 
 use std::sync::OnceLock;
 
+use mdrone_core::radar::Calibration;
 use mdrone_core::Method;
-use mdrone_fwsim::elf::Firmware;
-use mdrone_fwsim::frames::{standard_set, TestFrame};
+use mdrone_fwsim::frames::TestFrame;
 use mdrone_fwsim::pipeline::{self, numbered, LOSSY_FRAME};
-use mdrone_fwsim::{abi, default_elf_path, report};
+use mdrone_fwsim::{abi, report};
 
-fn firmware() -> &'static Firmware {
-    static FW: OnceLock<Firmware> = OnceLock::new();
-    FW.get_or_init(|| {
-        let path = default_elf_path();
-        Firmware::load(&path).unwrap_or_else(|e| {
-            panic!(
-                "{e}\n(the firmware ELF {} is missing: run firmware-sim/build-firmware.sh first)",
-                path.display()
-            )
-        })
-    })
-}
-
-fn frames() -> &'static [TestFrame] {
-    static FRAMES: OnceLock<Vec<TestFrame>> = OnceLock::new();
-    FRAMES.get_or_init(|| standard_set(&report::RADAR).expect("the standard frames simulate"))
-}
+mod common;
+use common::{firmware, frames};
 
 fn multi_frames() -> &'static [TestFrame] {
     static FRAMES: OnceLock<Vec<TestFrame>> = OnceLock::new();
@@ -35,12 +20,16 @@ fn multi_frames() -> &'static [TestFrame] {
 }
 
 fn check(method: Method, multi_target: bool) {
+    check_board(method, multi_target, None);
+}
+
+fn check_board(method: Method, multi_target: bool, calibration: Option<Calibration>) {
     let set = if multi_target {
         multi_frames()
     } else {
         frames()
     };
-    let r = pipeline::run(firmware(), method, multi_target, set, None).unwrap();
+    let r = pipeline::run(firmware(), method, multi_target, set, calibration).unwrap();
     print!("{}", pipeline::render(std::slice::from_ref(&r), true));
     assert!(r.failures.is_empty(), "{:#?}", r.failures);
     assert!(r.over_cycle_budget.is_empty(), "{:#?}", r.over_cycle_budget);
@@ -134,4 +123,19 @@ fn fft3d_path_multi_target() {
 #[test]
 fn learned_path_multi_target() {
     check(Method::Learned, true);
+}
+
+/// On a calibrated board (channel corrections in the range stage, the range bias in every
+/// estimate) the paths closest to the budget stay identical to the host and inside it.
+#[test]
+fn calibrated_paths_of_the_estimators_nearest_the_budget() {
+    let cal = report::example_board_calibration().unwrap();
+    for (method, multi_target) in [
+        (Method::Fft3d, false),
+        (Method::Net, false),
+        (Method::Learned, false),
+        (Method::Learned, true),
+    ] {
+        check_board(method, multi_target, Some(cal));
+    }
 }

@@ -22,7 +22,8 @@ pub struct RegisterArgs {
     /// points file's folder.
     #[arg(long)]
     points: PathBuf,
-    /// The estimator to register: the one `mdrone track --method` will run.
+    /// The estimator to register, the one `mdrone track --method` will run: learned (the
+    /// default), pointcloud, fft2d, fft3d, music2d, music3d or net (the paper's network).
     #[arg(long, default_value = "learned")]
     method: String,
     /// Seconds at the end of each capture that are measured (the first ones let the

@@ -35,7 +35,8 @@ pub(crate) struct ReportArgs {
         default_value = "drone,hall,multipath,snr,drift,person"
     )]
     pub(crate) conditions: Vec<String>,
-    /// The generalisation table's methods: the networks and the best baselines.
+    /// The generalisation table's methods (by default the networks and the best baselines):
+    /// any of pointcloud, fft2d, fft3d, music2d, music3d, net, learned.
     #[arg(
         long,
         value_delimiter = ',',
@@ -48,7 +49,8 @@ pub(crate) struct ReportArgs {
     /// The multi-drone section: drones per flight (a count or a range such as 2-3), or `off`.
     #[arg(long, default_value = "2-3")]
     pub(crate) multi_drones: String,
-    /// The multi-drone section's methods (those that yield several candidates).
+    /// The multi-drone section's methods, those that yield several candidates: pointcloud,
+    /// fft3d, learned.
     #[arg(
         long,
         value_delimiter = ',',
