@@ -183,7 +183,10 @@ pub fn run(
             pl::WIRE_OUT_LEN
         ));
     }
-    let cfg = config(method, multi_target);
+    let cfg = PipelineConfig {
+        range_bias_m: calibration.map_or(0.0, |c| c.range_bias_m),
+        ..config(method, multi_target)
+    };
     let mut m = Machine::new(fw)?;
     let stack_size = m.stack_size();
     let reset = m.reset()?;

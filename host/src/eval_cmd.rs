@@ -7,6 +7,7 @@ use mdrone::output::text::{TextFormat, TextSink};
 use mdrone::output::Sink;
 use mdrone_core::pipeline::{PipelineConfig, TrackStage};
 use mdrone_core::tracker::TrackerConfig;
+use mdrone_core::Estimate;
 
 #[derive(Args, Clone)]
 pub(crate) struct EvalArgs {
@@ -586,14 +587,17 @@ pub(crate) fn eval_capture(
         for (vi, v) in vs.iter().enumerate().filter(|(_, v)| !v.tracked) {
             let cfg = PipelineConfig {
                 multi_target: true,
-                registration: registration.map(|r| r.to_core()),
                 ..PipelineConfig::for_method(v.method, period)
             };
             let mut stage = TrackStage::new(cfg).map_err(|e| anyhow::anyhow!("{e}"))?;
             let mut log = TextSink::new(Vec::new(), TextFormat::Csv);
+            // The registration as the pipeline applies it, after the board's range bias.
+            let reg = registration.map(|r| r.to_core());
+            let register = |e: &Estimate| reg.map_or(*e, |r| r.apply(e));
             for row in &rows {
                 let (e, cands) = &row.answers[vi];
-                for r in stage.track(row.index as u64, row.lossy, e, cands) {
+                let cands: Vec<Estimate> = cands.iter().map(register).collect();
+                for r in stage.track(row.index as u64, row.lossy, &register(e), &cands) {
                     log.write(&r)?;
                 }
             }

@@ -59,7 +59,16 @@ impl Pipeline {
         cfg: PipelineConfig,
     ) -> Result<Self> {
         let estimator = make_estimator(Variant::new(method, Arith::Q15), radar, settings)?;
-        let cfg = PipelineConfig { method, ..cfg }.with_frame_period(radar.frame_period_s());
+        // The board's range bias from the calibration the estimator was built with.
+        let cfg = PipelineConfig {
+            method,
+            range_bias_m: settings
+                .processing
+                .calibration
+                .map_or(0.0, |c| c.range_bias_m),
+            ..cfg
+        }
+        .with_frame_period(radar.frame_period_s());
         Self::with_locator(
             Locator::Adc {
                 estimator,
@@ -139,7 +148,12 @@ impl Pipeline {
         let Locator::Points { dbscan, params } = &mut self.locator else {
             anyhow::bail!("this pipeline takes ADC frames, not point clouds");
         };
-        let estimate = locate_points(dbscan, params, &frame.points);
+        // The device calibrated its points; the registration still applies.
+        let estimate =
+            self.core
+                .config()
+                .corrections()
+                .apply(&locate_points(dbscan, params, &frame.points));
         self.core
             .track
             .track(u64::from(frame.frame_number), false, &estimate, &[])

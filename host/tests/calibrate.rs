@@ -11,6 +11,7 @@ use mdrone::io::{CaptureWriter, WriterOptions};
 use mdrone::sim::frontend::Calibration as BoardErrors;
 use mdrone::sim::{ArrayGeometry, PointScatterer, Scenario, Simulator};
 use mdrone_core::dsp::ClutterRemoval;
+use mdrone_core::pipeline::Corrections;
 use mdrone_core::radar::Calibration;
 use mdrone_core::{AdcFrame, Cq15, Method, RadarConfig};
 
@@ -104,13 +105,15 @@ fn measured_off(board: BoardErrors, at: [f64; 2], told: [f32; 2]) -> Calibration
 
 /// Mean angle error (degrees, between the estimated and the true direction) and mean range
 /// error (m) of the 3D FFT over targets across the field of view, on `board` corrected by
-/// `calibration`.
+/// `calibration` (its channel corrections in the estimator, its range bias by the pipeline's
+/// board corrections).
 fn errors(board: BoardErrors, calibration: Option<Calibration>) -> (f64, f64) {
     let mut settings = Settings::default();
     settings.processing.clutter = ClutterRemoval::Off;
     settings.processing.calibration = calibration;
     let mut est = make_estimator(Variant::new(Method::Fft3d, Arith::Q15), &RADAR, &settings)
         .expect("the 3D FFT builds");
+    let board_corrections = Corrections::of_board(calibration.as_ref());
     let (mut angle, mut range, mut n) = (0.0, 0.0, 0.0);
     for (i, az) in [-30.0f64, -15.0, 0.0, 15.0, 30.0].into_iter().enumerate() {
         for (j, el) in [-10.0f64, 0.0, 10.0].into_iter().enumerate() {
@@ -119,7 +122,7 @@ fn errors(board: BoardErrors, calibration: Option<Calibration>) -> (f64, f64) {
             let t = [r * a.sin() * e.cos(), r * a.cos() * e.cos(), r * e.sin()];
             let f = &frames(board, &[t], 0.0, 1, 100 + (i * 3 + j) as u64)[0];
             est.reset();
-            let got = est.estimate(&AdcFrame::new(&RADAR, f).unwrap());
+            let got = board_corrections.apply(&est.estimate(&AdcFrame::new(&RADAR, f).unwrap()));
             assert!(got.is_valid(), "target at az {az} el {el}");
             let p = got.position_m.map(|v| v as f64);
             let pr = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();

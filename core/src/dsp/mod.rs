@@ -358,12 +358,8 @@ impl<S: Kernels, B: AsMut<[S]>> Frontend<S, B> {
     pub fn gap(&mut self, missing: u32) {
         self.range.gap(missing);
     }
-    /// The board's range bias, m (0 without a calibration): estimates report `range − bias`.
-    pub fn range_bias_m(&self) -> f32 {
-        self.processing.calibration.map_or(0.0, |c| c.range_bias_m)
-    }
-    /// Range of a cube bin, m (uncorrected: estimators correct their estimate once, with
-    /// [`crate::estimators::Estimate::with_range_bias`]).
+    /// Range of a cube bin, m (uncorrected: the pipeline takes the board's range bias out of
+    /// every estimate, [`crate::pipeline::Corrections`]).
     pub fn range_of_bin(&self, cube_bin: usize) -> f32 {
         (cube_bin + self.range.first_bin()) as f32 * self.range_bin_m
     }

@@ -75,6 +75,6 @@ impl<S: Kernels, B: AsMut<[S]>> Estimator for Fft2d<S, B> {
         let mut est =
             Estimate::from_range_dir(f.range_of_bin(b), u, w, snr_db, f.processing.min_snr_db);
         est.saturated = saturated;
-        est.with_range_bias(f.range_bias_m())
+        est
     }
 }

@@ -79,7 +79,7 @@ impl<S: Kernels, B: AsMut<[S]>> Estimator for Fft3d<S, B> {
             let mut c =
                 Estimate::from_range_dir(f.range_of_bin(b), u, w, snr, f.processing.min_snr_db);
             c.saturated = est.saturated;
-            *o = c.with_range_bias(f.range_bias_m());
+            *o = c;
         }
         n = suppress_same_target(out, n);
         (est, n)
@@ -121,7 +121,7 @@ impl<S: Kernels, B: AsMut<[S]>> Fft3d<S, B> {
         let mut est =
             Estimate::from_range_dir(f.range_of_bin(b), u, w, snr_db, f.processing.min_snr_db);
         est.saturated = saturated;
-        (est.with_range_bias(f.range_bias_m()), Some(mean))
+        (est, Some(mean))
     }
 }
 

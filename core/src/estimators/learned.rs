@@ -867,11 +867,6 @@ impl<S: Kernels, B: AsMut<[S]>, N: Refiner> Learned<S, B, N> {
         mut peaks: Option<&mut BinPeaks>,
     ) -> (Estimate, usize) {
         let min_snr_db = self.stage.processing().min_snr_db;
-        let bias_m = self
-            .stage
-            .processing()
-            .calibration
-            .map_or(0.0, |c| c.range_bias_m);
         let (est, track, n) = match self.stage.prepare_with(frame, peaks.as_deref_mut()) {
             Ok(p) => decide_all(
                 &self.net,
@@ -909,11 +904,8 @@ impl<S: Kernels, B: AsMut<[S]>, N: Refiner> Learned<S, B, N> {
                 }
             }
         }
-        for c in &mut out[..n] {
-            *c = c.with_range_bias(bias_m);
-        }
         let n = super::suppress_same_target(out, n);
-        (self.hold.apply(est).with_range_bias(bias_m), n)
+        (self.hold.apply(est), n)
     }
 }
 

@@ -90,7 +90,6 @@ impl<S: Kernels, B: AsMut<[S]>> Estimator for Music3d<S, B> {
         self.front.gap(missing_frames);
     }
     fn estimate(&mut self, frame: &AdcFrame<'_>) -> Estimate {
-        let bias_m = self.front.range_bias_m();
-        self.spectrum(frame, None).with_range_bias(bias_m)
+        self.spectrum(frame, None)
     }
 }

@@ -245,11 +245,6 @@ impl<S: Kernels, B: AsMut<[S]>, I: AsMut<[i8]>> Estimator for Network<'_, S, B, 
 
     fn estimate(&mut self, frame: &AdcFrame<'_>) -> Estimate {
         let min_snr_db = self.stage.processing().min_snr_db;
-        let bias_m = self
-            .stage
-            .processing()
-            .calibration
-            .map_or(0.0, |c| c.range_bias_m);
         // Checked in `new`; a failure here would be a bug, reported as a bad frame.
         let Ok(net) = self.model.net() else {
             return Estimate::invalid(Validity::BadFrame);
@@ -259,7 +254,7 @@ impl<S: Kernels, B: AsMut<[S]>, I: AsMut<[i8]>> Estimator for Network<'_, S, B, 
             Err(v) => return Estimate::invalid(v),
         };
         match net.forward(prepared.input) {
-            Ok(p) => estimate_of(p, &prepared, min_snr_db).with_range_bias(bias_m),
+            Ok(p) => estimate_of(p, &prepared, min_snr_db),
             Err(_) => Estimate::invalid(Validity::BadFrame),
         }
     }

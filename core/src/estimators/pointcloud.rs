@@ -447,7 +447,6 @@ impl<S: Kernels, B: AsMut<[S]>> Estimator for PointCloud<S, B> {
         };
         let mut db = Dbscan::<MAX_POINTS>::new();
         db.run(&cloud, &self.cfg.dbscan);
-        let bias_m = self.front.range_bias_m();
         let at = |centroid_m: [f32; 3], snr_db: f32, validity: Validity| {
             let [x, y, z] = centroid_m;
             let r = libm::sqrtf(x * x + y * y + z * z);
@@ -457,7 +456,7 @@ impl<S: Kernels, B: AsMut<[S]>> Estimator for PointCloud<S, B> {
             e.position_m = centroid_m;
             e.validity = validity;
             e.saturated = report.saturated;
-            e.with_range_bias(bias_m)
+            e
         };
         let est = match db.largest(&cloud) {
             Some(c) => at(c.centroid_m, c.peak_snr_db, Validity::Valid),

@@ -5,8 +5,8 @@
 //!
 //! ```text
 //! frame ─► EstimatorStage ─────────────────────────────► TrackStage ───────────────► Reports ─► wire
-//!          gap policy → estimator (estimate or candidates)  gap policy → registration
-//!          → per-candidate hook (classifier)                → tracker (single / multi) → reports
+//!          gap policy → estimator (estimate or candidates)  gap policy
+//!          → board corrections → per-candidate hook         → tracker (single / multi) → reports
 //! ```
 //!
 //! - **Gaps and restarts**: one rule ([`sequence`]), applied by both stages to what they own.
@@ -14,10 +14,9 @@
 //!   multi-target mode for its candidates ([`Estimator::estimate_candidates`]).
 //! - **The per-candidate hook** ([`classify`]): each candidate's class, between the candidates
 //!   and the tracker.
-//! - **Board corrections**: the range bias of the board's calibration, inside each
-//!   estimator's last step ([`Estimate::with_range_bias`], where the estimator still knows its
-//!   range), and the boresight offset of the radar's [`Registration`], applied here to the
-//!   estimate and every candidate before the tracker.
+//! - **Board corrections** ([`corrections`]): the range bias of the board's calibration and the
+//!   boresight offset of the radar's [`Registration`], both applied by
+//!   [`Corrections::apply`] to the estimate and every candidate as they leave the estimator.
 //! - **Trackers** with each method's tuned settings ([`PipelineConfig::for_method`]: the
 //!   single-target [`TrackerConfig::for_method`] and the multi-target
 //!   [`MultiTrackerConfig::for_method`]).
@@ -33,11 +32,11 @@
 //! allocates, nothing panics.
 
 pub mod classify;
-pub mod registration;
+pub mod corrections;
 pub mod sequence;
 
 pub use classify::{Class, Classifier};
-pub use registration::Registration;
+pub use corrections::{Corrections, Registration};
 pub use sequence::{Continuity, Sequence};
 
 use crate::estimators::{Estimate, Estimator, Method, Validity, MAX_CANDIDATES};
@@ -75,13 +74,15 @@ pub struct PipelineConfig {
     pub tracker: TrackerConfig,
     /// The multi-target tracker's settings (its `dt_s` is the frame period).
     pub multi: MultiTrackerConfig,
+    /// The board's range bias, m (its calibration's; 0 for none).
+    pub range_bias_m: f32,
     /// The radar's registration to the room, when it has one.
     pub registration: Option<Registration>,
 }
 
 impl PipelineConfig {
     /// The product's settings for `method` at `frame_period_s`: single-target, tracked, each
-    /// tracker with the method's tuned settings, no registration.
+    /// tracker with the method's tuned settings, no board corrections.
     pub fn for_method(method: Method, frame_period_s: f64) -> Self {
         Self {
             method,
@@ -90,6 +91,7 @@ impl PipelineConfig {
             tracking: true,
             tracker: TrackerConfig::for_method(method),
             multi: MultiTrackerConfig::for_method(method),
+            range_bias_m: 0.0,
             registration: None,
         }
         .with_frame_period(frame_period_s)
@@ -102,6 +104,13 @@ impl PipelineConfig {
         self.multi.track.dt_s = frame_period_s as f32;
         self
     }
+    /// Its board corrections.
+    pub fn corrections(&self) -> Corrections {
+        Corrections {
+            range_bias_m: self.range_bias_m,
+            registration: self.registration,
+        }
+    }
 }
 
 /// Why a [`PipelineConfig`] was refused.
@@ -113,8 +122,8 @@ pub enum PipelineConfigError {
     Tracker(TrackerConfigError),
     /// The multi-target tracker's settings.
     MultiTracker(TrackerConfigError),
-    /// The registration's offset is not finite.
-    Registration,
+    /// The range bias or the registration's offset is not finite.
+    Corrections,
 }
 
 impl core::fmt::Display for PipelineConfigError {
@@ -125,7 +134,9 @@ impl core::fmt::Display for PipelineConfigError {
             Self::MultiTracker(_) => {
                 f.write_str("the multi-target tracker's settings were refused")
             }
-            Self::Registration => f.write_str("the registration's offset is not finite"),
+            Self::Corrections => {
+                f.write_str("the range bias or the registration's offset is not finite")
+            }
         }
     }
 }
@@ -150,12 +161,13 @@ pub struct FrameIn<'a> {
     pub frame: Option<AdcFrame<'a>>,
 }
 
-/// The first half: the gap policy for the estimator, its estimate (or candidates) and the
-/// per-candidate hook.
+/// The first half: the gap policy for the estimator, its estimate (or candidates), the board
+/// corrections and the per-candidate hook.
 #[derive(Clone, Debug)]
 pub struct EstimatorStage {
     seq: Sequence,
     multi_target: bool,
+    corrections: Corrections,
     candidates: [Estimate; MAX_CANDIDATES],
     classes: classify::Classes,
     count: usize,
@@ -163,11 +175,13 @@ pub struct EstimatorStage {
 }
 
 impl EstimatorStage {
-    /// A stage asking for candidates when `multi_target`, for the estimate alone otherwise.
-    pub const fn new(multi_target: bool) -> Self {
+    /// A stage asking for candidates when `multi_target`, for the estimate alone otherwise,
+    /// correcting them with `corrections`.
+    pub const fn new(multi_target: bool, corrections: Corrections) -> Self {
         Self {
             seq: Sequence::new(),
             multi_target,
+            corrections,
             candidates: [Estimate::invalid(Validity::NoTarget); MAX_CANDIDATES],
             classes: [Class::Unknown; MAX_CANDIDATES],
             count: 0,
@@ -181,8 +195,9 @@ impl EstimatorStage {
     }
     /// Locate in `frame` with `est`: tell the estimator what the frame's number says (the
     /// [`sequence`] policy), then its estimate, and in multi-target mode its candidates
-    /// ([`EstimatorStage::candidates`]) with their classes. A lossy frame is not given to the
-    /// estimator (it counts one missing frame) and is a bad frame without candidates.
+    /// ([`EstimatorStage::candidates`]) with their classes, all with the board corrections
+    /// ([`Corrections::apply`]). A lossy frame is not given to the estimator (it counts one
+    /// missing frame) and is a bad frame without candidates.
     pub fn locate(&mut self, est: &mut dyn Estimator, frame: &FrameIn<'_>) -> Estimate {
         let c = self.seq.next(frame.number);
         if c.starts_sequence() {
@@ -206,6 +221,10 @@ impl EstimatorStage {
             None => Estimate::invalid(Validity::BadFrame),
         };
         let n = self.count;
+        let e = self.corrections.apply(&e);
+        for c in &mut self.candidates[..n] {
+            *c = self.corrections.apply(c);
+        }
         self.classifier.classify(
             frame.frame.as_ref().filter(|_| !frame.lossy),
             &self.candidates[..n],
@@ -223,8 +242,7 @@ impl EstimatorStage {
     }
 }
 
-/// The second half: the gap policy for the trackers, the registration, the tracker and the
-/// reports.
+/// The second half: the gap policy for the trackers, the tracker and the reports.
 #[derive(Clone, Debug)]
 pub struct TrackStage {
     cfg: PipelineConfig,
@@ -239,11 +257,8 @@ impl TrackStage {
         if !(cfg.frame_period_s.is_finite() && cfg.frame_period_s > 0.0) {
             return Err(PipelineConfigError::FramePeriod);
         }
-        if cfg
-            .registration
-            .is_some_and(|r| !r.boresight_offset.iter().all(|v| v.is_finite()))
-        {
-            return Err(PipelineConfigError::Registration);
+        if !cfg.corrections().is_finite() {
+            return Err(PipelineConfigError::Corrections);
         }
         Ok(Self {
             cfg,
@@ -263,8 +278,8 @@ impl TrackStage {
         self.multi.reset();
     }
     /// Track frame `number`'s `estimate` and `candidates` (as [`EstimatorStage::locate`] gave
-    /// them; `lossy` as the frame was): the [`sequence`] policy for the trackers, the
-    /// registration, one tracker step, and the frame's reports.
+    /// them, corrected; `lossy` as the frame was): the [`sequence`] policy for the trackers, one
+    /// tracker step, and the frame's reports.
     pub fn track(
         &mut self,
         number: u64,
@@ -291,9 +306,6 @@ impl TrackStage {
                 }
             }
         }
-        let reg = self.cfg.registration;
-        let correct = |e: &Estimate| reg.map_or(*e, |r| r.apply(e));
-        let estimate = correct(estimate);
         let since = self.seq.since_first();
         let timestamp_us = libm::round(since as f64 * self.cfg.frame_period_s * 1e6) as u64;
         let report = |track: &Track| {
@@ -301,7 +313,7 @@ impl TrackStage {
                 number as u32,
                 timestamp_us,
                 self.cfg.method,
-                &estimate,
+                estimate,
                 track,
                 lossy,
             )
@@ -314,22 +326,20 @@ impl TrackStage {
             } else {
                 candidates.len().min(MAX_CANDIDATES)
             };
-            for (o, c) in cands.iter_mut().zip(&candidates[..n]) {
-                *o = correct(c);
-            }
+            cands[..n].copy_from_slice(&candidates[..n]);
             self.multi.step(&cands[..n]);
             for t in self.multi.tracks().filter(|t| t.track.is_valid()) {
                 // At most TRACKS live tracks, the reports' capacity.
                 let _ = out.push(report(&t.track).with_track_id(t.id));
             }
             if out.is_empty() {
-                let _ = out.push(report(&no_track(&estimate)));
+                let _ = out.push(report(&no_track(estimate)));
             }
         } else {
             let given = if lossy {
                 Estimate::invalid(Validity::NoTarget)
             } else {
-                estimate
+                *estimate
             };
             let track = if self.cfg.tracking {
                 self.single.step(&given)
@@ -382,7 +392,7 @@ impl Pipeline {
     /// A pipeline with `cfg`.
     pub fn new(cfg: PipelineConfig) -> Result<Self, PipelineConfigError> {
         Ok(Self {
-            estimator: EstimatorStage::new(cfg.multi_target),
+            estimator: EstimatorStage::new(cfg.multi_target, cfg.corrections()),
             track: TrackStage::new(cfg)?,
         })
     }

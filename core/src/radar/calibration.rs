@@ -23,7 +23,8 @@
 //! AOP's `1 0 -1 0 …` default). So a [`Calibration`] replaces the array's nominal feed signs;
 //! without one, the nominal signs are the correction. The range stage multiplies each
 //! channel's range-FFT bins by its coefficient (Q15 on the product path, the same Q15 value
-//! as `f32` on the reference path), and the estimators report `range − range_bias_m`.
+//! as `f32` on the reference path). The range bias is taken out of every estimate by the
+//! pipeline's board corrections ([`crate::pipeline::Corrections`]): `range − range_bias_m`.
 //!
 //! # The calibration file (`.mdcal`, [`Calibration::FILE_LEN`] bytes, little-endian)
 //! | offset | bytes | field |
@@ -49,7 +50,7 @@ const Q15_ONE: i16 = i16::MAX;
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Calibration {
-    /// Range bias, m: ranges are reported as `range − range_bias_m`.
+    /// Range bias, m: the pipeline reports ranges as `range − range_bias_m`.
     pub range_bias_m: f32,
     /// Complex corrections `[re, im]` in Q15, TI's order (TX-major by physical transmitter:
     /// index `tx · 4 + rx`). Magnitudes at most 1 (`i16::MIN` is never stored).

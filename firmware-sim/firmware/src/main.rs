@@ -323,7 +323,9 @@ fn setup(
     let storage = unsafe { L3Storage::take() };
     let built = build(storage).map_err(|e| e.code()).and_then(|a| {
         *active = a;
-        pipeline::setup(method)
+        // The board's range bias, from the calibration the estimator was built with.
+        let bias_m = processing().map_or(0.0, |p| p.calibration.map_or(0.0, |c| c.range_bias_m));
+        pipeline::setup(method, bias_m)
     });
     match built {
         Ok(()) => {

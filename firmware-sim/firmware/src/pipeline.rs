@@ -1,7 +1,7 @@
 //! The whole product path on the R4F ([`mdrone_core::pipeline`]): ADC frame → the gap policy →
-//! the estimator (its estimate, or its candidates for several drones) → the per-candidate
-//! hook → the registration → the tracker → the reports → their wire bytes, in one entry call
-//! (`op = 3`, [`crate::OP_PIPELINE`]). The same code `mdrone track` runs on the host.
+//! the estimator (its estimate, or its candidates for several drones) → the board corrections
+//! (range bias, registration) → the per-candidate hook → the tracker → the reports → their
+//! wire bytes, in one entry call (`op = 3`, [`crate::OP_PIPELINE`]). The same code `mdrone track` runs on the host.
 //!
 //! The host (the radar's frame DMA and its driver, here `mdrone-fwsim`) writes:
 //! - before `OP_SETUP`, the pipeline's settings into `MDRONE_PIPELINE_SETUP` ([`Setup`]; all
@@ -111,15 +111,17 @@ fn state() -> &'static mut State {
     unsafe { &mut *addr_of_mut!(MDRONE_PIPELINE) }
 }
 
-/// Build the pipeline for `method` from the setup block; `Err` with the setup error code.
+/// Build the pipeline for `method` from the setup block, on a board with range bias
+/// `range_bias_m`; `Err` with the setup error code.
 #[inline(never)]
-pub fn setup(method: Method) -> Result<(), u32> {
+pub fn setup(method: Method, range_bias_m: f32) -> Result<(), u32> {
     *state() = State::Idle;
     // SAFETY: the host writes the block only while no entry runs; a volatile copy.
     let s = unsafe { read_volatile(addr_of!(MDRONE_PIPELINE_SETUP)) };
     let mut cfg = PipelineConfig::for_method(method, RADAR.frame_period_s());
     cfg.multi_target = s.flags & SETUP_MULTI_TARGET != 0;
     cfg.tracking = s.flags & SETUP_NO_TRACKER == 0;
+    cfg.range_bias_m = range_bias_m;
     cfg.registration = (s.flags & SETUP_REGISTERED != 0).then_some(Registration {
         boresight_offset: s.boresight_offset,
     });

@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use anyhow::Result;
 use mdrone_core::output::{flags, Report};
-use mdrone_core::pipeline::{EstimatorStage, FrameIn, PipelineConfig, TrackStage};
+use mdrone_core::pipeline::{Corrections, EstimatorStage, FrameIn, PipelineConfig, TrackStage};
 use mdrone_core::tracker::TrackerConfig;
 use mdrone_core::{AdcFrame, Cq15, Estimate, Estimator, Method, RadarConfig, Sample, Validity};
 use rayon::prelude::*;
@@ -309,7 +309,10 @@ pub fn run_frames<T: Send>(
         .map(|v| {
             Ok(Runner {
                 estimator: make_estimator(*v, &radar, settings)?,
-                stage: EstimatorStage::new(multi_target),
+                stage: EstimatorStage::new(
+                    multi_target,
+                    Corrections::of_board(settings.processing.calibration.as_ref()),
+                ),
             })
         })
         .collect::<Result<Vec<_>>>()?;

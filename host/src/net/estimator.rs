@@ -81,15 +81,10 @@ impl Estimator for FloatNetwork {
     }
     fn estimate(&mut self, frame: &AdcFrame<'_>) -> Estimate {
         let min_snr_db = self.stage.processing().min_snr_db;
-        let bias_m = self
-            .stage
-            .processing()
-            .calibration
-            .map_or(0.0, |c| c.range_bias_m);
         match self.stage.prepare(frame) {
             Ok(p) => {
                 let pos = self.net.forward(&real_input(p.input), &mut |_, _| {});
-                estimate_of(pos, &p, min_snr_db).with_range_bias(bias_m)
+                estimate_of(pos, &p, min_snr_db)
             }
             Err(v) => Estimate::invalid(v),
         }
