@@ -79,13 +79,17 @@ fn bench_latency(c: &mut Criterion) {
     let settings = Settings::default();
     let mut g = c.benchmark_group("latency");
     for method in Method::ALL {
-        let mut p = Pipeline::adc(
-            method,
-            &radar,
-            &settings,
-            PipelineConfig::for_method(method, radar.frame_period_s()),
-        )
-        .expect("pipeline");
+        // The product's pipeline for `method`, as `mdrone track` builds it.
+        let product = || {
+            Pipeline::adc(
+                method,
+                &radar,
+                &settings,
+                PipelineConfig::for_method(method, radar.frame_period_s()),
+            )
+            .expect("pipeline")
+        };
+        let mut p = product();
         let mut out = sink();
         let mut i = 0u64;
         g.bench_function(BenchmarkId::from_parameter(method.name()), |b| {
@@ -107,13 +111,7 @@ fn bench_latency(c: &mut Criterion) {
             })
         });
         // The live run's own figures.
-        let mut p = Pipeline::adc(
-            method,
-            &radar,
-            &settings,
-            PipelineConfig::for_method(method, radar.frame_period_s()),
-        )
-        .expect("pipeline");
+        let mut p = product();
         let mut input = Input::Adc(Box::new(Looped {
             frames,
             next: 0,
