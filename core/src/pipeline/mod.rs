@@ -320,14 +320,12 @@ impl TrackStage {
         };
         let mut out = Reports::new();
         if self.cfg.multi_target {
-            let mut cands = [Estimate::invalid(Validity::NoTarget); MAX_CANDIDATES];
             let n = if lossy {
                 0
             } else {
                 candidates.len().min(MAX_CANDIDATES)
             };
-            cands[..n].copy_from_slice(&candidates[..n]);
-            self.multi.step(&cands[..n]);
+            self.multi.step(&candidates[..n]);
             for t in self.multi.tracks().filter(|t| t.track.is_valid()) {
                 // At most TRACKS live tracks, the reports' capacity.
                 let _ = out.push(report(&t.track).with_track_id(t.id));
